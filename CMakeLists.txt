@@ -1,0 +1,60 @@
+cmake_minimum_required(VERSION 3.20)
+project(Furrow VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Vision-based localization of small farm vehicles on a oneTBB dataflow runtime")
+
+option(FURROW_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(FURROW_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
+option(FURROW_BUILD_PLUGINS "Build the node plugins" ON)
+option(FURROW_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(FURROW_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_program(FURROW_CCACHE ccache)
+if(FURROW_CCACHE)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${FURROW_CCACHE})
+endif()
+
+include(GNUInstallDirs)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(FurrowWarnings)
+
+# Build tree mirrors the install tree so the `furrow` binary finds its plugins the same way in
+# both: <prefix>/bin/furrow and <prefix>/lib/furrow/plugins/*.so.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(FURROW_PLUGIN_INSTALL_DIR ${CMAKE_INSTALL_LIBDIR}/furrow/plugins)
+set(FURROW_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/${FURROW_PLUGIN_INSTALL_DIR})
+set(FURROW_SHARED_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared/data)
+
+if(FURROW_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(TBB REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d video features2d)
+
+include(FurrowPlugin)
+
+add_subdirectory(framework)
+if(FURROW_BUILD_PLUGINS)
+  add_subdirectory(plugins)
+endif()
+if(FURROW_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(FurrowTesting)
+  add_subdirectory(tests)
+endif()
+if(FURROW_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+install(DIRECTORY graphs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/furrow/graphs)

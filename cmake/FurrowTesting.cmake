@@ -1,0 +1,11 @@
+include(GoogleTest)
+# furrow_add_test(NAME SOURCES src... [LIBS lib...])
+# One GoogleTest executable; its tests are registered with CTest one by one.
+function(furrow_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} furrow_test_support GTest::gtest GTest::gtest_main furrow_warnings)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES ENVIRONMENT "FURROW_PLUGIN_PATH=${FURROW_PLUGIN_OUTPUT_DIR}")
+endfunction()

@@ -1,0 +1,29 @@
+# libfurrow: the runtime (packets, contracts, graph parser/validator, plugin loader, executor,
+# test harness). Shared, so plugins and the `furrow` binary use one copy of it.
+add_library(furrow_core SHARED
+  src/executor.cpp
+  src/graph.cpp
+  src/input_assembler.cpp
+  src/node.cpp
+  src/params.cpp
+  src/registry.cpp
+  src/testing.cpp)
+add_library(Furrow::furrow ALIAS furrow_core)
+set_target_properties(furrow_core PROPERTIES
+  OUTPUT_NAME furrow
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}
+  EXPORT_NAME furrow)
+target_compile_features(furrow_core PUBLIC cxx_std_17)
+target_include_directories(furrow_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(furrow_core
+  PUBLIC opencv_core Eigen3::Eigen Threads::Threads
+  PRIVATE TBB::tbb yaml-cpp ${CMAKE_DL_LIBS} furrow_warnings)
+target_compile_definitions(furrow_core PRIVATE FURROW_PLUGIN_RELDIR="${FURROW_PLUGIN_INSTALL_DIR}")
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/CMakeLists.txt)
+  add_subdirectory(eval)
+endif()
+add_subdirectory(tools)

@@ -1,0 +1,53 @@
+#pragma once
+// Running a validated graph on a oneTBB flow graph. See docs/threading.md.
+#include <atomic>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "furrow/graph.hpp"
+#include "furrow/status.hpp"
+
+namespace furrow {
+
+struct RunOptions {
+  RunMode mode = RunMode::kReplay;
+  int threads = 0;             // 0 = one per core
+  bool collect_stats = false;  // per-node latency samples (a little overhead per call)
+  std::string trace_file;      // Chrome trace-event JSON, "" = none
+  // Set from outside (signal handler) to stop: sources stop, in-flight packets drain, nodes close.
+  const std::atomic<bool>* stop_flag = nullptr;
+  double drain_timeout_s = 5.0;  // after a stop, give up processing what is queued after this long
+  // Replay: at most this many source batches in flight before the scheduler waits.
+  std::size_t replay_window = 64;
+  // Live: pace dataset sources at recorded speed times this factor (0 = as fast as possible).
+  double realtime_factor = 1.0;
+};
+
+struct NodeStats {
+  std::string id, type;
+  std::int64_t calls = 0;    // process()/produce() calls
+  std::int64_t emitted = 0;  // packets emitted
+  double p50_us = 0, p99_us = 0, max_us = 0;
+  std::size_t max_queue = 0;  // deepest input queue seen (live) or pending epochs (replay)
+  std::int64_t dropped = 0;   // packets dropped by `latest` edges or sync mismatches
+  std::map<std::string, std::int64_t> counters;  // from Context::count and warnings
+};
+
+struct RunResult {
+  Status status;  // error names node id, type and packet stamp
+  bool stopped_by_signal = false;
+  double wall_s = 0;
+  std::vector<NodeStats> nodes;  // in graph order
+};
+
+// Builds every node (calls open()), runs until all sources are exhausted or a stop, then closes
+// every node (sinks flush) whatever happened. Never throws for node failures: they are in
+// RunResult::status.
+RunResult run_graph(const ValidatedGraph& graph, const RunOptions& options);
+
+// The --stats table.
+std::string format_stats(const RunResult& result);
+
+}  // namespace furrow

@@ -1,0 +1,129 @@
+#pragma once
+// Graph files: parsing, variable substitution, --set overrides and validation.
+//
+// A graph is validated as a whole into an immutable ValidatedGraph before any TBB node exists.
+// Every problem found is reported at once, each with file:line:column and what was expected.
+// See docs/graph_yaml.md for the format.
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "furrow/node.hpp"
+#include "furrow/params.hpp"
+#include "furrow/registry.hpp"
+
+namespace furrow {
+
+struct SourceLocation {
+  std::string file;
+  int line = 0;    // 1-based; 0 = unknown
+  int column = 0;  // 1-based
+  std::string str() const;  // "file:line:col"
+};
+
+struct Diagnostic {
+  SourceLocation where;
+  std::string message;
+  std::string str() const;  // "file:line:col: error: message"
+};
+
+// Thrown by parse/validate with every diagnostic found.
+class GraphError : public std::runtime_error {
+ public:
+  explicit GraphError(std::vector<Diagnostic> diagnostics);
+  const std::vector<Diagnostic>& diagnostics() const { return diagnostics_; }
+
+ private:
+  std::vector<Diagnostic> diagnostics_;
+};
+
+enum class QueuePolicy { kFifo, kLatest };
+const char* to_string(QueuePolicy q);
+
+struct EdgeSpec {
+  std::string from_node, from_port;
+  std::string to_node, to_port;
+  bool feedback = false;            // closes a cycle; delivered to the next epoch (docs/threading.md)
+  QueuePolicy queue = QueuePolicy::kFifo;  // live mode only
+  std::size_t capacity = 16;        // live mode only
+  SourceLocation where;
+};
+
+struct ParamSetting {
+  std::string raw;      // scalar text, or flow-style YAML for lists
+  bool is_list = false;
+  std::vector<std::string> items;  // list elements
+  SourceLocation where;
+  bool quoted = false;
+};
+
+struct NodeSpec {
+  std::string id;
+  std::string type;
+  std::map<std::string, ParamSetting> params;
+  std::optional<InputPolicy> input_policy;
+  SourceLocation where;
+  SourceLocation type_where;
+};
+
+struct GraphSpec {
+  std::filesystem::path file;  // "" for graphs from strings
+  std::string name;
+  std::string description;
+  std::map<std::string, std::string> vars;  // after --var overrides
+  std::vector<NodeSpec> nodes;
+  std::vector<EdgeSpec> edges;
+};
+
+struct GraphOptions {
+  std::map<std::string, std::string> vars;  // --var name=value
+  std::vector<std::string> sets;            // --set node.param=value
+};
+
+// Parses YAML into a GraphSpec: syntax, structure, ${var} substitution, --set overrides.
+// Throws GraphError.
+GraphSpec parse_graph_file(const std::filesystem::path& file, const GraphOptions& options = {});
+GraphSpec parse_graph_string(const std::string& yaml, const std::string& name,
+                             const GraphOptions& options = {});
+
+struct ValidatedNode {
+  std::string id;
+  const RegisteredType* type = nullptr;
+  std::shared_ptr<void> params;  // filled Params of the node type
+  std::map<std::string, ParamValue> values;  // every parameter's value actually used
+  InputPolicy input_policy = InputPolicy::kMerge;
+  SourceLocation where;
+};
+
+struct ValidatedEdge {
+  int from = -1, from_port = -1;  // node and output port index
+  int to = -1, to_port = -1;      // node and input port index
+  bool feedback = false;
+  QueuePolicy queue = QueuePolicy::kFifo;
+  std::size_t capacity = 16;
+};
+
+struct ValidatedGraph {
+  GraphSpec spec;
+  std::vector<ValidatedNode> nodes;  // in file order
+  std::vector<ValidatedEdge> edges;
+  std::vector<int> topo_order;       // ignoring feedback edges
+};
+
+// Checks types, parameters, ports and the structure against the registry. Throws GraphError.
+ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registry);
+
+// Fills a Params object for `type` from a YAML mapping text (for the test harness).
+// Throws GraphError naming `origin`.
+std::shared_ptr<void> make_params_from_yaml(const NodeTypeInfo& type, const std::string& yaml,
+                                            const std::string& origin = "<params>",
+                                            std::map<std::string, ParamValue>* values = nullptr);
+
+// Graphviz DOT text of a validated graph.
+std::string to_dot(const ValidatedGraph& graph);
+
+}  // namespace furrow

@@ -1,0 +1,299 @@
+#pragma once
+// The node contract and the Node base class.
+//
+// A node type declares its contract once, in a static `declare()` function: typed input and
+// output ports, parameters bound to members of its Params struct, whether it is a source, whether
+// it may run concurrently with itself, and its default input policy. The framework validates graphs
+// against the contract, fills Params, prints `furrow nodes` from it, and wires ports by it.
+//
+//   class Scale : public furrow::Node {
+//    public:
+//     struct Params { double gain = 1.0; };
+//     static constexpr furrow::Input<furrow::msg::Scalar> kIn{"in", "value to scale"};
+//     static constexpr furrow::Output<furrow::msg::Scalar> kOut{"out", "gain * in"};
+//     static void declare(furrow::Contract<Params>& c) {
+//       c.summary("Multiplies a scalar by a gain");
+//       c.input(kIn);
+//       c.output(kOut);
+//       c.param(&Params::gain, "gain", "multiplier").range(-10, 10);
+//     }
+//     explicit Scale(const Params& p) : p_(p) {}
+//     furrow::Status process(const furrow::InputSet& in, furrow::OutputSet& out) override {
+//       out.emit(kOut, in.stamp(), furrow::msg::Scalar{p_.gain * in.get(kIn)->value});
+//       return furrow::Status::ok();
+//     }
+//    private:
+//     Params p_;
+//   };
+//   FURROW_REGISTER_NODE(Scale, "util.scale")
+//
+// Thread safety: a kSerial node (the default) is never called concurrently with itself; a
+// kReentrant node's process() may run on several threads at once and must then keep no mutable
+// state. open() and close() are always called alone, before the first and after the last
+// process()/produce().
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "furrow/packet.hpp"
+#include "furrow/params.hpp"
+#include "furrow/status.hpp"
+
+namespace furrow {
+
+enum class Concurrency { kSerial, kReentrant };
+enum class NodeKind { kTransform, kSource };
+
+// How a node with several inputs is fed (chosen per node in YAML, default from the contract):
+// - kMerge: one packet at a time, in timestamp order across inputs (EKF: 30 Hz odometry, 5 Hz range).
+// - kSync: one call per set of packets with equal timestamps on every input.
+// - kLatest: one call per packet on the primary (first) input, with the newest packet seen on each
+//   other input (absent until one has arrived).
+enum class InputPolicy { kMerge, kSync, kLatest };
+enum class RunMode { kReplay, kLive };
+
+const char* to_string(Concurrency c);
+const char* to_string(InputPolicy p);
+const char* to_string(RunMode m);
+
+// Typed port constants: declare them once as static constexpr members and use them both in
+// declare() and in process(), so a port name is written in one place.
+template <class T>
+struct Input {
+  using Type = T;
+  const char* name;
+  const char* doc;
+  bool optional = false;  // may be left unconnected in a graph
+};
+template <class T>
+struct Output {
+  using Type = T;
+  const char* name;
+  const char* doc;
+};
+
+struct PortInfo {
+  std::string name;
+  std::string type;  // message type name, "Any" for any
+  std::string doc;
+  bool optional = false;
+  const void* key = nullptr;  // address of the port constant
+};
+
+// The type-erased contract, as the framework sees it.
+struct ContractInfo {
+  std::string type_name;  // e.g. "vo.klt"
+  std::string summary;    // one line
+  std::string description;
+  std::string example;  // a YAML snippet of a node entry
+  std::string thesis;   // thesis sections/equations implemented, e.g. "4.2.2"
+  NodeKind kind = NodeKind::kTransform;
+  Concurrency concurrency = Concurrency::kSerial;
+  InputPolicy input_policy = InputPolicy::kMerge;
+  std::vector<PortInfo> inputs;
+  std::vector<PortInfo> outputs;
+  std::vector<ParamInfo> params;
+
+  int input_index(const void* key) const;
+  int output_index(const void* key) const;
+  int input_index(std::string_view name) const;
+  int output_index(std::string_view name) const;
+  const ParamInfo* param(std::string_view name) const;
+};
+
+template <class P>
+class Contract {
+ public:
+  explicit Contract(ContractInfo& info) : info_(&info) {}
+
+  Contract& summary(std::string s) {
+    info_->summary = std::move(s);
+    return *this;
+  }
+  Contract& description(std::string s) {
+    info_->description = std::move(s);
+    return *this;
+  }
+  Contract& example(std::string yaml) {
+    info_->example = std::move(yaml);
+    return *this;
+  }
+  Contract& thesis(std::string sections) {
+    info_->thesis = std::move(sections);
+    return *this;
+  }
+  Contract& source() {
+    info_->kind = NodeKind::kSource;
+    return *this;
+  }
+  Contract& reentrant() {
+    info_->concurrency = Concurrency::kReentrant;
+    return *this;
+  }
+  Contract& input_policy(InputPolicy p) {
+    info_->input_policy = p;
+    return *this;
+  }
+  template <class T>
+  Contract& input(const Input<T>& port) {
+    info_->inputs.push_back(
+        PortInfo{port.name, std::string(message_type_name<T>()), port.doc, port.optional, &port});
+    return *this;
+  }
+  template <class T>
+  Contract& output(const Output<T>& port) {
+    info_->outputs.push_back(
+        PortInfo{port.name, std::string(message_type_name<T>()), port.doc, false, &port});
+    return *this;
+  }
+  template <class M>
+  ParamBuilder param(M P::*member, const char* name, const char* doc) {
+    ParamInfo p;
+    p.name = name;
+    p.doc = doc;
+    p.type = ParamTypeOf<M>::kType;
+    const P defaults{};
+    p.default_value = detail::to_param_value(defaults.*member);
+    p.assign = [member](void* params, const ParamValue& v) {
+      detail::from_param_value(v, static_cast<P*>(params)->*member);
+    };
+    info_->params.push_back(std::move(p));
+    return ParamBuilder(info_->params.back());
+  }
+
+ private:
+  ContractInfo* info_;
+};
+
+// The packets of one call of process(). Which ports are set depends on the input policy.
+class InputSet {
+ public:
+  InputSet(const ContractInfo& contract, const Packet* slots, Timestamp stamp)
+      : contract_(&contract), slots_(slots), stamp_(stamp) {}
+
+  // The stamp this call is about: the packet's (merge), the common one (sync), the primary's
+  // (latest).
+  Timestamp stamp() const { return stamp_; }
+
+  template <class T>
+  const T* get(const Input<T>& port) const {
+    const Packet* p = packet(port);
+    return p ? &p->get<T>() : nullptr;
+  }
+  template <class T>
+  const Packet* packet(const Input<T>& port) const {
+    return packet_at(index_of(&port, port.name));
+  }
+  template <class T>
+  bool has(const Input<T>& port) const {
+    return packet(port) != nullptr;
+  }
+  const Packet* packet_at(int index) const {
+    if (index < 0 || slots_[index].empty()) return nullptr;
+    return &slots_[index];
+  }
+  std::size_t size() const { return contract_->inputs.size(); }
+
+ private:
+  int index_of(const void* key, const char* name) const;
+  const ContractInfo* contract_;
+  const Packet* slots_;
+  Timestamp stamp_;
+};
+
+// Where process()/produce() put what they emit. Packets go out in emission order.
+class OutputSet {
+ public:
+  struct Emission {
+    std::uint32_t port;
+    Packet packet;
+  };
+  OutputSet(const ContractInfo& contract, std::vector<Emission>& sink)
+      : contract_(&contract), sink_(&sink) {}
+
+  template <class T>
+  void emit(const Output<T>& port, Timestamp stamp, T value) {
+    sink_->push_back(Emission{index_of(&port, port.name), Packet::make<T>(stamp, std::move(value))});
+  }
+  // Forwards an existing packet (no copy). Precondition: it holds T.
+  template <class T>
+  void emit(const Output<T>& port, Packet packet) {
+    if (!packet.holds<T>()) {
+      throw PacketTypeError("emit on port '" + std::string(port.name) + "': packet holds '" +
+                            std::string(packet.type_name()) + "'");
+    }
+    sink_->push_back(Emission{index_of(&port, port.name), std::move(packet)});
+  }
+  std::size_t emitted() const { return sink_->size(); }
+
+ private:
+  std::uint32_t index_of(const void* key, const char* name) const;
+  const ContractInfo* contract_;
+  std::vector<Emission>* sink_;
+};
+
+// What a node may ask of the runtime. Owned by the runtime; valid from open() to close().
+class Context {
+ public:
+  virtual ~Context() = default;
+  virtual const std::string& node_id() const = 0;
+  virtual const std::string& node_type() const = 0;
+  virtual RunMode mode() const = 0;
+  // Live mode: how fast recorded sources replay relative to recorded time (1 = recorded pace,
+  // 0 = as fast as possible). Replay mode ignores pacing.
+  virtual double realtime_factor() const = 0;
+  // True once the graph is stopping (Ctrl-C, an error elsewhere, end of data in live mode).
+  // Sources that block (camera grab) poll it.
+  virtual bool stop_requested() const = 0;
+  // The folder of the graph file, to resolve relative paths in parameters.
+  virtual const std::filesystem::path& graph_dir() const = 0;
+  // A line on stderr prefixed with the node id; `warning` lines are also counted in --stats.
+  virtual void info(const std::string& message) = 0;
+  virtual void warning(const std::string& message) = 0;
+  // A named counter shown in --stats (e.g. "rejected", "dropped_frames").
+  virtual void count(const std::string& counter, std::int64_t delta = 1) = 0;
+};
+
+class Node {
+ public:
+  virtual ~Node() = default;
+  virtual Status open(Context& ctx) { return Status::ok(); }
+  // Transform nodes and sinks: one call per input set (see InputPolicy).
+  virtual Status process(const InputSet& in, OutputSet& out) {
+    return Status::error("this node takes no inputs");
+  }
+  // Sources: emit the next batch (usually all packets of one timestamp). Return end_of_stream()
+  // when exhausted. In replay mode the runtime merges batches of all sources by timestamp.
+  virtual Status produce(OutputSet& out) { return Status::end_of_stream(); }
+  // Always called once at the end, also after an error elsewhere: flush and close files here.
+  virtual Status close(Context& ctx) { return Status::ok(); }
+};
+
+// A registered node type: its contract and how to make its Params and instances.
+struct NodeTypeInfo {
+  ContractInfo contract;
+  std::function<std::shared_ptr<void>()> make_params;  // default-constructed Params
+  // Builds a node from filled Params. May throw (e.g. a file named in the params is unreadable);
+  // the runtime catches and reports with the node id.
+  std::function<std::unique_ptr<Node>(const void* params)> create;
+};
+
+template <class N>
+NodeTypeInfo make_node_type(const char* type_name) {
+  using P = typename N::Params;
+  NodeTypeInfo t;
+  t.contract.type_name = type_name;
+  Contract<P> c(t.contract);
+  N::declare(c);
+  t.make_params = [] { return std::static_pointer_cast<void>(std::make_shared<P>()); };
+  t.create = [](const void* p) -> std::unique_ptr<Node> {
+    return std::make_unique<N>(*static_cast<const P*>(p));
+  };
+  return t;
+}
+
+}  // namespace furrow

@@ -1,0 +1,69 @@
+#pragma once
+// Finding and loading node plugins.
+//
+// Plugins are shared libraries exporting `furrow_plugin_entry` (see plugin.hpp). They are searched
+// in the folders of FURROW_PLUGIN_PATH (colon-separated), then the install/build plugin folder
+// next to the `furrow` binary (<bin>/../lib/furrow/plugins). A graph cannot name a library path:
+// only folders the user put on the search path are loaded.
+//
+// Loading is done with RTLD_NOW | RTLD_LOCAL. A library is never unloaded while anything it
+// created may be alive: every node type keeps a reference to its library, and the registry keeps
+// them until it is destroyed.
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "furrow/node.hpp"
+
+namespace furrow {
+
+struct PluginLoadError {
+  std::string path;
+  std::string message;
+};
+
+struct RegisteredType {
+  const NodeTypeInfo* info = nullptr;
+  std::string plugin_path;  // "" for types added in-process (tests, built-ins)
+  std::string plugin_name;
+  std::shared_ptr<void> library;           // keeps the .so loaded
+  std::vector<std::string> also_found_in;  // other plugin files registering the same type name
+};
+
+// Thread safety: loading is not thread-safe; lookups on a loaded registry are.
+class NodeRegistry {
+ public:
+  NodeRegistry();
+  ~NodeRegistry();
+  NodeRegistry(const NodeRegistry&) = delete;
+  NodeRegistry& operator=(const NodeRegistry&) = delete;
+
+  // Loads every `*.so` file in `dir` (not recursive). Failures are recorded in errors(), not
+  // thrown: one broken file must not hide the others.
+  void load_directory(const std::filesystem::path& dir);
+  // Loads one library; returns false and records the reason in errors() on failure.
+  bool load_library(const std::filesystem::path& path);
+  // Loads the default search path (FURROW_PLUGIN_PATH, then the folder next to the binary).
+  void load_default_path();
+  // Adds a type defined in this process (unit tests, the harness).
+  void add(const NodeTypeInfo& info, const std::string& origin = "");
+
+  const RegisteredType* find(const std::string& type_name) const;
+  // Registered names close to `type_name` (edit distance, shared prefix), best first.
+  std::vector<std::string> near_matches(const std::string& type_name, std::size_t max = 3) const;
+  std::vector<const RegisteredType*> types() const;  // sorted by name
+  const std::vector<PluginLoadError>& errors() const { return errors_; }
+  const std::vector<std::string>& searched_dirs() const { return searched_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  std::vector<PluginLoadError> errors_;
+  std::vector<std::string> searched_;
+};
+
+// FURROW_PLUGIN_PATH entries followed by the folder next to the running binary.
+std::vector<std::filesystem::path> default_plugin_dirs();
+
+}  // namespace furrow

@@ -1,0 +1,812 @@
+// The executor: a validated graph on a oneTBB flow graph. Design in docs/threading.md.
+//
+// Every Furrow node becomes a tbb::flow::function_node (its input) and a broadcast_node (its
+// output), connected with make_edge along the graph's forward edges. What flows is a Token: the
+// packets one node emitted while handling one *epoch*. An epoch is one batch injected by a source.
+//
+// Replay mode: a scheduler on the calling thread pulls batches from all sources, always injecting
+// the one with the smallest timestamp (ties: graph order). A node handles epochs strictly in
+// epoch order, and an epoch only once every predecessor that the epoch's source reaches has sent
+// its token for it, so what a node sees does not depend on thread timing: outputs are
+// bit-identical for any thread count. Nodes still pipeline: node B handles epoch 7 while node A
+// handles epoch 8.
+//
+// Live mode: every source runs on its own thread, packets are handled as they arrive, per-edge
+// queues apply `fifo` (bounded: sources wait when a queue downstream is full) or `latest`
+// (stale packets dropped and counted).
+#include "furrow/executor.hpp"
+
+#include <tbb/flow_graph.h>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "input_assembler.hpp"
+
+namespace furrow {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Emissions = std::vector<OutputSet::Emission>;
+
+struct Token {
+  std::uint64_t epoch = 0;
+  int from = -1;
+  std::shared_ptr<const Emissions> batch;  // null when the node emitted nothing
+};
+
+// Which source injected each epoch. Written by the scheduler before the epoch's first token
+// exists, read by nodes afterwards; fixed-size chunks so readers never see a reallocation.
+class EpochLog {
+ public:
+  static constexpr std::size_t kChunkBits = 16;
+  static constexpr std::size_t kChunk = std::size_t{1} << kChunkBits;
+  static constexpr std::size_t kMaxChunks = std::size_t{1} << 16;
+  EpochLog() : chunks_(kMaxChunks) {}
+  void append(std::uint64_t epoch, int source) {
+    const std::size_t c = epoch >> kChunkBits;
+    if (c >= kMaxChunks) throw std::runtime_error("replay exceeds 2^32 batches");
+    if (!chunks_[c]) chunks_[c] = std::make_unique<std::int32_t[]>(kChunk);
+    chunks_[c][epoch & (kChunk - 1)] = source;
+    published_.store(epoch + 1, std::memory_order_release);
+  }
+  std::uint64_t published() const { return published_.load(std::memory_order_acquire); }
+  int source(std::uint64_t epoch) const { return chunks_[epoch >> kChunkBits][epoch & (kChunk - 1)]; }
+
+ private:
+  std::vector<std::unique_ptr<std::int32_t[]>> chunks_;
+  std::atomic<std::uint64_t> published_{0};
+};
+
+struct TraceEvent {
+  int node;
+  std::int64_t start_ns, dur_ns;
+  Timestamp stamp;
+  unsigned thread;
+};
+
+class Runtime;
+
+class RuntimeNode final : public Context {
+ public:
+  RuntimeNode(Runtime& rt, int index, const ValidatedNode& vn);
+
+  // Context
+  const std::string& node_id() const override { return vn_->id; }
+  const std::string& node_type() const override { return contract_->type_name; }
+  RunMode mode() const override;
+  double realtime_factor() const override;
+  bool stop_requested() const override;
+  const std::filesystem::path& graph_dir() const override;
+  void info(const std::string& message) override;
+  void warning(const std::string& message) override;
+  void count(const std::string& counter, std::int64_t delta) override;
+
+  Runtime& rt_;
+  const int index_;
+  const ValidatedNode* vn_;
+  const ContractInfo* contract_;
+  std::shared_ptr<void> library_;  // keeps the plugin loaded while node_ lives
+  std::unique_ptr<Node> node_;
+  bool is_source_ = false;
+  bool opened_ = false;
+
+  // Wiring (filled by Runtime::build).
+  struct InEdge {
+    int from_port, to_port;
+  };
+  std::map<int, std::vector<InEdge>> in_edges_;        // forward predecessor -> port pairs
+  std::vector<std::pair<int, InEdge>> feedback_out_;  // (target node, ports) of feedback edges
+  std::vector<int> need_;                              // per source: forward preds it reaches
+  std::vector<std::size_t> fifo_capacity_;             // live: capacity of each input lane
+
+  // TBB nodes.
+  std::unique_ptr<tbb::flow::function_node<Token>> in_;
+  std::unique_ptr<tbb::flow::broadcast_node<Token>> out_;
+
+  // Gathering and handling.
+  std::mutex mu_;
+  std::map<std::uint64_t, std::vector<Token>> pending_;  // replay: epochs not yet complete
+  std::uint64_t next_epoch_ = 0;
+  std::atomic<bool> busy_{false};
+  detail::InputAssembler assembler_;
+  std::mutex inbox_mu_;
+  std::vector<std::pair<int, Packet>> inbox_;  // feedback packets: (input port, packet)
+  std::atomic<std::size_t> queued_{0};
+
+  // Stats (touched by the thread that holds busy_, or under stats_mu_ for reentrant nodes).
+  std::mutex stats_mu_;
+  std::int64_t calls_ = 0, emitted_ = 0;
+  std::vector<std::int64_t> latency_ns_;
+  std::size_t max_queue_ = 0;
+  std::atomic<std::int64_t> dropped_{0};
+  std::map<std::string, std::int64_t> counters_;
+  std::vector<TraceEvent> trace_;
+
+  void on_token(const Token& t);
+  void handle_replay();
+  void handle_live();
+  void process_epoch(std::uint64_t epoch, std::vector<Token>& tokens);
+  void deliver(const Token& t);
+  void drain_inbox_into_assembler();
+  // Calls process() for everything the assembler has ready; appends emissions to `out`.
+  bool run_assembler(Emissions& out);
+  bool call_process(const std::vector<Packet>& slots, Timestamp stamp, Emissions& out);
+  void send(std::uint64_t epoch, Emissions&& out);
+  void record_call(Clock::time_point start, Timestamp stamp);
+};
+
+class Runtime {
+ public:
+  Runtime(const ValidatedGraph& g, const RunOptions& o) : graph_(g), options_(o) {}
+  RunResult run();
+
+  const ValidatedGraph& graph_;
+  const RunOptions& options_;
+  tbb::flow::graph tbb_graph_;
+  std::vector<std::unique_ptr<RuntimeNode>> nodes_;
+  std::vector<int> sources_;  // node indices of sources, graph order
+  EpochLog log_;
+  std::filesystem::path graph_dir_;
+  Clock::time_point t0_ = Clock::now();
+  bool lockstep_ = false;
+
+  std::atomic<bool> stopping_{false};  // no more injection; in-flight packets still handled
+  std::atomic<bool> aborting_{false};  // skip all handling (error, or drain timeout)
+  std::mutex error_mu_;
+  Status error_;
+  std::mutex log_mu_;
+
+  bool stop_requested() const {
+    return stopping_.load(std::memory_order_relaxed) ||
+           (options_.stop_flag && options_.stop_flag->load(std::memory_order_relaxed));
+  }
+  void fail(const RuntimeNode& n, const std::string& what, std::optional<Timestamp> stamp) {
+    std::lock_guard<std::mutex> lock(error_mu_);
+    if (error_.is_ok()) {
+      std::string msg = "node '" + n.node_id() + "' (" + n.node_type() + ")";
+      if (stamp) msg += " at packet stamp " + std::to_string(*stamp) + " ns";
+      msg += ": " + what;
+      error_ = Status::error(msg);
+    }
+    stopping_ = true;
+    aborting_ = true;
+  }
+  void line(const std::string& s) {
+    std::lock_guard<std::mutex> lock(log_mu_);
+    std::cerr << s << "\n";
+  }
+
+ private:
+  void build();
+  bool open_all();
+  void close_all();
+  void run_replay();
+  void run_live();
+  void inject(int source, std::uint64_t epoch, Emissions&& batch);
+  bool produce(RuntimeNode& s, Emissions& out, bool& eos);
+  void source_inbox(RuntimeNode& s);
+  void write_trace();
+  RunResult collect(double wall_s);
+};
+
+// ---- RuntimeNode ------------------------------------------------------------------------------
+
+RuntimeNode::RuntimeNode(Runtime& rt, int index, const ValidatedNode& vn)
+    : rt_(rt), index_(index), vn_(&vn), contract_(&vn.type->info->contract),
+      library_(vn.type->library) {
+  is_source_ = contract_->kind == NodeKind::kSource;
+}
+
+RunMode RuntimeNode::mode() const { return rt_.options_.mode; }
+double RuntimeNode::realtime_factor() const { return rt_.options_.realtime_factor; }
+bool RuntimeNode::stop_requested() const { return rt_.stop_requested(); }
+const std::filesystem::path& RuntimeNode::graph_dir() const { return rt_.graph_dir_; }
+void RuntimeNode::info(const std::string& m) { rt_.line("[" + vn_->id + "] " + m); }
+void RuntimeNode::warning(const std::string& m) {
+  rt_.line("[" + vn_->id + "] warning: " + m);
+  count("warnings", 1);
+}
+void RuntimeNode::count(const std::string& c, std::int64_t d) {
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  counters_[c] += d;
+}
+
+void RuntimeNode::on_token(const Token& t) {
+  if (rt_.aborting_.load(std::memory_order_relaxed)) return;
+  if (rt_.options_.mode == RunMode::kReplay) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      pending_[t.epoch].push_back(t);
+      max_queue_ = std::max(max_queue_, pending_.size());
+    }
+    handle_replay();
+  } else {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      deliver(t);
+      queued_ = assembler_.depth();
+      max_queue_ = std::max(max_queue_, assembler_.depth());
+    }
+    handle_live();
+  }
+}
+
+void RuntimeNode::deliver(const Token& t) {
+  if (!t.batch) return;
+  auto it = in_edges_.find(t.from);
+  if (it == in_edges_.end()) return;
+  for (const auto& e : *t.batch) {
+    for (const InEdge& edge : it->second) {
+      if (edge.from_port == static_cast<int>(e.port)) {
+        dropped_ += static_cast<std::int64_t>(assembler_.push(edge.to_port, e.packet));
+      }
+    }
+  }
+}
+
+void RuntimeNode::drain_inbox_into_assembler() {
+  std::vector<std::pair<int, Packet>> box;
+  {
+    std::lock_guard<std::mutex> lock(inbox_mu_);
+    box.swap(inbox_);
+  }
+  for (auto& [port, p] : box) {
+    dropped_ += static_cast<std::int64_t>(assembler_.push(port, std::move(p)));
+  }
+}
+
+// Replay: handle complete epochs in epoch order. Whoever holds busy_ does the work; others leave
+// their token in pending_ and return (the holder re-checks before letting go).
+void RuntimeNode::handle_replay() {
+  for (;;) {
+    if (busy_.exchange(true, std::memory_order_acquire)) return;
+    for (;;) {
+      std::uint64_t epoch = 0;
+      std::vector<Token> tokens;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        bool found = false;
+        const std::uint64_t published = rt_.log_.published();
+        while (next_epoch_ < published) {
+          const int src = rt_.log_.source(next_epoch_);
+          const int need = need_[src];
+          if (need == 0) {
+            ++next_epoch_;
+            continue;
+          }
+          auto it = pending_.find(next_epoch_);
+          if (it == pending_.end() || static_cast<int>(it->second.size()) < need) break;
+          tokens = std::move(it->second);
+          pending_.erase(it);
+          epoch = next_epoch_++;
+          found = true;
+          break;
+        }
+        if (!found) break;
+      }
+      process_epoch(epoch, tokens);
+    }
+    busy_.store(false, std::memory_order_release);
+    // A token may have completed an epoch after our last look and before we let go.
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = pending_.find(next_epoch_);
+    const std::uint64_t published = rt_.log_.published();
+    bool more = false;
+    if (next_epoch_ < published) {
+      const int need = need_[rt_.log_.source(next_epoch_)];
+      more = need == 0 || (it != pending_.end() && static_cast<int>(it->second.size()) >= need);
+    }
+    if (!more) return;
+  }
+}
+
+void RuntimeNode::process_epoch(std::uint64_t epoch, std::vector<Token>& tokens) {
+  if (rt_.aborting_.load(std::memory_order_relaxed)) return;
+  // Deterministic order inside an epoch: feedback from earlier epochs first, then predecessors
+  // in graph order, each predecessor's packets in emission order.
+  std::sort(tokens.begin(), tokens.end(),
+            [](const Token& a, const Token& b) { return a.from < b.from; });
+  drain_inbox_into_assembler();
+  for (const Token& t : tokens) deliver(t);
+  Emissions out;
+  if (!run_assembler(out)) return;
+  send(epoch, std::move(out));
+}
+
+void RuntimeNode::handle_live() {
+  for (;;) {
+    if (contract_->concurrency == Concurrency::kSerial &&
+        busy_.exchange(true, std::memory_order_acquire)) {
+      return;
+    }
+    for (;;) {
+      std::vector<Packet> slots;
+      Timestamp stamp = 0;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        drain_inbox_into_assembler();
+        if (!assembler_.pop(slots, stamp)) break;
+        queued_ = assembler_.depth();
+      }
+      Emissions out;
+      if (!call_process(slots, stamp, out)) break;
+      send(0, std::move(out));
+    }
+    if (contract_->concurrency == Concurrency::kReentrant) return;
+    busy_.store(false, std::memory_order_release);
+    std::lock_guard<std::mutex> lock(mu_);
+    if (assembler_.depth() == 0) return;
+  }
+}
+
+bool RuntimeNode::run_assembler(Emissions& out) {
+  std::vector<Packet> slots;
+  Timestamp stamp = 0;
+  while (assembler_.pop(slots, stamp)) {
+    if (!call_process(slots, stamp, out)) return false;
+  }
+  return true;
+}
+
+void RuntimeNode::record_call(Clock::time_point start, Timestamp stamp) {
+  if (!rt_.options_.collect_stats && rt_.options_.trace_file.empty()) return;
+  const auto end = Clock::now();
+  const std::int64_t dur = std::chrono::duration_cast<std::chrono::nanoseconds>(end - start).count();
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  if (rt_.options_.collect_stats && latency_ns_.size() < (1u << 22)) latency_ns_.push_back(dur);
+  if (!rt_.options_.trace_file.empty() && trace_.size() < (1u << 22)) {
+    const std::int64_t s =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(start - rt_.t0_).count();
+    trace_.push_back({index_, s, dur, stamp,
+                      static_cast<unsigned>(std::hash<std::thread::id>{}(std::this_thread::get_id()) % 1000)});
+  }
+}
+
+bool RuntimeNode::call_process(const std::vector<Packet>& slots, Timestamp stamp, Emissions& out) {
+  const bool timed = rt_.options_.collect_stats || !rt_.options_.trace_file.empty();
+  const auto start = timed ? Clock::now() : Clock::time_point();
+  const std::size_t before = out.size();
+  Status st;
+  try {
+    InputSet in(*contract_, slots.data(), stamp);
+    OutputSet os(*contract_, out);
+    st = node_->process(in, os);
+  } catch (const std::exception& e) {
+    st = Status::error(std::string("threw: ") + e.what());
+  } catch (...) {
+    st = Status::error("threw an unknown exception");
+  }
+  if (timed) record_call(start, stamp);
+  if (contract_->concurrency == Concurrency::kReentrant) {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    ++calls_;
+    emitted_ += static_cast<std::int64_t>(out.size() - before);
+  } else {
+    ++calls_;
+    emitted_ += static_cast<std::int64_t>(out.size() - before);
+  }
+  if (st.is_error()) {
+    rt_.fail(*this, st.message(), stamp);
+    return false;
+  }
+  if (st.is_end_of_stream()) {
+    rt_.fail(*this, "process() returned end_of_stream, which only sources may return", stamp);
+    return false;
+  }
+  return true;
+}
+
+void RuntimeNode::send(std::uint64_t epoch, Emissions&& out) {
+  // Feedback edges bypass the flow graph: their packets wait in the target's inbox for its next
+  // epoch (replay runs in lockstep when a graph has feedback, so that is deterministic).
+  if (!feedback_out_.empty() && !out.empty()) {
+    for (const auto& [target, edge] : feedback_out_) {
+      RuntimeNode& t = *rt_.nodes_[target];
+      std::lock_guard<std::mutex> lock(t.inbox_mu_);
+      for (const auto& e : out) {
+        if (static_cast<int>(e.port) == edge.from_port) t.inbox_.emplace_back(edge.to_port, e.packet);
+      }
+    }
+  }
+  Token t;
+  t.epoch = epoch;
+  t.from = index_;
+  if (!out.empty()) t.batch = std::make_shared<const Emissions>(std::move(out));
+  // In live mode a token without packets tells nobody anything.
+  if (rt_.options_.mode == RunMode::kLive && !t.batch) return;
+  out_->try_put(t);
+}
+
+// ---- Runtime ----------------------------------------------------------------------------------
+
+void Runtime::build() {
+  graph_dir_ = graph_.spec.file.empty() ? std::filesystem::current_path()
+                                        : std::filesystem::absolute(graph_.spec.file).parent_path();
+  const std::size_t n = graph_.nodes.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    nodes_.push_back(std::make_unique<RuntimeNode>(*this, static_cast<int>(i), graph_.nodes[i]));
+    if (nodes_.back()->is_source_) sources_.push_back(static_cast<int>(i));
+  }
+  // Which sources reach which nodes (forward edges only), to know how many tokens an epoch brings.
+  std::vector<std::vector<bool>> reach(n, std::vector<bool>(sources_.size(), false));
+  for (std::size_t s = 0; s < sources_.size(); ++s) reach[sources_[s]][s] = true;
+  for (int u : graph_.topo_order) {
+    for (const auto& e : graph_.edges) {
+      if (e.feedback || e.from != u) continue;
+      for (std::size_t s = 0; s < sources_.size(); ++s) {
+        if (reach[u][s]) reach[e.to][s] = true;
+      }
+    }
+  }
+  for (auto& node : nodes_) node->need_.assign(sources_.size(), 0);
+  for (const auto& e : graph_.edges) {
+    RuntimeNode& dst = *nodes_[e.to];
+    if (e.feedback) {
+      nodes_[e.from]->feedback_out_.push_back({e.to, {e.from_port, e.to_port}});
+      lockstep_ = true;
+      continue;
+    }
+    auto& list = dst.in_edges_[e.from];
+    if (list.empty()) {
+      for (std::size_t s = 0; s < sources_.size(); ++s) {
+        if (reach[e.from][s]) ++dst.need_[s];
+      }
+    }
+    list.push_back({e.from_port, e.to_port});
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    RuntimeNode& rn = *nodes_[i];
+    const std::size_t inputs = rn.contract_->inputs.size();
+    std::vector<detail::InputAssembler::Lane> lanes(inputs);
+    rn.fifo_capacity_.assign(inputs, 0);
+    if (options_.mode == RunMode::kLive) {
+      for (const auto& e : graph_.edges) {
+        if (e.to != static_cast<int>(i)) continue;
+        lanes[e.to_port] = {e.queue, e.capacity};
+        if (e.queue == QueuePolicy::kFifo) rn.fifo_capacity_[e.to_port] = e.capacity;
+      }
+    }
+    rn.assembler_ = detail::InputAssembler(inputs, graph_.nodes[i].input_policy, lanes);
+    rn.out_ = std::make_unique<tbb::flow::broadcast_node<Token>>(tbb_graph_);
+    if (!rn.is_source_) {
+      RuntimeNode* self = &rn;
+      rn.in_ = std::make_unique<tbb::flow::function_node<Token>>(
+          tbb_graph_, tbb::flow::unlimited, [self](const Token& t) { self->on_token(t); });
+    }
+  }
+  for (const auto& e : graph_.edges) {
+    if (e.feedback) continue;
+    // One TBB edge per (predecessor, successor) pair; ports are resolved from the token.
+    bool dup = false;
+    for (const auto& f : graph_.edges) {
+      if (&f == &e) break;
+      if (!f.feedback && f.from == e.from && f.to == e.to) dup = true;
+    }
+    if (!dup) tbb::flow::make_edge(*nodes_[e.from]->out_, *nodes_[e.to]->in_);
+  }
+  for (const auto& s : sources_) {
+    if (!graph_.nodes[s].type->info->contract.inputs.empty()) lockstep_ = true;
+  }
+}
+
+bool Runtime::open_all() {
+  for (int i : graph_.topo_order) {
+    RuntimeNode& rn = *nodes_[i];
+    try {
+      rn.node_ = rn.vn_->type->info->create(rn.vn_->params.get());
+    } catch (const std::exception& e) {
+      fail(rn, std::string("cannot be created: ") + e.what(), std::nullopt);
+      return false;
+    }
+    Status st;
+    try {
+      st = rn.node_->open(rn);
+    } catch (const std::exception& e) {
+      st = Status::error(std::string("open() threw: ") + e.what());
+    }
+    if (!st.is_ok()) {
+      fail(rn, "open failed: " + st.message(), std::nullopt);
+      return false;
+    }
+    rn.opened_ = true;
+  }
+  return true;
+}
+
+void Runtime::close_all() {
+  // Sinks last in topological order, so what upstream flushes at close is not lost... but
+  // nothing flows after the run, so order only matters for logs; every opened node is closed.
+  for (int i : graph_.topo_order) {
+    RuntimeNode& rn = *nodes_[i];
+    if (!rn.opened_) continue;
+    Status st;
+    try {
+      st = rn.node_->close(rn);
+    } catch (const std::exception& e) {
+      st = Status::error(std::string("close() threw: ") + e.what());
+    }
+    if (st.is_error()) {
+      std::lock_guard<std::mutex> lock(error_mu_);
+      if (error_.is_ok()) error_ = Status::error("node '" + rn.node_id() + "' (" + rn.node_type() +
+                                                 "): close failed: " + st.message());
+    }
+    rn.opened_ = false;
+  }
+}
+
+bool Runtime::produce(RuntimeNode& s, Emissions& out, bool& eos) {
+  eos = false;
+  const bool timed = options_.collect_stats || !options_.trace_file.empty();
+  const auto start = timed ? Clock::now() : Clock::time_point();
+  Status st;
+  try {
+    OutputSet os(*s.contract_, out);
+    st = s.node_->produce(os);
+  } catch (const std::exception& e) {
+    st = Status::error(std::string("threw: ") + e.what());
+  } catch (...) {
+    st = Status::error("threw an unknown exception");
+  }
+  ++s.calls_;
+  s.emitted_ += static_cast<std::int64_t>(out.size());
+  if (timed) s.record_call(start, out.empty() ? 0 : out.front().packet.stamp());
+  if (st.is_end_of_stream()) {
+    eos = true;
+    return true;
+  }
+  if (st.is_error()) {
+    fail(s, st.message(), out.empty() ? std::nullopt : std::optional<Timestamp>(out.front().packet.stamp()));
+    return false;
+  }
+  return true;
+}
+
+void Runtime::source_inbox(RuntimeNode& s) {
+  std::vector<std::pair<int, Packet>> box;
+  {
+    std::lock_guard<std::mutex> lock(s.inbox_mu_);
+    box.swap(s.inbox_);
+  }
+  for (auto& [port, p] : box) s.assembler_.push(port, std::move(p));
+  Emissions ignored;
+  s.run_assembler(ignored);
+  if (!ignored.empty()) fail(s, "a source may only emit from produce(), not process()", std::nullopt);
+}
+
+void Runtime::inject(int source, std::uint64_t epoch, Emissions&& batch) {
+  RuntimeNode& s = *nodes_[source];
+  s.send(epoch, std::move(batch));
+}
+
+void Runtime::run_replay() {
+  struct Pending {
+    Emissions batch;
+    bool has = false, done = false;
+    Timestamp stamp = 0;
+  };
+  std::vector<Pending> pend(sources_.size());
+  std::uint64_t epoch = 0;
+  std::size_t since_wait = 0;
+  auto refill = [&](std::size_t k) {
+    RuntimeNode& s = *nodes_[sources_[k]];
+    if (!s.contract_->inputs.empty()) source_inbox(s);
+    for (std::size_t tries = 0; tries < 1000000; ++tries) {
+      if (aborting_ || stop_requested()) return;
+      Emissions out;
+      bool eos = false;
+      if (!produce(s, out, eos)) return;
+      if (eos) {
+        pend[k].done = true;
+        return;
+      }
+      if (out.empty()) continue;
+      Timestamp t = out.front().packet.stamp();
+      for (const auto& e : out) t = std::min(t, e.packet.stamp());
+      pend[k] = {std::move(out), true, false, t};
+      return;
+    }
+    fail(s, "produce() emitted nothing a million times in a row without ending", std::nullopt);
+  };
+  for (std::size_t k = 0; k < sources_.size(); ++k) refill(k);
+  while (!aborting_ && !stop_requested()) {
+    int best = -1;
+    for (std::size_t k = 0; k < sources_.size(); ++k) {
+      if (pend[k].has && (best < 0 || pend[k].stamp < pend[best].stamp)) best = static_cast<int>(k);
+    }
+    if (best < 0) break;
+    log_.append(epoch, best);
+    pend[best].has = false;
+    inject(sources_[best], epoch, std::move(pend[best].batch));
+    ++epoch;
+    if (lockstep_ || ++since_wait >= options_.replay_window) {
+      tbb_graph_.wait_for_all();
+      since_wait = 0;
+    }
+    refill(static_cast<std::size_t>(best));
+  }
+  tbb_graph_.wait_for_all();
+}
+
+void Runtime::run_live() {
+  std::atomic<std::uint64_t> epoch{0};
+  std::atomic<int> running{static_cast<int>(sources_.size())};
+  std::vector<std::thread> threads;
+  // Downstream fifo lanes of each source: a source waits while any of them is full.
+  auto downstream_full = [&](int src) {
+    for (auto& n : nodes_) {
+      if (n->index_ == src) continue;
+      std::size_t cap = 0;
+      for (std::size_t c : n->fifo_capacity_) {
+        if (c > 0) cap = cap == 0 ? c : std::min(cap, c);
+      }
+      if (cap > 0 && n->queued_.load(std::memory_order_relaxed) >= cap) return true;
+    }
+    return false;
+  };
+  for (std::size_t k = 0; k < sources_.size(); ++k) {
+    threads.emplace_back([&, k] {
+      RuntimeNode& s = *nodes_[sources_[k]];
+      while (!aborting_ && !stop_requested()) {
+        if (!s.contract_->inputs.empty()) source_inbox(s);
+        Emissions out;
+        bool eos = false;
+        if (!produce(s, out, eos) || eos) break;
+        if (out.empty()) continue;
+        while (downstream_full(s.index_) && !aborting_ && !stop_requested()) {
+          std::this_thread::sleep_for(std::chrono::microseconds(100));
+        }
+        inject(s.index_, epoch++, std::move(out));
+      }
+      --running;
+    });
+  }
+  while (running.load() > 0) {
+    tbb_graph_.wait_for_all();
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  for (auto& t : threads) t.join();
+  tbb_graph_.wait_for_all();
+}
+
+RunResult Runtime::run() {
+  const auto wall0 = Clock::now();
+  std::unique_ptr<tbb::global_control> control;
+  if (options_.threads > 0) {
+    control = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                    static_cast<std::size_t>(options_.threads));
+  }
+  build();
+  // After a stop request, in-flight work gets drain_timeout_s before it is abandoned.
+  std::atomic<bool> finished{false};
+  std::thread watchdog([&] {
+    while (!finished) {
+      if (stop_requested() && !aborting_) {
+        const auto t = Clock::now();
+        while (!finished && Clock::now() - t < std::chrono::duration<double>(options_.drain_timeout_s)) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+        if (!finished) aborting_ = true;
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  });
+  if (open_all()) {
+    if (options_.mode == RunMode::kReplay) run_replay();
+    else run_live();
+  }
+  tbb_graph_.wait_for_all();
+  finished = true;
+  watchdog.join();
+  close_all();
+  const double wall = std::chrono::duration<double>(Clock::now() - wall0).count();
+  if (!options_.trace_file.empty()) write_trace();
+  return collect(wall);
+}
+
+void Runtime::write_trace() {
+  std::ofstream f(options_.trace_file);
+  if (!f) {
+    line("warning: cannot write trace file " + options_.trace_file);
+    return;
+  }
+  auto esc = [](const std::string& s) {
+    std::string o;
+    for (char c : s) {
+      if (c == '"' || c == '\\') o += '\\';
+      o += c;
+    }
+    return o;
+  };
+  f << "{\"displayTimeUnit\":\"ms\",\"traceEvents\":[\n";
+  bool first = true;
+  for (const auto& n : nodes_) {
+    f << (first ? "" : ",\n") << "{\"name\":\"thread_name\",\"ph\":\"M\",\"pid\":1,\"tid\":"
+      << n->index_ + 1 << ",\"args\":{\"name\":\"" << esc(n->node_id()) << " (" << esc(n->node_type())
+      << ")\"}}";
+    first = false;
+  }
+  for (const auto& n : nodes_) {
+    for (const auto& e : n->trace_) {
+      char buf[256];
+      std::snprintf(buf, sizeof buf, ",\n{\"name\":\"%s\",\"cat\":\"%s\",\"ph\":\"X\",\"pid\":1,"
+                    "\"tid\":%d,\"ts\":%.3f,\"dur\":%.3f,\"args\":{\"stamp_ns\":%lld}}",
+                    esc(n->node_id()).c_str(), esc(n->node_type()).c_str(), n->index_ + 1,
+                    e.start_ns / 1e3, e.dur_ns / 1e3, static_cast<long long>(e.stamp));
+      f << buf;
+    }
+  }
+  f << "\n]}\n";
+}
+
+RunResult Runtime::collect(double wall_s) {
+  RunResult r;
+  r.status = error_;
+  r.wall_s = wall_s;
+  r.stopped_by_signal = options_.stop_flag && options_.stop_flag->load();
+  for (const auto& n : nodes_) {
+    NodeStats s;
+    s.id = n->node_id();
+    s.type = n->node_type();
+    s.calls = n->calls_;
+    s.emitted = n->emitted_;
+    s.max_queue = n->max_queue_;
+    s.dropped = n->dropped_ + static_cast<std::int64_t>(n->assembler_.dropped());
+    s.counters = n->counters_;
+    auto lat = n->latency_ns_;
+    if (!lat.empty()) {
+      std::sort(lat.begin(), lat.end());
+      auto pct = [&](double q) {
+        const std::size_t i = std::min(lat.size() - 1, static_cast<std::size_t>(q * (lat.size() - 1) + 0.5));
+        return lat[i] / 1e3;
+      };
+      s.p50_us = pct(0.5);
+      s.p99_us = pct(0.99);
+      s.max_us = lat.back() / 1e3;
+    }
+    r.nodes.push_back(std::move(s));
+  }
+  return r;
+}
+
+}  // namespace
+
+RunResult run_graph(const ValidatedGraph& graph, const RunOptions& options) {
+  Runtime rt(graph, options);
+  return rt.run();
+}
+
+std::string format_stats(const RunResult& r) {
+  std::ostringstream os;
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%-18s %-24s %10s %10s %10s %10s %10s %8s\n", "node", "type",
+                "calls", "emitted", "p50_us", "p99_us", "max_queue", "dropped");
+  os << buf;
+  for (const auto& n : r.nodes) {
+    std::snprintf(buf, sizeof buf, "%-18s %-24s %10lld %10lld %10.1f %10.1f %10zu %8lld\n",
+                  n.id.c_str(), n.type.c_str(), static_cast<long long>(n.calls),
+                  static_cast<long long>(n.emitted), n.p50_us, n.p99_us, n.max_queue,
+                  static_cast<long long>(n.dropped));
+    os << buf;
+    for (const auto& [k, v] : n.counters) {
+      std::snprintf(buf, sizeof buf, "%-18s   %s = %lld\n", "", k.c_str(), static_cast<long long>(v));
+      os << buf;
+    }
+  }
+  std::snprintf(buf, sizeof buf, "wall time %.3f s\n", r.wall_s);
+  os << buf;
+  return os.str();
+}
+
+}  // namespace furrow

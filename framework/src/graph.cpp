@@ -1,0 +1,762 @@
+#include "furrow/graph.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <sstream>
+
+namespace furrow {
+
+std::string SourceLocation::str() const {
+  std::string s = file.empty() ? "<graph>" : file;
+  if (line > 0) s += ":" + std::to_string(line) + ":" + std::to_string(column);
+  return s;
+}
+
+std::string Diagnostic::str() const { return where.str() + ": error: " + message; }
+
+namespace {
+std::string join_diagnostics(const std::vector<Diagnostic>& d) {
+  std::string s;
+  for (std::size_t i = 0; i < d.size(); ++i) s += (i ? "\n" : "") + d[i].str();
+  return s;
+}
+}  // namespace
+
+GraphError::GraphError(std::vector<Diagnostic> diagnostics)
+    : std::runtime_error(join_diagnostics(diagnostics)), diagnostics_(std::move(diagnostics)) {}
+
+const char* to_string(QueuePolicy q) { return q == QueuePolicy::kFifo ? "fifo" : "latest"; }
+
+namespace {
+
+class Parser {
+ public:
+  Parser(std::string file, const GraphOptions& options) : file_(std::move(file)), options_(options) {}
+
+  SourceLocation at(const YAML::Node& n) const {
+    const YAML::Mark m = n.Mark();
+    if (m.is_null()) return {file_, 0, 0};
+    return {file_, m.line + 1, m.column + 1};
+  }
+  void error(const SourceLocation& where, std::string msg) { diags_.push_back({where, std::move(msg)}); }
+
+  GraphSpec parse(const YAML::Node& root) {
+    GraphSpec g;
+    g.file = file_;
+    if (!root.IsMap()) {
+      error(at(root), "a graph file must be a mapping with keys 'nodes' (required), 'name', "
+                      "'description', 'vars'");
+      throw GraphError(diags_);
+    }
+    static const std::set<std::string> kTop = {"name", "description", "vars", "nodes"};
+    for (const auto& kv : root) {
+      const std::string key = kv.first.as<std::string>();
+      if (!kTop.count(key)) {
+        error(at(kv.first), "unknown top-level key '" + key +
+                                "' (expected one of: name, description, vars, nodes)");
+      }
+    }
+    if (root["name"]) g.name = scalar(root["name"], "name");
+    if (root["description"]) g.description = scalar(root["description"], "description");
+    parse_vars(root["vars"], g);
+    const YAML::Node nodes = root["nodes"];
+    if (!nodes) {
+      error(at(root), "missing key 'nodes': a graph needs a list of nodes");
+    } else if (!nodes.IsSequence()) {
+      error(at(nodes), "'nodes' must be a list of node entries ('- id: ...')");
+    } else {
+      for (const auto& n : nodes) parse_node(n, g);
+    }
+    apply_sets(g);
+    check_unused_vars(g);
+    if (!diags_.empty()) throw GraphError(diags_);
+    return g;
+  }
+
+ private:
+  std::string scalar(const YAML::Node& n, const std::string& what) {
+    if (!n.IsScalar()) {
+      error(at(n), "'" + what + "' must be a single value");
+      return "";
+    }
+    return substitute(n.Scalar(), at(n));
+  }
+
+  void parse_vars(const YAML::Node& vars, GraphSpec& g) {
+    if (vars) {
+      if (!vars.IsMap()) {
+        error(at(vars), "'vars' must be a mapping of name: default value");
+      } else {
+        for (const auto& kv : vars) {
+          if (!kv.second.IsScalar()) {
+            error(at(kv.second), "variable '" + kv.first.as<std::string>() + "' must be a single value");
+            continue;
+          }
+          vars_[kv.first.as<std::string>()] = kv.second.Scalar();
+        }
+      }
+    }
+    declared_ = vars_;
+    for (const auto& [k, v] : options_.vars) vars_[k] = v;
+    g.vars = vars_;
+  }
+
+  void check_unused_vars(const GraphSpec& g) {
+    for (const auto& [k, v] : options_.vars) {
+      if (!declared_.count(k) && !used_.count(k)) {
+        std::string known;
+        for (const auto& [name, value] : declared_) known += (known.empty() ? "" : ", ") + name;
+        error({file_, 0, 0}, "--var '" + k + "' is not a variable of this graph" +
+                                 (known.empty() ? std::string(" (it has none)")
+                                                : " (variables: " + known + ")"));
+      }
+    }
+  }
+
+  // Replaces ${name} with its value; an unknown name is an error at `where`.
+  std::string substitute(const std::string& text, const SourceLocation& where) {
+    std::string out;
+    std::size_t i = 0;
+    while (i < text.size()) {
+      if (text.compare(i, 2, "${") == 0) {
+        const std::size_t end = text.find('}', i + 2);
+        if (end == std::string::npos) {
+          error(where, "unterminated '${' in '" + text + "'");
+          return text;
+        }
+        const std::string name = text.substr(i + 2, end - i - 2);
+        used_.insert(name);
+        auto it = vars_.find(name);
+        if (it == vars_.end()) {
+          error(where, "unknown variable '${" + name + "}': define it under 'vars:' or pass --var " +
+                           name + "=VALUE");
+        } else {
+          out += it->second;
+        }
+        i = end + 1;
+      } else {
+        out += text[i++];
+      }
+    }
+    return out;
+  }
+
+  ParamSetting setting(const YAML::Node& v) {
+    ParamSetting s;
+    s.where = at(v);
+    if (v.IsScalar()) {
+      s.raw = substitute(v.Scalar(), s.where);
+      s.quoted = v.Tag() == "!";
+    } else if (v.IsSequence()) {
+      s.is_list = true;
+      for (const auto& e : v) {
+        if (!e.IsScalar()) {
+          error(at(e), "list elements must be single values");
+          continue;
+        }
+        s.items.push_back(substitute(e.Scalar(), at(e)));
+      }
+    } else if (v.IsNull()) {
+      s.raw = "";
+    } else {
+      error(s.where, "a parameter value must be a single value or a list");
+    }
+    return s;
+  }
+
+  void parse_node(const YAML::Node& n, GraphSpec& g) {
+    if (!n.IsMap()) {
+      error(at(n), "a node entry must be a mapping with 'id' and 'type'");
+      return;
+    }
+    static const std::set<std::string> kKeys = {"id", "type", "params", "inputs", "input_policy",
+                                                "doc"};
+    for (const auto& kv : n) {
+      const std::string key = kv.first.as<std::string>();
+      if (!kKeys.count(key)) {
+        error(at(kv.first), "unknown key '" + key +
+                                "' in node entry (expected: id, type, params, inputs, input_policy, doc)");
+      }
+    }
+    NodeSpec spec;
+    spec.where = at(n);
+    if (!n["id"]) {
+      error(at(n), "node entry without 'id'");
+      return;
+    }
+    spec.id = scalar(n["id"], "id");
+    spec.where = at(n["id"]);
+    static const std::regex kId("[A-Za-z_][A-Za-z0-9_]*");
+    if (!std::regex_match(spec.id, kId)) {
+      error(at(n["id"]), "node id '" + spec.id +
+                             "' must start with a letter or '_' and hold only letters, digits, '_'");
+    }
+    for (const auto& other : g.nodes) {
+      if (other.id == spec.id) {
+        error(at(n["id"]), "duplicate node id '" + spec.id + "' (first defined at " +
+                               other.where.str() + ")");
+      }
+    }
+    if (!n["type"]) {
+      error(at(n), "node '" + spec.id + "' has no 'type'");
+    } else {
+      spec.type = scalar(n["type"], "type");
+      spec.type_where = at(n["type"]);
+    }
+    if (const YAML::Node p = n["input_policy"]) {
+      const std::string v = scalar(p, "input_policy");
+      if (v == "merge") spec.input_policy = InputPolicy::kMerge;
+      else if (v == "sync") spec.input_policy = InputPolicy::kSync;
+      else if (v == "latest") spec.input_policy = InputPolicy::kLatest;
+      else error(at(p), "input_policy '" + v + "' is not one of: merge, sync, latest");
+    }
+    if (const YAML::Node params = n["params"]) {
+      if (params.IsNull()) {
+      } else if (!params.IsMap()) {
+        error(at(params), "'params' of node '" + spec.id + "' must be a mapping name: value");
+      } else {
+        for (const auto& kv : params) spec.params[kv.first.as<std::string>()] = setting(kv.second);
+        param_key_where_[spec.id] = {};
+        for (const auto& kv : params) spec.params[kv.first.as<std::string>()].where = at(kv.first);
+      }
+    }
+    if (const YAML::Node inputs = n["inputs"]) {
+      if (inputs.IsNull()) {
+      } else if (!inputs.IsMap()) {
+        error(at(inputs), "'inputs' of node '" + spec.id + "' must be a mapping port: node.port");
+      } else {
+        for (const auto& kv : inputs) parse_edge(spec.id, kv.first, kv.second, g);
+      }
+    }
+    g.nodes.push_back(std::move(spec));
+  }
+
+  void parse_edge(const std::string& to_node, const YAML::Node& key, const YAML::Node& value,
+                  GraphSpec& g) {
+    EdgeSpec e;
+    e.to_node = to_node;
+    e.to_port = key.as<std::string>();
+    e.where = at(value);
+    std::string from;
+    if (value.IsScalar()) {
+      from = substitute(value.Scalar(), at(value));
+    } else if (value.IsMap()) {
+      static const std::set<std::string> kKeys = {"from", "queue", "capacity", "feedback"};
+      for (const auto& kv : value) {
+        const std::string k = kv.first.as<std::string>();
+        if (!kKeys.count(k)) {
+          error(at(kv.first), "unknown key '" + k + "' in input '" + e.to_port +
+                                  "' (expected: from, queue, capacity, feedback)");
+        }
+      }
+      if (!value["from"]) {
+        error(at(value), "input '" + e.to_port + "' of node '" + to_node + "' needs 'from: node.port'");
+        return;
+      }
+      from = scalar(value["from"], "from");
+      if (const YAML::Node q = value["queue"]) {
+        const std::string v = scalar(q, "queue");
+        if (v == "fifo") e.queue = QueuePolicy::kFifo;
+        else if (v == "latest") {
+          e.queue = QueuePolicy::kLatest;
+          e.capacity = 1;
+        } else error(at(q), "queue '" + v + "' is not one of: fifo, latest");
+      }
+      if (const YAML::Node c = value["capacity"]) {
+        const std::string v = scalar(c, "capacity");
+        char* end = nullptr;
+        const long long cap = std::strtoll(v.c_str(), &end, 10);
+        if (v.empty() || *end != '\0' || cap < 1 || cap > 1'000'000) {
+          error(at(c), "capacity must be an integer in [1, 1000000], got '" + v + "'");
+        } else {
+          e.capacity = static_cast<std::size_t>(cap);
+        }
+      }
+      if (const YAML::Node f = value["feedback"]) {
+        const std::string v = scalar(f, "feedback");
+        if (v == "true") e.feedback = true;
+        else if (v == "false") e.feedback = false;
+        else error(at(f), "feedback must be true or false, got '" + v + "'");
+      }
+    } else {
+      error(at(value), "input '" + e.to_port + "' must be 'node.port' or a mapping with 'from'");
+      return;
+    }
+    const std::size_t dot = from.find('.');
+    if (dot == std::string::npos || dot == 0 || dot + 1 == from.size()) {
+      error(at(value), "input '" + e.to_port + "' of node '" + to_node + "': expected 'node.port', got '" +
+                           from + "'");
+      return;
+    }
+    e.from_node = from.substr(0, dot);
+    e.from_port = from.substr(dot + 1);
+    g.edges.push_back(std::move(e));
+  }
+
+  void apply_sets(GraphSpec& g) {
+    for (const std::string& s : options_.sets) {
+      const SourceLocation where{"--set " + s, 0, 0};
+      const std::size_t eq = s.find('=');
+      const std::size_t dot = s.find('.');
+      if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 ||
+          dot + 1 == eq) {
+        error(where, "expected --set node.param=value");
+        continue;
+      }
+      const std::string node = s.substr(0, dot);
+      const std::string param = s.substr(dot + 1, eq - dot - 1);
+      const std::string value = s.substr(eq + 1);
+      auto it = std::find_if(g.nodes.begin(), g.nodes.end(),
+                             [&](const NodeSpec& n) { return n.id == node; });
+      if (it == g.nodes.end()) {
+        error(where, "no node '" + node + "' in this graph");
+        continue;
+      }
+      YAML::Node parsed;
+      try {
+        parsed = YAML::Load(value);
+      } catch (const YAML::Exception& ex) {
+        error(where, std::string("value is not valid YAML: ") + ex.msg);
+        continue;
+      }
+      ParamSetting st;
+      if (parsed.IsSequence()) {
+        st.is_list = true;
+        for (const auto& e : parsed) st.items.push_back(e.IsScalar() ? e.Scalar() : "");
+      } else {
+        st.raw = value;
+      }
+      st.where = where;
+      it->params[param] = st;
+    }
+  }
+
+  std::string file_;
+  const GraphOptions& options_;
+  std::vector<Diagnostic> diags_;
+  std::map<std::string, std::string> vars_, declared_;
+  std::set<std::string> used_;
+  std::map<std::string, std::map<std::string, SourceLocation>> param_key_where_;
+};
+
+GraphSpec parse_root(const std::string& text, const std::string& file, const GraphOptions& options) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& ex) {
+    throw GraphError({{{file, ex.mark.line + 1, ex.mark.column + 1},
+                       "YAML syntax error: " + ex.msg}});
+  } catch (const YAML::Exception& ex) {
+    throw GraphError({{{file, 0, 0}, std::string("YAML error: ") + ex.what()}});
+  }
+  return Parser(file, options).parse(root);
+}
+
+// ---- parameter conversion -------------------------------------------------------------------
+
+bool parse_int(const std::string& s, std::int64_t& out) {
+  if (s.empty()) return false;
+  errno = 0;
+  char* end = nullptr;
+  const long long v = std::strtoll(s.c_str(), &end, 0);
+  if (errno != 0 || *end != '\0') return false;
+  out = v;
+  return true;
+}
+bool parse_double(const std::string& s, double& out) {
+  if (s.empty()) return false;
+  errno = 0;
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (errno != 0 || *end != '\0' || !std::isfinite(v)) return false;
+  out = v;
+  return true;
+}
+
+std::optional<ParamValue> convert(const ParamInfo& info, const ParamSetting& s, std::string& err) {
+  auto scalar_expected = [&]() -> std::optional<ParamValue> {
+    err = std::string("expected ") + to_string(info.type) + ", got a list";
+    return std::nullopt;
+  };
+  auto list_expected = [&]() -> std::optional<ParamValue> {
+    err = std::string("expected ") + to_string(info.type) + " written as [a, b, ...], got '" +
+          s.raw + "'";
+    return std::nullopt;
+  };
+  switch (info.type) {
+    case ParamType::kBool:
+      if (s.is_list) return scalar_expected();
+      if (s.raw == "true" || s.raw == "True" || s.raw == "TRUE") return ParamValue(true);
+      if (s.raw == "false" || s.raw == "False" || s.raw == "FALSE") return ParamValue(false);
+      err = "expected bool (true or false), got '" + s.raw + "'";
+      return std::nullopt;
+    case ParamType::kInt: {
+      if (s.is_list) return scalar_expected();
+      std::int64_t v;
+      if (!parse_int(s.raw, v)) {
+        err = "expected int, got '" + s.raw + "'";
+        return std::nullopt;
+      }
+      return ParamValue(v);
+    }
+    case ParamType::kDouble: {
+      if (s.is_list) return scalar_expected();
+      double v;
+      if (!parse_double(s.raw, v)) {
+        err = "expected double (a finite number), got '" + s.raw + "'";
+        return std::nullopt;
+      }
+      return ParamValue(v);
+    }
+    case ParamType::kString:
+      if (s.is_list) return scalar_expected();
+      return ParamValue(s.raw);
+    case ParamType::kDoubleList: {
+      if (!s.is_list) return list_expected();
+      std::vector<double> v;
+      for (const auto& item : s.items) {
+        double d;
+        if (!parse_double(item, d)) {
+          err = "expected a list of numbers, element '" + item + "' is not one";
+          return std::nullopt;
+        }
+        v.push_back(d);
+      }
+      return ParamValue(v);
+    }
+    case ParamType::kIntList: {
+      if (!s.is_list) return list_expected();
+      std::vector<std::int64_t> v;
+      for (const auto& item : s.items) {
+        std::int64_t i;
+        if (!parse_int(item, i)) {
+          err = "expected a list of integers, element '" + item + "' is not one";
+          return std::nullopt;
+        }
+        v.push_back(i);
+      }
+      return ParamValue(v);
+    }
+    case ParamType::kStringList:
+      if (!s.is_list) return list_expected();
+      return ParamValue(s.items);
+  }
+  return std::nullopt;
+}
+
+std::string known_params(const ContractInfo& c) {
+  std::string s;
+  for (const auto& p : c.params) s += (s.empty() ? "" : ", ") + p.name;
+  return s.empty() ? "(none)" : s;
+}
+
+// Fills a Params object from settings; appends diagnostics for every bad key.
+std::shared_ptr<void> fill_params(const NodeTypeInfo& type, const std::string& node_id,
+                                  const std::map<std::string, ParamSetting>& settings,
+                                  const SourceLocation& node_where, std::vector<Diagnostic>& diags,
+                                  std::map<std::string, ParamValue>& values) {
+  const ContractInfo& c = type.contract;
+  std::shared_ptr<void> params = type.make_params();
+  const std::string who = "node '" + node_id + "' (" + c.type_name + ")";
+  for (const auto& [name, s] : settings) {
+    const ParamInfo* info = c.param(name);
+    if (!info) {
+      std::string msg = "unknown parameter '" + name + "' for " + who + "; known parameters: " +
+                        known_params(c);
+      diags.push_back({s.where, msg});
+      continue;
+    }
+    std::string err;
+    auto v = convert(*info, s, err);
+    if (!v) {
+      diags.push_back({s.where, "parameter '" + name + "' of " + who + ": " + err});
+      continue;
+    }
+    err = check_param_value(*info, *v);
+    if (!err.empty()) {
+      diags.push_back({s.where, "parameter '" + name + "' of " + who + ": " + err});
+      continue;
+    }
+    info->assign(params.get(), *v);
+    values[name] = *v;
+  }
+  for (const auto& p : c.params) {
+    if (settings.count(p.name)) continue;
+    if (p.required) {
+      diags.push_back({node_where, "missing required parameter '" + p.name + "' for " + who +
+                                       " (" + p.doc + ")"});
+    }
+    values[p.name] = p.default_value;
+  }
+  return params;
+}
+
+}  // namespace
+
+GraphSpec parse_graph_file(const std::filesystem::path& file, const GraphOptions& options) {
+  std::ifstream in(file);
+  if (!in) throw GraphError({{{file.string(), 0, 0}, "cannot open graph file"}});
+  std::stringstream ss;
+  ss << in.rdbuf();
+  GraphSpec g = parse_root(ss.str(), file.string(), options);
+  g.file = file;
+  return g;
+}
+
+GraphSpec parse_graph_string(const std::string& yaml, const std::string& name,
+                             const GraphOptions& options) {
+  return parse_root(yaml, name, options);
+}
+
+std::shared_ptr<void> make_params_from_yaml(const NodeTypeInfo& type, const std::string& yaml,
+                                            const std::string& origin,
+                                            std::map<std::string, ParamValue>* values) {
+  std::map<std::string, ParamSetting> settings;
+  std::vector<Diagnostic> diags;
+  if (!yaml.empty()) {
+    YAML::Node root;
+    try {
+      root = YAML::Load(yaml);
+    } catch (const YAML::ParserException& ex) {
+      throw GraphError({{{origin, ex.mark.line + 1, ex.mark.column + 1},
+                         "YAML syntax error: " + ex.msg}});
+    }
+    if (!root.IsNull()) {
+      if (!root.IsMap()) throw GraphError({{{origin, 1, 1}, "params must be a mapping"}});
+      // Reuse the graph parser's handling of values by wrapping the snippet in a one-node graph.
+      YAML::Node graph;
+      YAML::Node node;
+      node["id"] = "harness";
+      node["type"] = type.contract.type_name;
+      node["params"] = root;
+      graph["nodes"].push_back(node);
+      GraphSpec g = Parser(origin, GraphOptions{}).parse(graph);
+      settings = g.nodes.at(0).params;
+    }
+  }
+  std::map<std::string, ParamValue> local;
+  auto params = fill_params(type, "harness", settings, {origin, 0, 0}, diags, values ? *values : local);
+  if (!diags.empty()) throw GraphError(diags);
+  return params;
+}
+
+ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registry) {
+  std::vector<Diagnostic> diags;
+  ValidatedGraph vg;
+  vg.spec = spec;
+  std::map<std::string, int> index;
+  for (const NodeSpec& n : spec.nodes) {
+    ValidatedNode vn;
+    vn.id = n.id;
+    vn.where = n.where;
+    index[n.id] = static_cast<int>(vg.nodes.size());
+    const RegisteredType* t = registry.find(n.type);
+    if (!t) {
+      std::string msg = "unknown node type '" + n.type + "' for node '" + n.id + "'";
+      auto near = registry.near_matches(n.type);
+      if (!near.empty()) {
+        msg += "; did you mean: ";
+        for (std::size_t i = 0; i < near.size(); ++i) msg += (i ? ", " : "") + near[i];
+      }
+      msg += " ('furrow nodes' lists every type found";
+      if (!registry.errors().empty()) {
+        msg += "; " + std::to_string(registry.errors().size()) + " plugin file(s) failed to load";
+      }
+      msg += ")";
+      diags.push_back({n.type_where, msg});
+    } else if (!t->also_found_in.empty()) {
+      std::string msg = "node type '" + n.type + "' is registered by more than one plugin: " +
+                        t->plugin_path;
+      for (const auto& p : t->also_found_in) msg += ", " + p;
+      diags.push_back({n.type_where, msg + "; remove one from the plugin path"});
+    } else {
+      vn.type = t;
+      vn.input_policy = n.input_policy.value_or(t->info->contract.input_policy);
+      vn.params = fill_params(*t->info, n.id, n.params, n.where, diags, vn.values);
+    }
+    vg.nodes.push_back(std::move(vn));
+  }
+
+  std::vector<std::vector<bool>> wired(vg.nodes.size());
+  for (std::size_t i = 0; i < vg.nodes.size(); ++i) {
+    if (vg.nodes[i].type) wired[i].assign(vg.nodes[i].type->info->contract.inputs.size(), false);
+  }
+  for (const EdgeSpec& e : spec.edges) {
+    const int to = index.at(e.to_node);
+    auto from_it = index.find(e.from_node);
+    const ValidatedNode& dst = vg.nodes[to];
+    if (from_it == index.end()) {
+      diags.push_back({e.where, "input '" + e.to_port + "' of node '" + e.to_node +
+                                    "' is wired to missing node '" + e.from_node + "'"});
+      continue;
+    }
+    const int from = from_it->second;
+    const ValidatedNode& src = vg.nodes[from];
+    if (!dst.type || !src.type) continue;  // already reported
+    const ContractInfo& dc = dst.type->info->contract;
+    const ContractInfo& sc = src.type->info->contract;
+    const int to_port = dc.input_index(std::string_view(e.to_port));
+    if (to_port < 0) {
+      std::string names;
+      for (const auto& p : dc.inputs) names += (names.empty() ? "" : ", ") + p.name;
+      diags.push_back({e.where, "node '" + e.to_node + "' (" + dc.type_name + ") has no input '" +
+                                    e.to_port + "'; inputs: " + (names.empty() ? "(none)" : names)});
+      continue;
+    }
+    const int from_port = sc.output_index(std::string_view(e.from_port));
+    if (from_port < 0) {
+      std::string names;
+      for (const auto& p : sc.outputs) names += (names.empty() ? "" : ", ") + p.name;
+      diags.push_back({e.where, "node '" + e.from_node + "' (" + sc.type_name + ") has no output '" +
+                                    e.from_port + "'; outputs: " + (names.empty() ? "(none)" : names)});
+      continue;
+    }
+    const std::string& out_type = sc.outputs[from_port].type;
+    const std::string& in_type = dc.inputs[to_port].type;
+    if (in_type != "Any" && out_type != in_type) {
+      diags.push_back({e.where, "port type mismatch: " + e.from_node + "." + e.from_port + " is " +
+                                    out_type + " but " + e.to_node + "." + e.to_port + " expects " +
+                                    in_type});
+      continue;
+    }
+    if (wired[to][to_port]) {
+      diags.push_back({e.where, "input '" + e.to_port + "' of node '" + e.to_node +
+                                    "' is wired twice"});
+      continue;
+    }
+    if (dc.kind == NodeKind::kSource && !e.feedback) {
+      diags.push_back({e.where, "input '" + e.to_port + "' of source node '" + e.to_node +
+                                    "' must be a feedback edge ({from: ..., feedback: true}): "
+                                    "sources are driven by time, not by their inputs"});
+      continue;
+    }
+    wired[to][to_port] = true;
+    ValidatedEdge ve;
+    ve.from = from;
+    ve.from_port = from_port;
+    ve.to = to;
+    ve.to_port = to_port;
+    ve.feedback = e.feedback;
+    ve.queue = e.queue;
+    ve.capacity = e.capacity;
+    vg.edges.push_back(ve);
+  }
+  for (std::size_t i = 0; i < vg.nodes.size(); ++i) {
+    const ValidatedNode& n = vg.nodes[i];
+    if (!n.type) continue;
+    const ContractInfo& c = n.type->info->contract;
+    bool any = false;
+    for (std::size_t p = 0; p < c.inputs.size(); ++p) {
+      any = any || wired[i][p];
+      if (!wired[i][p] && !c.inputs[p].optional && c.kind != NodeKind::kSource) {
+        diags.push_back({n.where, "missing required input '" + c.inputs[p].name + "' (" +
+                                      c.inputs[p].type + ") of node '" + n.id + "' (" +
+                                      c.type_name + ")"});
+      }
+    }
+    if (c.kind != NodeKind::kSource && !c.inputs.empty() && !any &&
+        std::all_of(c.inputs.begin(), c.inputs.end(), [](const PortInfo& p) { return p.optional; })) {
+      diags.push_back({n.where, "node '" + n.id + "' has none of its inputs connected and would never run"});
+    }
+    if (c.kind != NodeKind::kSource && c.inputs.empty()) {
+      diags.push_back({n.where, "node type '" + c.type_name + "' has no inputs and is not a source"});
+    }
+  }
+
+  // Topological order over forward edges; what is left is on a cycle.
+  const std::size_t n = vg.nodes.size();
+  std::vector<int> indeg(n, 0);
+  std::vector<std::vector<int>> succ(n);
+  for (const auto& e : vg.edges) {
+    if (e.feedback) continue;
+    succ[e.from].push_back(e.to);
+    ++indeg[e.to];
+  }
+  std::vector<int> ready;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (indeg[i] == 0) ready.push_back(static_cast<int>(i));
+  }
+  std::size_t head = 0;
+  while (head < ready.size()) {
+    const int u = ready[head++];
+    vg.topo_order.push_back(u);
+    for (int v : succ[u]) {
+      if (--indeg[v] == 0) ready.push_back(v);
+    }
+  }
+  if (vg.topo_order.size() != n) {
+    // Walk one cycle to name it.
+    int start = -1;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (indeg[i] > 0) {
+        start = static_cast<int>(i);
+        break;
+      }
+    }
+    std::vector<int> path;
+    std::vector<int> seen(n, -1);
+    int u = start;
+    while (seen[u] < 0) {
+      seen[u] = static_cast<int>(path.size());
+      path.push_back(u);
+      int next = -1;
+      for (int v : succ[u]) {
+        if (indeg[v] > 0) {
+          next = v;
+          break;
+        }
+      }
+      u = next;
+    }
+    std::string cyc;
+    for (std::size_t k = static_cast<std::size_t>(seen[u]); k < path.size(); ++k) {
+      cyc += vg.nodes[path[k]].id + " -> ";
+    }
+    cyc += vg.nodes[u].id;
+    diags.push_back({vg.nodes[u].where, "cycle without a declared feedback edge: " + cyc +
+                                            "; mark one of its inputs with 'feedback: true'"});
+  }
+  if (!diags.empty()) throw GraphError(diags);
+  return vg;
+}
+
+std::string to_dot(const ValidatedGraph& g) {
+  auto esc = [](const std::string& s) {
+    std::string o;
+    for (char c : s) {
+      if (c == '"' || c == '\\') o += '\\';
+      o += c;
+    }
+    return o;
+  };
+  std::ostringstream os;
+  os << "digraph \"" << esc(g.spec.name.empty() ? "furrow" : g.spec.name) << "\" {\n";
+  os << "  rankdir=LR;\n  node [shape=box, style=rounded, fontname=\"Helvetica\"];\n";
+  for (const auto& n : g.nodes) {
+    const ContractInfo& c = n.type->info->contract;
+    os << "  \"" << esc(n.id) << "\" [label=\"" << esc(n.id) << "\\n" << esc(c.type_name) << "\"";
+    if (c.kind == NodeKind::kSource) os << ", shape=cds";
+    os << "];\n";
+  }
+  for (const auto& e : g.edges) {
+    const ContractInfo& sc = g.nodes[e.from].type->info->contract;
+    const ContractInfo& dc = g.nodes[e.to].type->info->contract;
+    os << "  \"" << esc(g.nodes[e.from].id) << "\" -> \"" << esc(g.nodes[e.to].id) << "\" [label=\""
+       << esc(sc.outputs[e.from_port].name) << " -> " << esc(dc.inputs[e.to_port].name) << "\\n"
+       << esc(sc.outputs[e.from_port].type) << "\"";
+    if (e.feedback) os << ", style=dashed, constraint=false";
+    if (e.queue == QueuePolicy::kLatest) os << ", arrowhead=onormal";
+    os << "];\n";
+  }
+  os << "}\n";
+  return os.str();
+}
+
+}  // namespace furrow

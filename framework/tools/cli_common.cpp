@@ -1,0 +1,105 @@
+#include "cli_common.hpp"
+
+#include <algorithm>
+#include <sstream>
+
+namespace furrow::cli {
+
+namespace {
+std::string pad(const std::string& s, std::size_t w) {
+  return s.size() >= w ? s + " " : s + std::string(w - s.size(), ' ');
+}
+std::string range_text(const ParamInfo& p) {
+  if (!p.choices.empty()) {
+    std::string s = "{";
+    for (std::size_t i = 0; i < p.choices.size(); ++i) s += (i ? "|" : "") + p.choices[i];
+    return s + "}";
+  }
+  if (!p.min && !p.max) return "-";
+  auto num = [](double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+  };
+  return "[" + (p.min ? num(*p.min) : std::string("-inf")) + ", " +
+         (p.max ? num(*p.max) : std::string("inf")) + "]";
+}
+}  // namespace
+
+std::string example_yaml(const ContractInfo& c) {
+  if (!c.example.empty()) return c.example;
+  std::ostringstream os;
+  std::string id = c.type_name;
+  std::replace(id.begin(), id.end(), '.', '_');
+  os << "- id: " << id << "\n  type: " << c.type_name << "\n";
+  if (!c.params.empty()) {
+    os << "  params:\n";
+    for (const auto& p : c.params) {
+      os << "    " << p.name << ": " << format_param_value(p.default_value);
+      if (!p.unit.empty()) os << "  # " << p.unit;
+      os << "\n";
+    }
+  }
+  if (!c.inputs.empty()) {
+    os << "  inputs:\n";
+    for (const auto& p : c.inputs) os << "    " << p.name << ": <node>.<port>  # " << p.type << "\n";
+  }
+  return os.str();
+}
+
+std::string describe_types(const NodeRegistry& registry) {
+  std::ostringstream os;
+  const auto types = registry.types();
+  std::size_t w = 6;
+  for (const auto* t : types) w = std::max(w, t->info->contract.type_name.size() + 2);
+  for (const auto* t : types) {
+    const auto& c = t->info->contract;
+    os << pad(c.type_name, w) << pad(c.kind == NodeKind::kSource ? "source" : "", 7) << c.summary
+       << "\n" << std::string(w + 7, ' ') << "(" << (t->plugin_path.empty() ? "built in" : t->plugin_path)
+       << ")\n";
+  }
+  os << types.size() << " node type(s)";
+  if (!registry.searched_dirs().empty()) {
+    os << " found in:";
+    for (const auto& d : registry.searched_dirs()) os << " " << d;
+  }
+  os << "\n";
+  return os.str();
+}
+
+std::string describe_type(const RegisteredType& t) {
+  const ContractInfo& c = t.info->contract;
+  std::ostringstream os;
+  os << c.type_name << ": " << c.summary << "\n";
+  os << "  plugin:  " << (t.plugin_path.empty() ? "built in" : t.plugin_path);
+  if (!t.plugin_name.empty()) os << " (" << t.plugin_name << ")";
+  os << "\n";
+  if (!c.thesis.empty()) os << "  thesis:  " << c.thesis << "\n";
+  os << "  kind:    " << (c.kind == NodeKind::kSource ? "source" : "transform") << ", "
+     << to_string(c.concurrency) << ", input policy " << to_string(c.input_policy) << "\n";
+  if (!c.description.empty()) os << "\n" << c.description << "\n";
+  auto ports = [&](const char* title, const std::vector<PortInfo>& list) {
+    os << "\n" << title << ":\n";
+    if (list.empty()) os << "  (none)\n";
+    for (const auto& p : list) {
+      os << "  " << pad(p.name, 16) << pad(p.type, 20) << p.doc << (p.optional ? " (optional)" : "")
+         << "\n";
+    }
+  };
+  ports("Inputs", c.inputs);
+  ports("Outputs", c.outputs);
+  os << "\nParameters:\n";
+  if (c.params.empty()) os << "  (none)\n";
+  for (const auto& p : c.params) {
+    os << "  " << pad(p.name, 20) << pad(to_string(p.type), 16)
+       << pad(p.required ? "(required)" : format_param_value(p.default_value), 14)
+       << pad(range_text(p), 16) << pad(p.unit.empty() ? "-" : p.unit, 8) << p.doc << "\n";
+  }
+  os << "\nExample:\n";
+  std::istringstream ex(example_yaml(c));
+  std::string line;
+  while (std::getline(ex, line)) os << "  " << line << "\n";
+  return os.str();
+}
+
+}  // namespace furrow::cli

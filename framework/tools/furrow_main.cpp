@@ -1,0 +1,275 @@
+// furrow: the command-line front end. `furrow --help` lists the verbs.
+#include <atomic>
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "cli_common.hpp"
+#include "furrow/executor.hpp"
+#include "furrow/graph.hpp"
+#include "furrow/registry.hpp"
+#include "furrow/version.hpp"
+#ifdef FURROW_HAVE_EVAL
+#include "furrow/eval/eval_cli.hpp"
+#endif
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void on_signal(int sig) {
+  if (g_stop.exchange(true)) {
+    // Second Ctrl-C: the user means it.
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+  }
+}
+
+constexpr const char* kUsage = R"(usage: furrow <verb> [options]
+
+Verbs:
+  run GRAPH      run a graph (replay a dataset, or live onboard)
+  check GRAPH    validate a graph without running it
+  dot GRAPH      print the graph as Graphviz DOT
+  nodes [TYPE]   list node types found on the plugin path, or describe one
+  eval           compare an estimated trajectory with ground truth (furrow eval --help)
+
+Graph options (run, check, dot):
+  --var NAME=VALUE        set ${NAME} in the graph file (repeatable)
+  --set NODE.PARAM=VALUE  override a node parameter (repeatable)
+  --plugin-path DIR       also load plugins from DIR (before FURROW_PLUGIN_PATH)
+Run options:
+  --mode replay|live      replay: every packet, deterministic (default); live: sensor-paced
+  --threads N             worker threads (default: one per core)
+  --realtime F            live mode: replay recorded sources at F x recorded speed (default 1)
+  --stats                 print per-node calls, latency p50/p99, queue depth, drops
+  --trace FILE            write a Chrome trace-event JSON (open it in Perfetto)
+
+Plugins are searched in FURROW_PLUGIN_PATH (colon-separated) and next to this binary.
+Exit status: 0 success, 1 the run failed, 2 bad usage or an invalid graph.
+)";
+
+struct Args {
+  std::string verb;
+  std::vector<std::string> positional;
+  furrow::GraphOptions graph;
+  furrow::RunOptions run;
+  std::vector<std::string> plugin_dirs;
+  bool help = false;
+};
+
+int usage_error(const std::string& msg) {
+  std::cerr << "furrow: " << msg << "\n(see furrow --help)\n";
+  return 2;
+}
+
+std::optional<Args> parse_args(int argc, char** argv, int& status) {
+  Args a;
+  std::vector<std::string> v(argv + 1, argv + argc);
+  if (v.empty()) {
+    std::cerr << kUsage;
+    status = 2;
+    return std::nullopt;
+  }
+  a.verb = v[0];
+  for (std::size_t i = 1; i < v.size(); ++i) {
+    const std::string& s = v[i];
+    auto value = [&](const char* name) -> std::optional<std::string> {
+      if (i + 1 >= v.size()) {
+        status = usage_error(std::string(name) + " needs a value");
+        return std::nullopt;
+      }
+      return v[++i];
+    };
+    if (s == "--help" || s == "-h") {
+      a.help = true;
+    } else if (s == "--var") {
+      auto x = value("--var");
+      if (!x) return std::nullopt;
+      const auto eq = x->find('=');
+      if (eq == std::string::npos || eq == 0) {
+        status = usage_error("--var expects NAME=VALUE, got '" + *x + "'");
+        return std::nullopt;
+      }
+      a.graph.vars[x->substr(0, eq)] = x->substr(eq + 1);
+    } else if (s == "--set") {
+      auto x = value("--set");
+      if (!x) return std::nullopt;
+      a.graph.sets.push_back(*x);
+    } else if (s == "--plugin-path") {
+      auto x = value("--plugin-path");
+      if (!x) return std::nullopt;
+      a.plugin_dirs.push_back(*x);
+    } else if (s == "--threads") {
+      auto x = value("--threads");
+      if (!x) return std::nullopt;
+      char* end = nullptr;
+      const long n = std::strtol(x->c_str(), &end, 10);
+      if (*end != '\0' || n < 1 || n > 256) {
+        status = usage_error("--threads expects a number from 1 to 256, got '" + *x + "'");
+        return std::nullopt;
+      }
+      a.run.threads = static_cast<int>(n);
+    } else if (s == "--realtime") {
+      auto x = value("--realtime");
+      if (!x) return std::nullopt;
+      char* end = nullptr;
+      const double f = std::strtod(x->c_str(), &end);
+      if (*end != '\0' || f < 0) {
+        status = usage_error("--realtime expects a factor >= 0, got '" + *x + "'");
+        return std::nullopt;
+      }
+      a.run.realtime_factor = f;
+    } else if (s == "--stats") {
+      a.run.collect_stats = true;
+    } else if (s == "--trace") {
+      auto x = value("--trace");
+      if (!x) return std::nullopt;
+      a.run.trace_file = *x;
+    } else if (s == "--mode") {
+      auto x = value("--mode");
+      if (!x) return std::nullopt;
+      if (*x == "replay") a.run.mode = furrow::RunMode::kReplay;
+      else if (*x == "live") a.run.mode = furrow::RunMode::kLive;
+      else {
+        status = usage_error("--mode expects replay or live, got '" + *x + "'");
+        return std::nullopt;
+      }
+    } else if (!s.empty() && s[0] == '-') {
+      status = usage_error("unknown option '" + s + "'");
+      return std::nullopt;
+    } else {
+      a.positional.push_back(s);
+    }
+  }
+  return a;
+}
+
+void load_plugins(furrow::NodeRegistry& registry, const Args& a) {
+  for (const auto& d : a.plugin_dirs) registry.load_directory(d);
+  registry.load_default_path();
+}
+
+void print_plugin_errors(const furrow::NodeRegistry& registry) {
+  for (const auto& e : registry.errors()) {
+    std::cerr << "furrow: warning: plugin " << e.path << ": " << e.message << "\n";
+  }
+}
+
+std::optional<furrow::ValidatedGraph> load_graph(const Args& a, const furrow::NodeRegistry& registry,
+                                                 int& status) {
+  if (a.positional.size() != 1) {
+    status = usage_error("'" + a.verb + "' expects one graph file");
+    return std::nullopt;
+  }
+  try {
+    furrow::GraphSpec spec = furrow::parse_graph_file(a.positional[0], a.graph);
+    return furrow::validate_graph(spec, registry);
+  } catch (const furrow::GraphError& e) {
+    std::cerr << e.what() << "\n";
+    if (!registry.errors().empty()) print_plugin_errors(registry);
+    status = 2;
+    return std::nullopt;
+  }
+}
+
+int cmd_nodes(const Args& a) {
+  furrow::NodeRegistry registry;
+  load_plugins(registry, a);
+  if (a.positional.empty()) {
+    std::cout << furrow::cli::describe_types(registry);
+    print_plugin_errors(registry);
+    return registry.errors().empty() ? 0 : 1;
+  }
+  int rc = 0;
+  for (const auto& name : a.positional) {
+    const furrow::RegisteredType* t = registry.find(name);
+    if (!t) {
+      std::cerr << "furrow: unknown node type '" << name << "'";
+      const auto near = registry.near_matches(name);
+      if (!near.empty()) {
+        std::cerr << "; did you mean:";
+        for (const auto& n : near) std::cerr << " " << n;
+      }
+      std::cerr << "\n";
+      rc = 2;
+      continue;
+    }
+    std::cout << furrow::cli::describe_type(*t) << "\n";
+  }
+  return rc;
+}
+
+int cmd_graph(const Args& a) {
+  furrow::NodeRegistry registry;
+  load_plugins(registry, a);
+  int status = 0;
+  auto graph = load_graph(a, registry, status);
+  if (!graph) return status;
+  if (a.verb == "check") {
+    std::cout << a.positional[0] << ": ok (" << graph->nodes.size() << " nodes, "
+              << graph->edges.size() << " edges)\n";
+    return 0;
+  }
+  if (a.verb == "dot") {
+    std::cout << furrow::to_dot(*graph);
+    return 0;
+  }
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  furrow::RunOptions options = a.run;
+  options.stop_flag = &g_stop;
+  const furrow::RunResult result = furrow::run_graph(*graph, options);
+  if (options.collect_stats) std::cerr << furrow::format_stats(result);
+  if (result.status.is_error()) {
+    std::cerr << "furrow: run failed: " << result.status.message() << "\n";
+    return 1;
+  }
+  if (result.stopped_by_signal) {
+    std::cerr << "furrow: stopped by signal; every node was closed\n";
+    return 130;
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int status = 0;
+  if (argc >= 2 && std::strcmp(argv[1], "eval") == 0) {
+#ifdef FURROW_HAVE_EVAL
+    return furrow::eval::run_eval_cli(std::vector<std::string>(argv + 2, argv + argc), std::cout,
+                                      std::cerr);
+#else
+    return usage_error("this build has no evaluation library");
+#endif
+  }
+  auto args = parse_args(argc, argv, status);
+  if (!args) return status;
+  if (args->verb == "--help" || args->verb == "-h" || args->verb == "help") {
+    std::cout << kUsage;
+    return 0;
+  }
+  if (args->verb == "--version") {
+    std::cout << "furrow " << furrow::kVersion << " (plugin ABI " << furrow::kAbiMajor << "."
+              << furrow::kAbiMinor << ")\n";
+    return 0;
+  }
+  if (args->help) {
+    std::cout << kUsage;
+    return 0;
+  }
+  try {
+    if (args->verb == "nodes") return cmd_nodes(*args);
+    if (args->verb == "run" || args->verb == "check" || args->verb == "dot") return cmd_graph(*args);
+  } catch (const std::exception& e) {
+    std::cerr << "furrow: " << e.what() << "\n";
+    return 1;
+  }
+  return usage_error("unknown verb '" + args->verb + "'");
+}
