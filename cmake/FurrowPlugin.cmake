@@ -46,7 +46,9 @@ function(furrow_add_plugin name)
   endif()
   # Unresolved symbols are errors at link time, not at dlopen time on the tractor.
   target_link_options(${_mod} PRIVATE -Wl,--no-undefined)
-  if(NOT ARG_NO_INSTALL AND DEFINED FURROW_PLUGIN_INSTALL_DIR)
+  if(NOT ARG_NO_INSTALL AND DEFINED FURROW_PLUGIN_INSTALL_DIR AND PROJECT_NAME STREQUAL "Furrow")
+    # In-tree plugins install next to the runtime and find libfurrow two folders up.
+    set_target_properties(${_mod} PROPERTIES INSTALL_RPATH "$ORIGIN/../..")
     install(TARGETS ${_mod} LIBRARY DESTINATION ${FURROW_PLUGIN_INSTALL_DIR})
   endif()
 endfunction()

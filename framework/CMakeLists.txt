@@ -27,3 +27,22 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/CMakeLists.txt)
   add_subdirectory(eval)
 endif()
 add_subdirectory(tools)
+
+# ---- install and export: find_package(Furrow) for out-of-tree plugins -----------------------
+include(CMakePackageConfigHelpers)
+install(TARGETS furrow_core EXPORT FurrowTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/furrow DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(FURROW_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/Furrow)
+install(EXPORT FurrowTargets NAMESPACE Furrow:: DESTINATION ${FURROW_CMAKE_DIR})
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/FurrowConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/FurrowConfig.cmake
+  INSTALL_DESTINATION ${FURROW_CMAKE_DIR}
+  PATH_VARS FURROW_PLUGIN_INSTALL_DIR)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/FurrowConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/FurrowConfig.cmake ${PROJECT_BINARY_DIR}/FurrowConfigVersion.cmake
+  ${PROJECT_SOURCE_DIR}/cmake/FurrowPlugin.cmake DESTINATION ${FURROW_CMAKE_DIR})

@@ -18,11 +18,13 @@
 
 #include <tbb/flow_graph.h>
 #include <tbb/global_control.h>
+#include <tbb/spin_mutex.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <deque>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -39,10 +41,23 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using Emissions = std::vector<OutputSet::Emission>;
 
+// What one node emitted for one epoch. A single packet (the common case) travels inline, so a
+// hop costs no allocation; more go in a shared vector.
 struct Token {
   std::uint64_t epoch = 0;
   int from = -1;
-  std::shared_ptr<const Emissions> batch;  // null when the node emitted nothing
+  std::uint32_t count = 0;
+  OutputSet::Emission one{0, Packet()};
+  std::shared_ptr<const Emissions> many;
+
+  template <class F>
+  void for_each(F&& f) const {
+    if (count == 1) {
+      f(one);
+    } else if (many) {
+      for (const auto& e : *many) f(e);
+    }
+  }
 };
 
 // Which source injected each epoch. Written by the scheduler before the epoch's first token
@@ -105,19 +120,54 @@ class RuntimeNode final : public Context {
   struct InEdge {
     int from_port, to_port;
   };
-  std::map<int, std::vector<InEdge>> in_edges_;        // forward predecessor -> port pairs
+  std::vector<std::pair<int, std::vector<InEdge>>> in_edges_;  // forward predecessor -> ports
+  std::vector<InEdge>& edges_from(int pred) {
+    for (auto& [p, list] : in_edges_) {
+      if (p == pred) return list;
+    }
+    in_edges_.emplace_back(pred, std::vector<InEdge>{});
+    return in_edges_.back().second;
+  }
   std::vector<std::pair<int, InEdge>> feedback_out_;  // (target node, ports) of feedback edges
   std::vector<int> need_;                              // per source: forward preds it reaches
   std::vector<std::size_t> fifo_capacity_;             // live: capacity of each input lane
 
   // TBB nodes.
-  std::unique_ptr<tbb::flow::function_node<Token>> in_;
-  std::unique_ptr<tbb::flow::broadcast_node<Token>> out_;
+  // Non-sources: one multifunction_node (input and output). Sources: a broadcast_node the
+  // scheduler puts into.
+  using Tbb = tbb::flow::multifunction_node<Token, std::tuple<Token>>;
+  std::unique_ptr<Tbb> tbb_;
+  std::unique_ptr<tbb::flow::broadcast_node<Token>> source_out_;
 
   // Gathering and handling.
-  std::mutex mu_;
-  std::map<std::uint64_t, std::vector<Token>> pending_;  // replay: epochs not yet complete
+  tbb::spin_mutex mu_;
+  bool replay_busy_ = false;  // under mu_
+  // Replay: tokens of epochs not handled yet; ring_[k] holds epoch next_epoch_ + k.
+  struct Slot {
+    int count = 0;
+    Token first;
+    std::vector<Token> rest;
+  };
+  // Circular: slot of epoch e is ring_[e & ring_mask_]; grows (doubling) under mu_ if needed.
+  std::vector<Slot> ring_;
+  std::size_t ring_mask_ = 0;
+  std::uint64_t ring_end_ = 0;  // one past the newest epoch with a token
+  Slot& slot_of(std::uint64_t epoch) { return ring_[epoch & ring_mask_]; }
+  void ensure_ring(std::uint64_t epoch) {
+    if (epoch < next_epoch_ + ring_.size()) return;
+    std::size_t size = std::max<std::size_t>(ring_.size() * 2, 64);
+    while (epoch >= next_epoch_ + size) size *= 2;
+    std::vector<Slot> grown(size);
+    for (std::uint64_t e = next_epoch_; e < ring_end_; ++e) grown[e & (size - 1)] = std::move(slot_of(e));
+    ring_ = std::move(grown);
+    ring_mask_ = size - 1;
+  }
   std::uint64_t next_epoch_ = 0;
+  std::vector<Token> ready_;     // scratch: tokens of the epoch being handled
+  Emissions out_scratch_;        // scratch: what the node emits for one epoch
+  std::vector<Packet> slots_scratch_;
+  std::atomic<bool> has_inbox_{false};
+  bool single_lane_ = false;  // exactly one input, wired from one predecessor
   std::atomic<bool> busy_{false};
   detail::InputAssembler assembler_;
   std::mutex inbox_mu_;
@@ -134,15 +184,17 @@ class RuntimeNode final : public Context {
   std::vector<TraceEvent> trace_;
 
   void on_token(const Token& t);
-  void handle_replay();
+  void handle_replay(const Token& t);
+  bool epoch_ready();
+  bool take_ready_epoch(std::uint64_t& epoch);
   void handle_live();
-  void process_epoch(std::uint64_t epoch, std::vector<Token>& tokens);
+  void process_epoch(std::uint64_t epoch, const Token* tokens, std::size_t count);
   void deliver(const Token& t);
   void drain_inbox_into_assembler();
   // Calls process() for everything the assembler has ready; appends emissions to `out`.
   bool run_assembler(Emissions& out);
-  bool call_process(const std::vector<Packet>& slots, Timestamp stamp, Emissions& out);
-  void send(std::uint64_t epoch, Emissions&& out);
+  bool call_process(const Packet* slots, Timestamp stamp, Emissions& out);
+  void send(std::uint64_t epoch, Emissions& out);
   void record_call(Clock::time_point start, Timestamp stamp);
 };
 
@@ -225,15 +277,10 @@ void RuntimeNode::count(const std::string& c, std::int64_t d) {
 void RuntimeNode::on_token(const Token& t) {
   if (rt_.aborting_.load(std::memory_order_relaxed)) return;
   if (rt_.options_.mode == RunMode::kReplay) {
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      pending_[t.epoch].push_back(t);
-      max_queue_ = std::max(max_queue_, pending_.size());
-    }
-    handle_replay();
+    handle_replay(t);
   } else {
     {
-      std::lock_guard<std::mutex> lock(mu_);
+      std::lock_guard<tbb::spin_mutex> lock(mu_);
       deliver(t);
       queued_ = assembler_.depth();
       max_queue_ = std::max(max_queue_, assembler_.depth());
@@ -243,19 +290,24 @@ void RuntimeNode::on_token(const Token& t) {
 }
 
 void RuntimeNode::deliver(const Token& t) {
-  if (!t.batch) return;
-  auto it = in_edges_.find(t.from);
-  if (it == in_edges_.end()) return;
-  for (const auto& e : *t.batch) {
-    for (const InEdge& edge : it->second) {
+  if (t.count == 0) return;
+  const std::vector<InEdge>* edges = nullptr;
+  for (const auto& [p, list] : in_edges_) {
+    if (p == t.from) edges = &list;
+  }
+  if (!edges) return;
+  t.for_each([&](const OutputSet::Emission& e) {
+    for (const InEdge& edge : *edges) {
       if (edge.from_port == static_cast<int>(e.port)) {
         dropped_ += static_cast<std::int64_t>(assembler_.push(edge.to_port, e.packet));
       }
     }
-  }
+  });
 }
 
 void RuntimeNode::drain_inbox_into_assembler() {
+  if (!has_inbox_.load(std::memory_order_acquire)) return;
+  has_inbox_.store(false, std::memory_order_relaxed);
   std::vector<std::pair<int, Packet>> box;
   {
     std::lock_guard<std::mutex> lock(inbox_mu_);
@@ -266,62 +318,103 @@ void RuntimeNode::drain_inbox_into_assembler() {
   }
 }
 
-// Replay: handle complete epochs in epoch order. Whoever holds busy_ does the work; others leave
-// their token in pending_ and return (the holder re-checks before letting go).
-void RuntimeNode::handle_replay() {
-  for (;;) {
-    if (busy_.exchange(true, std::memory_order_acquire)) return;
-    for (;;) {
-      std::uint64_t epoch = 0;
-      std::vector<Token> tokens;
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        bool found = false;
-        const std::uint64_t published = rt_.log_.published();
-        while (next_epoch_ < published) {
-          const int src = rt_.log_.source(next_epoch_);
-          const int need = need_[src];
-          if (need == 0) {
-            ++next_epoch_;
-            continue;
-          }
-          auto it = pending_.find(next_epoch_);
-          if (it == pending_.end() || static_cast<int>(it->second.size()) < need) break;
-          tokens = std::move(it->second);
-          pending_.erase(it);
-          epoch = next_epoch_++;
-          found = true;
-          break;
-        }
-        if (!found) break;
-      }
-      process_epoch(epoch, tokens);
-    }
-    busy_.store(false, std::memory_order_release);
-    // A token may have completed an epoch after our last look and before we let go.
-    std::lock_guard<std::mutex> lock(mu_);
-    auto it = pending_.find(next_epoch_);
+// Replay: handle complete epochs in epoch order. Whoever finds the node idle does the work; others
+// park their token in the ring and return (the worker looks at the ring before letting go).
+void RuntimeNode::handle_replay(const Token& t) {
+  std::unique_lock<tbb::spin_mutex> lock(mu_);
+  if (!replay_busy_) {
+    // Fast path, the common case: the node is idle and this token alone completes the next
+    // epoch. Handle it straight from the token, without parking it in the ring.
     const std::uint64_t published = rt_.log_.published();
-    bool more = false;
-    if (next_epoch_ < published) {
-      const int need = need_[rt_.log_.source(next_epoch_)];
-      more = need == 0 || (it != pending_.end() && static_cast<int>(it->second.size()) >= need);
+    while (next_epoch_ < t.epoch && next_epoch_ < published &&
+           need_[rt_.log_.source(next_epoch_)] == 0) {
+      ++next_epoch_;
     }
-    if (!more) return;
+    if (t.epoch == next_epoch_ && need_[rt_.log_.source(t.epoch)] == 1) {
+      replay_busy_ = true;
+      ++next_epoch_;
+      lock.unlock();
+      process_epoch(t.epoch, &t, 1);
+      lock.lock();
+      std::uint64_t epoch = 0;
+      while (take_ready_epoch(epoch)) {
+        lock.unlock();
+        process_epoch(epoch, ready_.data(), ready_.size());
+        lock.lock();
+      }
+      replay_busy_ = false;
+      return;
+    }
   }
+  ensure_ring(t.epoch);
+  Slot& slot = slot_of(t.epoch);
+  if (slot.count++ == 0) slot.first = t;
+  else slot.rest.push_back(t);
+  ring_end_ = std::max(ring_end_, t.epoch + 1);
+  max_queue_ = std::max<std::size_t>(max_queue_, ring_end_ - next_epoch_);
+  // Whoever finds the node idle handles every complete epoch; others just leave their token.
+  if (replay_busy_) return;
+  replay_busy_ = true;
+  std::uint64_t epoch = 0;
+  while (take_ready_epoch(epoch)) {
+    lock.unlock();
+    process_epoch(epoch, ready_.data(), ready_.size());
+    lock.lock();
+  }
+  replay_busy_ = false;
 }
 
-void RuntimeNode::process_epoch(std::uint64_t epoch, std::vector<Token>& tokens) {
+// Precondition: mu_ held. Skips epochs whose source does not reach this node.
+bool RuntimeNode::epoch_ready() {
+  const std::uint64_t published = rt_.log_.published();
+  while (next_epoch_ < published) {
+    const int need = need_[rt_.log_.source(next_epoch_)];
+    if (need != 0) return !ring_.empty() && slot_of(next_epoch_).count >= need;
+    ++next_epoch_;  // no token ever comes for this epoch: its slot stayed empty
+  }
+  return false;
+}
+
+// Precondition: mu_ held. Moves the next complete epoch's tokens into ready_.
+bool RuntimeNode::take_ready_epoch(std::uint64_t& epoch) {
+  if (!epoch_ready()) return false;
+  Slot& slot = slot_of(next_epoch_);
+  ready_.clear();
+  ready_.push_back(std::move(slot.first));
+  for (auto& t : slot.rest) ready_.push_back(std::move(t));
+  slot.rest.clear();
+  slot.first = Token();
+  slot.count = 0;
+  if (ready_.size() > 1) {
+    std::sort(ready_.begin(), ready_.end(),
+              [](const Token& a, const Token& b) { return a.from < b.from; });
+  }
+  epoch = next_epoch_++;
+  return true;
+}
+
+void RuntimeNode::process_epoch(std::uint64_t epoch, const Token* tokens, std::size_t count) {
   if (rt_.aborting_.load(std::memory_order_relaxed)) return;
-  // Deterministic order inside an epoch: feedback from earlier epochs first, then predecessors
-  // in graph order, each predecessor's packets in emission order.
-  std::sort(tokens.begin(), tokens.end(),
-            [](const Token& a, const Token& b) { return a.from < b.from; });
-  drain_inbox_into_assembler();
-  for (const Token& t : tokens) deliver(t);
-  Emissions out;
-  if (!run_assembler(out)) return;
-  send(epoch, std::move(out));
+  out_scratch_.clear();
+  if (single_lane_ && count == 1 && !has_inbox_.load(std::memory_order_acquire)) {
+    // One input wired from one predecessor: no ordering to do, skip the queues.
+    const Token& t = tokens[0];
+    const int from_port = in_edges_.front().second.front().from_port;
+    bool ok = true;
+    t.for_each([&](const OutputSet::Emission& e) {
+      if (ok && static_cast<int>(e.port) == from_port) {
+        ok = call_process(&e.packet, e.packet.stamp(), out_scratch_);
+      }
+    });
+    if (!ok) return;
+  } else {
+    // Deterministic order inside an epoch: feedback from earlier epochs first, then
+    // predecessors in graph order (take_ready_epoch sorted them), each in emission order.
+    drain_inbox_into_assembler();
+    for (std::size_t i = 0; i < count; ++i) deliver(tokens[i]);
+    if (!run_assembler(out_scratch_)) return;
+  }
+  send(epoch, out_scratch_);
 }
 
 void RuntimeNode::handle_live() {
@@ -334,27 +427,26 @@ void RuntimeNode::handle_live() {
       std::vector<Packet> slots;
       Timestamp stamp = 0;
       {
-        std::lock_guard<std::mutex> lock(mu_);
+        std::lock_guard<tbb::spin_mutex> lock(mu_);
         drain_inbox_into_assembler();
         if (!assembler_.pop(slots, stamp)) break;
         queued_ = assembler_.depth();
       }
       Emissions out;
-      if (!call_process(slots, stamp, out)) break;
-      send(0, std::move(out));
+      if (!call_process(slots.data(), stamp, out)) break;
+      send(0, out);
     }
     if (contract_->concurrency == Concurrency::kReentrant) return;
     busy_.store(false, std::memory_order_release);
-    std::lock_guard<std::mutex> lock(mu_);
+    std::lock_guard<tbb::spin_mutex> lock(mu_);
     if (assembler_.depth() == 0) return;
   }
 }
 
 bool RuntimeNode::run_assembler(Emissions& out) {
-  std::vector<Packet> slots;
   Timestamp stamp = 0;
-  while (assembler_.pop(slots, stamp)) {
-    if (!call_process(slots, stamp, out)) return false;
+  while (assembler_.pop(slots_scratch_, stamp)) {
+    if (!call_process(slots_scratch_.data(), stamp, out)) return false;
   }
   return true;
 }
@@ -373,13 +465,13 @@ void RuntimeNode::record_call(Clock::time_point start, Timestamp stamp) {
   }
 }
 
-bool RuntimeNode::call_process(const std::vector<Packet>& slots, Timestamp stamp, Emissions& out) {
+bool RuntimeNode::call_process(const Packet* slots, Timestamp stamp, Emissions& out) {
   const bool timed = rt_.options_.collect_stats || !rt_.options_.trace_file.empty();
   const auto start = timed ? Clock::now() : Clock::time_point();
   const std::size_t before = out.size();
   Status st;
   try {
-    InputSet in(*contract_, slots.data(), stamp);
+    InputSet in(*contract_, slots, stamp);
     OutputSet os(*contract_, out);
     st = node_->process(in, os);
   } catch (const std::exception& e) {
@@ -407,7 +499,7 @@ bool RuntimeNode::call_process(const std::vector<Packet>& slots, Timestamp stamp
   return true;
 }
 
-void RuntimeNode::send(std::uint64_t epoch, Emissions&& out) {
+void RuntimeNode::send(std::uint64_t epoch, Emissions& out) {
   // Feedback edges bypass the flow graph: their packets wait in the target's inbox for its next
   // epoch (replay runs in lockstep when a graph has feedback, so that is deterministic).
   if (!feedback_out_.empty() && !out.empty()) {
@@ -417,15 +509,26 @@ void RuntimeNode::send(std::uint64_t epoch, Emissions&& out) {
       for (const auto& e : out) {
         if (static_cast<int>(e.port) == edge.from_port) t.inbox_.emplace_back(edge.to_port, e.packet);
       }
+      t.has_inbox_.store(true, std::memory_order_release);
     }
   }
+  // In live mode a token without packets tells nobody anything.
+  if (rt_.options_.mode == RunMode::kLive && out.empty()) return;
   Token t;
   t.epoch = epoch;
   t.from = index_;
-  if (!out.empty()) t.batch = std::make_shared<const Emissions>(std::move(out));
-  // In live mode a token without packets tells nobody anything.
-  if (rt_.options_.mode == RunMode::kLive && !t.batch) return;
-  out_->try_put(t);
+  t.count = static_cast<std::uint32_t>(out.size());
+  if (out.size() == 1) {
+    t.one = std::move(out.front());
+  } else if (!out.empty()) {
+    t.many = std::make_shared<const Emissions>(std::move(out));
+  }
+  out.clear();
+  if (tbb_) {
+    std::get<0>(tbb_->output_ports()).try_put(t);
+  } else {
+    source_out_->try_put(t);
+  }
 }
 
 // ---- Runtime ----------------------------------------------------------------------------------
@@ -457,7 +560,7 @@ void Runtime::build() {
       lockstep_ = true;
       continue;
     }
-    auto& list = dst.in_edges_[e.from];
+    auto& list = dst.edges_from(e.from);
     if (list.empty()) {
       for (std::size_t s = 0; s < sources_.size(); ++s) {
         if (reach[e.from][s]) ++dst.need_[s];
@@ -478,11 +581,15 @@ void Runtime::build() {
       }
     }
     rn.assembler_ = detail::InputAssembler(inputs, graph_.nodes[i].input_policy, lanes);
-    rn.out_ = std::make_unique<tbb::flow::broadcast_node<Token>>(tbb_graph_);
-    if (!rn.is_source_) {
+    rn.single_lane_ = inputs == 1 && rn.in_edges_.size() == 1 && rn.in_edges_[0].second.size() == 1;
+    rn.slots_scratch_.assign(inputs, Packet());
+    if (rn.is_source_) {
+      rn.source_out_ = std::make_unique<tbb::flow::broadcast_node<Token>>(tbb_graph_);
+    } else {
       RuntimeNode* self = &rn;
-      rn.in_ = std::make_unique<tbb::flow::function_node<Token>>(
-          tbb_graph_, tbb::flow::unlimited, [self](const Token& t) { self->on_token(t); });
+      rn.tbb_ = std::make_unique<RuntimeNode::Tbb>(
+          tbb_graph_, tbb::flow::unlimited,
+          [self](const Token& t, RuntimeNode::Tbb::output_ports_type&) { self->on_token(t); });
     }
   }
   for (const auto& e : graph_.edges) {
@@ -493,7 +600,13 @@ void Runtime::build() {
       if (&f == &e) break;
       if (!f.feedback && f.from == e.from && f.to == e.to) dup = true;
     }
-    if (!dup) tbb::flow::make_edge(*nodes_[e.from]->out_, *nodes_[e.to]->in_);
+    if (dup) continue;
+    RuntimeNode& src = *nodes_[e.from];
+    if (src.tbb_) {
+      tbb::flow::make_edge(tbb::flow::output_port<0>(*src.tbb_), *nodes_[e.to]->tbb_);
+    } else {
+      tbb::flow::make_edge(*src.source_out_, *nodes_[e.to]->tbb_);
+    }
   }
   for (const auto& s : sources_) {
     if (!graph_.nodes[s].type->info->contract.inputs.empty()) lockstep_ = true;
@@ -586,7 +699,7 @@ void Runtime::source_inbox(RuntimeNode& s) {
 
 void Runtime::inject(int source, std::uint64_t epoch, Emissions&& batch) {
   RuntimeNode& s = *nodes_[source];
-  s.send(epoch, std::move(batch));
+  s.send(epoch, batch);
 }
 
 void Runtime::run_replay() {

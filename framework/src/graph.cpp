@@ -599,7 +599,14 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
     }
     const int from = from_it->second;
     const ValidatedNode& src = vg.nodes[from];
-    if (!dst.type || !src.type) continue;  // already reported
+    if (!dst.type) continue;  // already reported
+    if (!src.type) {
+      // Unknown source type, already reported: count the input as wired so the error does not
+      // cascade into a "missing required input".
+      const int p = dst.type->info->contract.input_index(std::string_view(e.to_port));
+      if (p >= 0) wired[to][p] = true;
+      continue;
+    }
     const ContractInfo& dc = dst.type->info->contract;
     const ContractInfo& sc = src.type->info->contract;
     const int to_port = dc.input_index(std::string_view(e.to_port));

@@ -1,0 +1,5 @@
+
+include(${CMAKE_CURRENT_SOURCE_DIR}/fusion.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/executor.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/render.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/vo.cmake OPTIONAL)
