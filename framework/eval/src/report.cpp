@@ -1,0 +1,363 @@
+#include "furrow/eval/report.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+namespace furrow::eval {
+namespace {
+
+constexpr double kRadToDeg = 57.295779513082320876798;
+
+std::string seconds_text(std::int64_t t_ns) { return format_ns_as_seconds(t_ns); }
+
+// Shortest text that reads back to the same double; null for NaN / inf (JSON has neither).
+std::string json_number(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof(buf), v);
+  return std::string(buf, r.ptr);
+}
+
+FrameMetrics frame_metrics(const std::vector<AssociatedPair>& pairs, const Alignment& alignment) {
+  FrameMetrics m;
+  m.alignment = alignment;
+  PairErrors e = pair_errors(pairs, alignment.gt_T_est);
+  std::vector<double> abs_heading;
+  abs_heading.reserve(e.heading_rad.size());
+  for (double h : e.heading_rad) abs_heading.push_back(std::fabs(h));
+  m.ate = compute_stats(e.position_m);
+  m.heading = compute_stats(abs_heading);
+  m.final = final_error(pairs, alignment.gt_T_est);
+  m.cdf = compute_cdf(std::move(e.position_m));
+  return m;
+}
+
+// Small helper that writes JSON with commas and indentation right.
+class JsonWriter {
+ public:
+  void begin_object(const char* key = nullptr) { open(key, '{'); }
+  void end_object() { close('}'); }
+  void begin_array(const char* key = nullptr) { open(key, '['); }
+  void end_array() { close(']'); }
+  void value(const char* key, double v) { item(key, json_number(v)); }
+  void value(const char* key, std::size_t v) { item(key, std::to_string(v)); }
+  void value(const char* key, const std::string& v) { item(key, json_quote(v)); }
+  void value(const char* key, const char* v) { item(key, json_quote(v)); }
+  void value(const char* key, bool v) { item(key, v ? "true" : "false"); }
+  // An array of numbers on one line.
+  void numbers(const char* key, const std::vector<double>& v) {
+    std::string s = "[";
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      if (k > 0) s += ", ";
+      s += json_number(v[k]);
+    }
+    item(key, s + "]");
+  }
+  std::string str() const { return out_.str() + "\n"; }
+
+ private:
+  void prefix(const char* key) {
+    if (!first_.empty()) {
+      if (!first_.back()) out_ << ',';
+      first_.back() = false;
+      out_ << '\n' << std::string(2 * first_.size(), ' ');
+    }
+    if (key != nullptr) out_ << json_quote(key) << ": ";
+  }
+  void item(const char* key, const std::string& text) {
+    prefix(key);
+    out_ << text;
+  }
+  void open(const char* key, char c) {
+    prefix(key);
+    out_ << c;
+    first_.push_back(true);
+  }
+  void close(char c) {
+    const bool empty = first_.back();
+    first_.pop_back();
+    if (!empty) out_ << '\n' << std::string(2 * first_.size(), ' ');
+    out_ << c;
+  }
+  std::ostringstream out_;
+  std::vector<bool> first_;
+};
+
+void write_stats(JsonWriter& w, const char* key, const ErrorStats& s) {
+  w.begin_object(key);
+  w.value("count", s.count);
+  w.value("rmse", s.rmse);
+  w.value("mean", s.mean);
+  w.value("median", s.median);
+  w.value("std", s.stddev);
+  w.value("min", s.min);
+  w.value("max", s.max);
+  w.end_object();
+}
+
+void write_frame(JsonWriter& w, const char* key, const FrameMetrics& m,
+                 const JsonOptions& options) {
+  w.begin_object(key);
+  w.begin_object("alignment");
+  w.value("basis", to_string(m.alignment.basis));
+  w.value("x_m", m.alignment.gt_T_est.x);
+  w.value("y_m", m.alignment.gt_T_est.y);
+  w.value("yaw_rad", m.alignment.gt_T_est.yaw);
+  w.end_object();
+  write_stats(w, "ate_m", m.ate);
+  write_stats(w, "heading_abs_rad", m.heading);
+  w.begin_object("final");
+  w.value("error_m", m.final.error_m);
+  w.value("distance_m", m.final.distance_m);
+  w.value("percent_of_distance", m.final.percent_of_distance);
+  w.value("heading_error_rad", m.final.heading_error_rad);
+  w.end_object();
+  w.begin_object("error_cdf");
+  w.value("p50_m", m.cdf.quantile(0.5));
+  w.value("p70_m", m.cdf.quantile(0.7));
+  w.value("p90_m", m.cdf.quantile(0.9));
+  w.value("p95_m", m.cdf.quantile(0.95));
+  w.value("p99_m", m.cdf.quantile(0.99));
+  if (options.cdf_points >= 2) {
+    std::vector<double> fractions, errors;
+    for (std::size_t k = 0; k < options.cdf_points; ++k) {
+      const double p = static_cast<double>(k) / static_cast<double>(options.cdf_points - 1);
+      fractions.push_back(p);
+      errors.push_back(p == 0.0 ? (m.cdf.errors.empty() ? 0.0 : m.cdf.errors.front())
+                                : m.cdf.quantile(p));
+    }
+    w.numbers("fraction", fractions);
+    w.numbers("error_m", errors);
+  }
+  w.end_object();
+  w.end_object();
+}
+
+std::string fmt(const char* format, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), format, v);
+  return buf;
+}
+
+}  // namespace
+
+EvalResult evaluate(const Trajectory& est, const Trajectory& gt, const EvalOptions& options,
+                    const std::string& est_name, const std::string& gt_name) {
+  EvalResult r;
+  r.est_name = est_name;
+  r.gt_name = gt_name;
+  r.options = options;
+  r.est_count = est.size();
+  r.gt_count = gt.size();
+  if (est.empty()) throw EvalError(est_name + ": no poses");
+  if (gt.empty()) throw EvalError(gt_name + ": no poses");
+  const Association a = associate(est, gt, options.association);
+  r.matched = a.pairs.size();
+  r.unmatched_outside = a.unmatched_outside;
+  r.unmatched_gap = a.unmatched_gap;
+  r.max_gap_s = a.max_gap_s;
+  for (const AssociatedPair& p : a.pairs) r.interpolated += p.gt_interpolated ? 1 : 0;
+  if (a.pairs.size() < kMinMatchedPairs) {
+    std::ostringstream msg;
+    msg << (a.pairs.empty() ? "no overlap: none" : "too little overlap: only 1") << " of the "
+        << est.size() << " poses of " << est_name << " (t = " << seconds_text(est.front().t_ns)
+        << " .. " << seconds_text(est.back().t_ns) << " s) matches " << gt_name
+        << " (t = " << seconds_text(gt.front().t_ns) << " .. " << seconds_text(gt.back().t_ns)
+        << " s) within " << options.association.tolerance_s << " s; at least " << kMinMatchedPairs
+        << " are needed (are both on the same clock and in seconds?)";
+    throw EvalError(msg.str());
+  }
+  r.duration_s = static_cast<double>(a.pairs.back().est.t_ns - a.pairs.front().est.t_ns) * 1e-9;
+  r.distance_m = a.pairs.back().gt_distance_m;
+  r.unaligned = frame_metrics(a.pairs, Alignment{});
+  r.aligned = frame_metrics(a.pairs, align_se2(a.pairs));
+  r.relative = relative_error(a.pairs, options.segments);
+  r.along_path = error_along_path(a.pairs, r.aligned.alignment.gt_T_est);
+  return r;
+}
+
+std::string json_quote(std::string_view text) {
+  std::string out = "\"";
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    switch (c) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\b':
+        out += "\\b";
+        break;
+      case '\f':
+        out += "\\f";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      default:
+        if (c < 0x20 || c == 0x7f) {
+          char buf[8];
+          std::snprintf(buf, sizeof(buf), "\\u%04x", c);
+          out += buf;
+        } else {
+          out += ch;  // UTF-8 bytes pass through
+        }
+    }
+  }
+  out += '"';
+  return out;
+}
+
+std::string to_json(const EvalResult& r, const JsonOptions& options) {
+  JsonWriter w;
+  w.begin_object();
+  w.value("format", "furrow.eval/1");
+  w.value("estimate", r.est_name);
+  w.value("ground_truth", r.gt_name);
+  w.value("align", to_string(r.options.align));
+  w.begin_object("association");
+  w.value("tolerance_s", r.options.association.tolerance_s);
+  w.value("max_gap_s", r.max_gap_s);
+  w.value("estimate_poses", r.est_count);
+  w.value("ground_truth_poses", r.gt_count);
+  w.value("matched", r.matched);
+  w.value("interpolated", r.interpolated);
+  w.value("unmatched_outside", r.unmatched_outside);
+  w.value("unmatched_gap", r.unmatched_gap);
+  w.value("duration_s", r.duration_s);
+  w.value("distance_m", r.distance_m);
+  w.end_object();
+  write_frame(w, "unaligned", r.unaligned, options);
+  write_frame(w, "aligned_se2", r.aligned, options);
+  w.begin_object("relative");
+  w.value("count", r.relative.count);
+  w.value("translation_percent_mean", r.relative.translation_percent_mean);
+  w.value("rotation_deg_per_m_mean", r.relative.rotation_deg_per_m_mean);
+  w.begin_array("segments");
+  for (const SegmentError& s : r.relative.per_length) {
+    w.begin_object();
+    w.value("length_m", s.length_m);
+    w.value("count", s.count);
+    w.value("translation_percent_mean", s.translation_percent_mean);
+    w.value("translation_percent_rmse", s.translation_percent_rmse);
+    w.value("translation_percent_median", s.translation_percent_median);
+    w.value("translation_percent_max", s.translation_percent_max);
+    w.value("rotation_deg_per_m_mean", s.rotation_deg_per_m_mean);
+    w.value("rotation_deg_per_m_max", s.rotation_deg_per_m_max);
+    w.end_object();
+  }
+  w.end_array();
+  w.end_object();
+  if (options.include_samples) {
+    std::vector<double> t, d, e_u, e_a, h_u, h_a;
+    for (const PathErrorSample& s : r.along_path) {
+      t.push_back(s.t_s);
+      d.push_back(s.distance_m);
+      e_u.push_back(s.error_unaligned_m);
+      e_a.push_back(s.error_aligned_m);
+      h_u.push_back(s.heading_error_unaligned_rad);
+      h_a.push_back(s.heading_error_aligned_rad);
+    }
+    w.begin_object("along_path");
+    w.numbers("t_s", t);
+    w.numbers("distance_m", d);
+    w.numbers("error_unaligned_m", e_u);
+    w.numbers("error_aligned_m", e_a);
+    w.numbers("heading_error_unaligned_rad", h_u);
+    w.numbers("heading_error_aligned_rad", h_a);
+    w.end_object();
+  }
+  w.end_object();
+  return w.str();
+}
+
+std::string to_text(const EvalResult& r) {
+  std::ostringstream o;
+  o << "estimate:     " << r.est_name << " (" << r.est_count << " poses)\n"
+    << "ground truth: " << r.gt_name << " (" << r.gt_count << " poses)\n"
+    << "associated:   " << r.matched << " pairs (" << r.interpolated << " interpolated), "
+    << r.unmatched_outside + r.unmatched_gap << " unmatched (" << r.unmatched_outside
+    << " outside, " << r.unmatched_gap << " in gaps), tolerance "
+    << r.options.association.tolerance_s << " s\n"
+    << "covered:      " << fmt("%.3f", r.distance_m) << " m in " << fmt("%.3f", r.duration_s)
+    << " s\n";
+  const Se2& t = r.aligned.alignment.gt_T_est;
+  o << "SE(2) align:  x " << fmt("%.4f", t.x) << " m, y " << fmt("%.4f", t.y) << " m, yaw "
+    << fmt("%.3f", t.yaw * kRadToDeg) << " deg (from " << to_string(r.aligned.alignment.basis)
+    << ")\n\n";
+
+  auto row = [&o](const char* label, double u, double a, const char* format) {
+    char buf[160];
+    std::snprintf(buf, sizeof(buf), "%-28s %14s %14s\n", label, fmt(format, u).c_str(),
+                  fmt(format, a).c_str());
+    o << buf;
+  };
+  char head[160];
+  std::snprintf(head, sizeof(head), "%-28s %14s %14s\n", "metric", "unaligned", "aligned SE(2)");
+  o << head;
+  const FrameMetrics& u = r.unaligned;
+  const FrameMetrics& a = r.aligned;
+  row("ATE RMSE [m]", u.ate.rmse, a.ate.rmse, "%.4f");
+  row("ATE mean [m]", u.ate.mean, a.ate.mean, "%.4f");
+  row("ATE median [m]", u.ate.median, a.ate.median, "%.4f");
+  row("ATE std [m]", u.ate.stddev, a.ate.stddev, "%.4f");
+  row("ATE max [m]", u.ate.max, a.ate.max, "%.4f");
+  row("error 70% below [m]", u.cdf.quantile(0.7), a.cdf.quantile(0.7), "%.4f");
+  row("error 95% below [m]", u.cdf.quantile(0.95), a.cdf.quantile(0.95), "%.4f");
+  row("final position error [m]", u.final.error_m, a.final.error_m, "%.4f");
+  row("final error [% of dist.]", u.final.percent_of_distance, a.final.percent_of_distance, "%.3f");
+  row("heading RMSE [deg]", u.heading.rmse * kRadToDeg, a.heading.rmse * kRadToDeg, "%.3f");
+  row("heading mean |err| [deg]", u.heading.mean * kRadToDeg, a.heading.mean * kRadToDeg, "%.3f");
+  row("heading max |err| [deg]", u.heading.max * kRadToDeg, a.heading.max * kRadToDeg, "%.3f");
+
+  o << "\nrelative error (KITTI-style, on ground-truth distance, alignment-free)\n";
+  char line[200];
+  std::snprintf(line, sizeof(line), "%-10s %7s %12s %12s %12s %14s\n", "segment", "count",
+                "mean [%]", "median [%]", "max [%]", "rot [deg/m]");
+  o << line;
+  for (const SegmentError& s : r.relative.per_length) {
+    if (s.count == 0) {
+      std::snprintf(line, sizeof(line), "%-10s %7s %12s %12s %12s %14s\n",
+                    (fmt("%g", s.length_m) + " m").c_str(), "0", "-", "-", "-", "-");
+    } else {
+      std::snprintf(line, sizeof(line), "%-10s %7zu %12.3f %12.3f %12.3f %14.4f\n",
+                    (fmt("%g", s.length_m) + " m").c_str(), s.count, s.translation_percent_mean,
+                    s.translation_percent_median, s.translation_percent_max,
+                    s.rotation_deg_per_m_mean);
+    }
+    o << line;
+  }
+  std::snprintf(line, sizeof(line), "%-10s %7zu %12.3f %12s %12s %14.4f\n", "all", r.relative.count,
+                r.relative.translation_percent_mean, "", "", r.relative.rotation_deg_per_m_mean);
+  o << line;
+  if (r.relative.count == 0) {
+    o << "(no segment fits: the run is shorter than the shortest segment length)\n";
+  }
+  return o.str();
+}
+
+std::string to_csv(const EvalResult& r) {
+  std::ostringstream o;
+  o << "t_s,distance_m,gt_x,gt_y,est_x,est_y,est_aligned_x,est_aligned_y,error_unaligned_m,"
+       "error_aligned_m,heading_error_unaligned_rad,heading_error_aligned_rad\n";
+  o.precision(10);
+  for (const PathErrorSample& s : r.along_path) {
+    o << s.t_s << ',' << s.distance_m << ',' << s.gt_x << ',' << s.gt_y << ',' << s.est_x << ','
+      << s.est_y << ',' << s.est_aligned_x << ',' << s.est_aligned_y << ',' << s.error_unaligned_m
+      << ',' << s.error_aligned_m << ',' << s.heading_error_unaligned_rad << ','
+      << s.heading_error_aligned_rad << '\n';
+  }
+  return o.str();
+}
+
+}  // namespace furrow::eval

@@ -1,0 +1,6 @@
+furrow_add_test(test_eval
+  SOURCES
+    test_trajectory.cpp
+    test_metrics.cpp
+    test_eval_cli.cpp
+  LIBS furrow_eval)
