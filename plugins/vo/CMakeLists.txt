@@ -1,0 +1,13 @@
+# Visual odometry algorithms (thesis chapter 4) as plain C++: no framework types, so node wrappers,
+# tools and benchmarks reuse them and tests call them directly.
+add_library(furrow_vo_core STATIC
+  phase_correlation.cpp
+  klt_tracker.cpp
+  icr.cpp
+  rigid_motion.cpp
+  ground_projection.cpp
+  camera_fusion.cpp
+  odometry.cpp)
+set_target_properties(furrow_vo_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(furrow_vo_core PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
+target_link_libraries(furrow_vo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen PRIVATE furrow_warnings)

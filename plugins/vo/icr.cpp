@@ -1,0 +1,136 @@
+#include "vo/icr.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+namespace furrow::vo {
+namespace {
+
+double cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return a.x() * b.y() - a.y() * b.x();
+}
+
+double median(std::vector<double>& v) {
+  if (v.empty()) return 0.0;
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  const double hi = v[mid];
+  if (v.size() % 2 == 1) return hi;
+  const double lo = *std::max_element(v.begin(), v.begin() + mid);
+  return 0.5 * (lo + hi);
+}
+
+struct Bisector {
+  Eigen::Vector2d mid;
+  Eigen::Vector2d dir;  // unit, +90 degrees from the flow: points at the ICR of a CCW rotation
+  double chord;
+  Eigen::Vector2d from;
+};
+
+}  // namespace
+
+IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
+                         const std::vector<Eigen::Vector2d>& to, const IcrParams& params) {
+  if (from.size() != to.size()) throw std::invalid_argument("estimate_icr: size mismatch");
+  IcrEstimate out;
+
+  std::vector<std::size_t> finite;
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    if (from[i].allFinite() && to[i].allFinite()) {
+      finite.push_back(i);
+      centroid += from[i];
+    }
+  }
+  if (finite.empty()) return out;
+  centroid /= static_cast<double>(finite.size());
+  double spread = 0.0;
+  for (std::size_t i : finite) spread += (from[i] - centroid).squaredNorm();
+  spread = std::sqrt(spread / finite.size());
+
+  std::vector<Bisector> b;
+  for (std::size_t i : finite) {
+    const Eigen::Vector2d d = to[i] - from[i];
+    const double len = d.norm();
+    if (len <= params.min_flow_fraction * std::max(spread, 1e-300) || len == 0.0) continue;
+    b.push_back({0.5 * (from[i] + to[i]), Eigen::Vector2d(-d.y(), d.x()) / len, len, from[i]});
+  }
+  out.vectors = static_cast<int>(b.size());
+  out.valid = true;
+
+  std::vector<double> thetas;
+  std::vector<double> cx, cy;
+  const double min_sep = params.min_separation * spread;
+  auto use_pair = [&](const Bisector& p, const Bisector& q) {
+    const double x = cross(p.dir, q.dir);  // sin of the crossing angle
+    bool any = false;
+    // tan(theta/2) = (chord/2) / s with s = y/x the signed distance from the midpoint to the ICR.
+    const double y_pq = cross(q.mid - p.mid, q.dir);  // distance of p.mid from bisector q
+    if (std::fabs(y_pq) >= min_sep) {
+      thetas.push_back(2.0 *
+                       std::atan2(p.chord * x * (y_pq > 0 ? 1.0 : -1.0), 2.0 * std::fabs(y_pq)));
+      any = true;
+    }
+    const double y_qp = cross(p.mid - q.mid, p.dir);  // distance of q.mid from bisector p
+    if (std::fabs(y_qp) >= min_sep) {
+      thetas.push_back(2.0 *
+                       std::atan2(-q.chord * x * (y_qp > 0 ? 1.0 : -1.0), 2.0 * std::fabs(y_qp)));
+      any = true;
+    }
+    if (any && std::fabs(x) >= params.min_crossing_sin) {
+      const Eigen::Vector2d c = p.mid + (y_pq / x) * p.dir;
+      if (c.allFinite()) {
+        cx.push_back(c.x());
+        cy.push_back(c.y());
+      }
+    }
+    out.pairs += any;
+  };
+
+  const std::size_t n = b.size();
+  const double all_pairs = 0.5 * static_cast<double>(n) * (n > 0 ? n - 1 : 0);
+  if (all_pairs <= params.max_pairs) {
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t j = i + 1; j < n; ++j) use_pair(b[i], b[j]);
+    }
+  } else {
+    std::mt19937 rng(params.seed);
+    std::uniform_int_distribution<std::size_t> pick(0, n - 1);
+    for (int k = 0; k < params.max_pairs; ++k) {
+      const std::size_t i = pick(rng), j = pick(rng);
+      if (i != j) use_pair(b[i], b[j]);
+    }
+  }
+
+  out.dtheta = median(thetas);
+  const double c = std::cos(out.dtheta), s = std::sin(out.dtheta);
+  std::vector<double> tx, ty;
+  for (std::size_t i : finite) {
+    tx.push_back(to[i].x() - (c * from[i].x() - s * from[i].y()));
+    ty.push_back(to[i].y() - (s * from[i].x() + c * from[i].y()));
+  }
+  out.translation = Eigen::Vector2d(median(tx), median(ty));
+
+  out.cloud.reserve(cx.size());
+  for (std::size_t i = 0; i < cx.size(); ++i) out.cloud.emplace_back(cx[i], cy[i]);
+  if (std::fabs(out.dtheta) >= params.min_rotation_for_centre && !cx.empty()) {
+    out.centre = Eigen::Vector2d(median(cx), median(cy));
+    out.centre_valid = out.centre.allFinite();
+  }
+  if (out.centre_valid) {
+    std::vector<double> per_vector;
+    for (const Bisector& v : b) {
+      const double r = (v.from - out.centre).norm();
+      if (r <= 0.0) continue;
+      // Sign: CCW when the ICR lies on the +90 degree side of the flow.
+      const double side = (out.centre - v.mid).dot(v.dir) >= 0.0 ? 1.0 : -1.0;
+      per_vector.push_back(side * v.chord / r);
+    }
+    out.dtheta_thesis = median(per_vector);
+  }
+  return out;
+}
+
+}  // namespace furrow::vo

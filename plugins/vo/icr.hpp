@@ -1,0 +1,45 @@
+#pragma once
+// Instantaneous centre of rotation (ICR) from the perpendicular bisectors of flow vectors
+// (thesis 4.2.2, fig. 4.6): every flow vector p -> q of a rigid planar motion has the ICR on its
+// perpendicular bisector; pairwise intersections form a point cloud whose median is the ICR.
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+namespace furrow::vo {
+
+struct IcrParams {
+  int max_pairs = 20000;  // all pairs up to this many, otherwise a seeded random subset
+  std::uint32_t seed = 0x1c2;
+  // A pair's heading estimate uses the distance of one midpoint from the other bisector; below this
+  // fraction of the point spread the two bisectors (nearly) coincide and the pair says nothing.
+  double min_separation = 0.05;
+  // Bisectors crossing at less than asin(min_crossing_sin) give no intersection point for the cloud
+  // (they still give a heading estimate: parallel bisectors mean zero rotation).
+  double min_crossing_sin = 1e-3;
+  double min_rotation_for_centre = 1e-5;  // rad: below this the ICR is reported at infinity
+  double min_flow_fraction = 1e-9;  // vectors shorter than this times the spread have no bisector
+};
+
+struct IcrEstimate {
+  // Heading change (rad, counter-clockwise): median over pairs of 2*atan(chord / (2 * distance of
+  // the midpoint from the ICR along its bisector)). It goes continuously to 0 as the bisectors
+  // become parallel (straight driving, ICR at infinity); never NaN.
+  double dtheta = 0.0;
+  // Translation with the rotation: median of (q - R(dtheta) p), so q ~ R p + t.
+  Eigen::Vector2d translation = Eigen::Vector2d::Zero();
+  bool centre_valid = false;                         // false when driving straight
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // median x, median y of the intersection cloud
+  double dtheta_thesis =
+      0.0;  // thesis formula: median |q - p| / |p - centre|, signed; 0 if no centre
+  std::vector<Eigen::Vector2d> cloud;  // intersection points (for plots, fig. 4.6 b)
+  int vectors = 0;                     // flow vectors with a bisector
+  int pairs = 0;                       // pairs that produced a heading estimate
+  bool valid = false;                  // at least one usable vector
+};
+
+// Precondition: from.size() == to.size(); from[i] -> to[i] is one flow vector (pixels or metres).
+IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
+                         const std::vector<Eigen::Vector2d>& to, const IcrParams& params = {});
+
+}  // namespace furrow::vo

@@ -1,0 +1,94 @@
+#pragma once
+// Shi-Tomasi corners tracked with pyramidal Lucas-Kanade (thesis 4.2, 4.2.1) -> sparse flow field.
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace furrow::vo {
+
+struct KltParams {
+  int max_features = 200;       // features kept alive
+  double quality_level = 0.01;  // Shi-Tomasi: fraction of the best corner's min eigenvalue
+  double min_distance = 8.0;    // px between features (detection and replenish mask)
+  int block_size = 3;           // Shi-Tomasi covariance window
+  cv::Size win_size{21, 21};    // LK window per pyramid level
+  int max_level = 3;            // pyramid levels above the base
+  int max_iterations = 30;      // LK termination
+  double epsilon = 0.01;        // px, LK termination
+  double min_eig_threshold = 1e-4;
+  double max_fb_error = 0.5;   // px: forward-backward round trip must return within this
+  double max_residual = 12.0;  // mean |I1 - I0| over the window (grey levels), cv err output
+  int border = 4;              // px: tracks ending closer to the border are dropped
+  // Replenish when the live count falls below replenish_fraction * max_features, or when fewer than
+  // min_occupied_fraction of the grid cells hold a feature (features clustered in one area).
+  double replenish_fraction = 0.7;
+  int grid_cols = 8;
+  int grid_rows = 6;
+  double min_occupied_fraction = 0.6;
+  // Backward (verification) pass starts at the original position and needs fewer levels.
+  int fb_max_level = 0;
+  // Carried features start LK at prev + their last flow (constant velocity), new features at
+  // prev + the median flow; the residual motion is small, so LK runs on predicted_max_level
+  // levels only. Features that fail are retried once over the full pyramid from zero motion.
+  bool predict_motion = true;
+  int predicted_max_level = 1;
+  bool reset_on_size_change = true;  // false: a size change is a precondition violation (throws)
+};
+
+struct Track {
+  cv::Point2f prev_pt;    // position in the previous frame, px
+  cv::Point2f cur_pt;     // position in the current frame, px
+  float fb_error = 0.0f;  // forward-backward round-trip error, px (quality: lower is better)
+  float residual = 0.0f;  // LK photometric residual (cv::calcOpticalFlowPyrLK err)
+  std::int64_t id = 0;    // stable across frames
+  int age = 0;            // frames this feature has been tracked, 1 for a fresh track
+};
+
+struct FlowField {
+  std::vector<Track> tracks;  // flow vectors previous -> current frame
+  cv::Size image_size;
+  int detected = 0;    // features added to the live set in this frame (tracked next frame)
+  int lost = 0;        // live features rejected in this frame
+  bool reset = false;  // this frame started a new sequence (first frame or size change)
+};
+
+// Tracks features from frame to frame. Each frame's pyramid (with derivatives) is built once and
+// reused as "previous" for the next frame; detection only runs to replenish the live set, masked
+// around the surviving features. Thread safety: one instance per stream; process() mutates state.
+class KltTracker {
+ public:
+  explicit KltTracker(KltParams params = {});
+
+  // frame: CV_8UC1 or CV_8UC3 (converted to grey). Empty frames return an empty field and keep the
+  // state. The first frame (or the first after a size change) returns no tracks and reset = true.
+  FlowField process(const cv::Mat& frame);
+  void reset();
+
+  const KltParams& params() const { return params_; }
+  std::size_t live_features() const { return points_.size(); }
+
+ private:
+  bool needs_replenish() const;
+  void replenish(const cv::Mat& grey, FlowField& out);
+
+  KltParams params_;
+  cv::Size size_;
+  cv::Mat grey_;  // colour conversion buffer
+  std::vector<cv::Mat> prev_pyr_, cur_pyr_;
+  std::vector<cv::Point2f> points_;  // live features in the previous frame
+  std::vector<std::int64_t> ids_;
+  std::vector<int> ages_;
+  std::vector<cv::Point2f> velocity_;  // last flow of each live feature, px/frame
+  cv::Point2f median_flow_{0.0f, 0.0f};
+  std::int64_t next_id_ = 0;
+  bool has_prev_ = false;
+  // Scratch buffers reused across frames.
+  std::vector<cv::Point2f> fwd_, back_;
+  std::vector<unsigned char> status_fwd_, status_back_;
+  std::vector<float> err_fwd_, err_back_;
+  std::vector<cv::Point2f> retry_prev_, retry_cur_;
+  std::vector<unsigned char> retry_status_;
+  std::vector<float> retry_err_;
+};
+
+}  // namespace furrow::vo

@@ -1,0 +1,290 @@
+#include "vo/phase_correlation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+namespace furrow::vo {
+namespace {
+
+// Smallest DFT-friendly size that is also even, so the peak unwrapping is exact.
+int even_optimal_dft_size(int n) {
+  int m = cv::getOptimalDFTSize(n);
+  while (m % 2 != 0) m = cv::getOptimalDFTSize(m + 1);
+  return m;
+}
+
+// Bins whose cross-power magnitude is below this carry no phase information: set to 0, never 0/0.
+constexpr float kTinyMagnitude = 1e-20f;
+
+// The purely real bins (DC and Nyquist) carry no shift phase; cv::phaseCorrelate effectively
+// zeroes them (its magSpectrums squares real bins, so they become 1/P), and so do we.
+inline void normalise_real(float, float, float& out) { out = 0.0f; }
+
+// (ar + i ai) * conj(br + i bi) / |.|
+inline void normalise_complex(float ar, float ai, float br, float bi, float& out_re,
+                              float& out_im) {
+  const float re = ar * br + ai * bi;
+  const float im = ai * br - ar * bi;
+  const float m = std::sqrt(re * re + im * im);
+  if (m > kTinyMagnitude) {
+    const float inv = 1.0f / m;
+    out_re = re * inv;
+    out_im = im * inv;
+  } else {
+    out_re = 0.0f;
+    out_im = 0.0f;
+  }
+}
+
+// Normalised cross-power spectrum (eq. 4.3) of two real 2-D DFTs in OpenCV's packed CCS layout,
+// fused into one pass (cv::phaseCorrelate needs mulSpectrums + magSpectrums + divSpectrums).
+// Layout: per row, column 0 (and N-1 for even N) are real; other columns pair as (re, im). The real
+// columns are themselves packed along the rows: row 0 (and M-1 for even M) real, others (re, im).
+void normalised_cross_power(const cv::Mat& a, const cv::Mat& b, cv::Mat& c) {
+  const int rows = a.rows;
+  const int cols = a.cols;
+  c.create(rows, cols, CV_32F);
+  const int last_pair_col = (cols % 2 == 0) ? cols - 2 : cols - 1;
+  for (int i = 0; i < rows; ++i) {
+    const float* pa = a.ptr<float>(i);
+    const float* pb = b.ptr<float>(i);
+    float* pc = c.ptr<float>(i);
+    for (int j = 1; j < last_pair_col; j += 2) {
+      normalise_complex(pa[j], pa[j + 1], pb[j], pb[j + 1], pc[j], pc[j + 1]);
+    }
+  }
+  const int real_cols[2] = {0, cols - 1};
+  const int n_real_cols = (cols % 2 == 0 && cols > 1) ? 2 : 1;
+  const int last_pair_row = (rows % 2 == 0) ? rows - 2 : rows - 1;
+  for (int k = 0; k < n_real_cols; ++k) {
+    const int j = real_cols[k];
+    normalise_real(a.at<float>(0, j), b.at<float>(0, j), c.at<float>(0, j));
+    for (int i = 1; i < last_pair_row; i += 2) {
+      normalise_complex(a.at<float>(i, j), a.at<float>(i + 1, j), b.at<float>(i, j),
+                        b.at<float>(i + 1, j), c.at<float>(i, j), c.at<float>(i + 1, j));
+    }
+    if (rows % 2 == 0 && rows > 1) {
+      normalise_real(a.at<float>(rows - 1, j), b.at<float>(rows - 1, j), c.at<float>(rows - 1, j));
+    }
+  }
+}
+
+}  // namespace
+
+PhaseCorrelator::PhaseCorrelator(PhaseCorrelatorParams params) : params_(params) {
+  if (params_.centroid_radius < 0) throw std::invalid_argument("centroid_radius must be >= 0");
+}
+
+void PhaseCorrelator::reset() {
+  has_prev_ = false;
+  prev_textured_ = false;
+}
+
+void PhaseCorrelator::prepare(cv::Size size) {
+  frame_size_ = size;
+  dft_size_ = cv::Size(even_optimal_dft_size(size.width), even_optimal_dft_size(size.height));
+  padded_ = cv::Mat::zeros(dft_size_, CV_32F);
+  if (params_.window == WindowType::kHanning) {
+    cv::createHanningWindow(window_, size, CV_32F);
+  } else {
+    window_.release();
+  }
+  has_prev_ = false;
+}
+
+void PhaseCorrelator::transform(const cv::Mat& frame, cv::Mat& spectrum) {
+  cv::Mat roi = padded_(cv::Rect(0, 0, frame_size_.width, frame_size_.height));
+  if (!window_.empty()) {
+    cv::multiply(frame, window_, roi, 1.0, CV_32F);
+  } else {
+    frame.convertTo(roi, CV_32F);
+  }
+  // The padding rows are zero: tell the DFT so it skips them.
+  cv::dft(padded_, spectrum, 0, frame_size_.height);
+}
+
+PhaseShift PhaseCorrelator::peak() {
+  normalised_cross_power(prev_spectrum_, cur_spectrum_, cross_);
+  cv::dft(cross_, surface_, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT);
+
+  cv::Point peak_loc;
+  cv::minMaxLoc(surface_, nullptr, nullptr, nullptr, &peak_loc);
+
+  // Weighted centroid around the peak with circular indexing (the surface is periodic).
+  const int rows = surface_.rows;
+  const int cols = surface_.cols;
+  const int r = params_.centroid_radius;
+  double sum = 0.0, sx = 0.0, sy = 0.0;
+  for (int dy = -r; dy <= r; ++dy) {
+    const float* row = surface_.ptr<float>((peak_loc.y + dy + rows) % rows);
+    for (int dx = -r; dx <= r; ++dx) {
+      const double v = row[(peak_loc.x + dx + cols) % cols];
+      sum += v;
+      sx += dx * v;
+      sy += dy * v;
+    }
+  }
+  const double denom = sum + 2.220446049250313e-16;
+  double tx = peak_loc.x + sx / denom;
+  double ty = peak_loc.y + sy / denom;
+  if (params_.subpixel == SubPixelMethod::kSinc) {
+    auto at = [&](int y, int x) {
+      return static_cast<double>(surface_.at<float>((y + rows) % rows, (x + cols) % cols));
+    };
+    auto offset = [](double c0, double cm, double cp) {
+      const bool right = cp >= cm;
+      const double n = right ? cp : cm;
+      if (!(c0 > 0.0) || !(n > 0.0)) return 0.0;
+      const double d = n / (n + c0);  // in [0, 0.5] for a peak not exceeded by its neighbour
+      return right ? d : -d;
+    };
+    const double c0 = at(peak_loc.y, peak_loc.x);
+    tx = peak_loc.x + offset(c0, at(peak_loc.y, peak_loc.x - 1), at(peak_loc.y, peak_loc.x + 1));
+    ty = peak_loc.y + offset(c0, at(peak_loc.y - 1, peak_loc.x), at(peak_loc.y + 1, peak_loc.x));
+  }
+
+  PhaseShift out;
+  // The peak index p means the current frame moved by -p (mod size) relative to the previous one.
+  out.shift.x = (peak_loc.x < cols / 2) ? -tx : cols - tx;
+  out.shift.y = (peak_loc.y < rows / 2) ? -ty : rows - ty;
+  out.response = sum / (static_cast<double>(rows) * cols);
+  if (!std::isfinite(out.shift.x) || !std::isfinite(out.shift.y) || !std::isfinite(out.response)) {
+    return PhaseShift{};
+  }
+  out.response = std::max(0.0, out.response);
+  out.valid = out.response >= params_.min_response;
+  if (!out.valid) out.shift = cv::Point2d(0.0, 0.0);
+  return out;
+}
+
+PhaseShift PhaseCorrelator::process(const cv::Mat& frame) {
+  if (frame.empty()) return PhaseShift{};
+  const cv::Mat* src = &frame;
+  if (frame.channels() == 3) {
+    cv::cvtColor(frame, grey_, cv::COLOR_BGR2GRAY);
+    src = &grey_;
+  } else if (frame.channels() != 1) {
+    throw std::invalid_argument("PhaseCorrelator: frame must have 1 or 3 channels");
+  }
+
+  PhaseShift out;
+  if (src->size() != frame_size_ || padded_.empty()) {
+    if (!padded_.empty() && !params_.reset_on_size_change) {
+      throw std::invalid_argument("PhaseCorrelator: frame size changed mid-stream");
+    }
+    prepare(src->size());
+  }
+  if (!has_prev_) out.reset = true;
+
+  cv::Scalar mean, stddev;
+  cv::meanStdDev(*src, mean, stddev);
+  const bool textured = std::isfinite(stddev[0]) && stddev[0] >= params_.min_texture_stddev;
+
+  transform(*src, cur_spectrum_);
+  if (has_prev_ && textured && prev_textured_) {
+    const PhaseShift p = peak();
+    out.shift = p.shift;
+    out.response = p.response;
+    out.valid = p.valid;
+  }
+  std::swap(prev_spectrum_, cur_spectrum_);
+  prev_textured_ = textured;
+  has_prev_ = true;
+  return out;
+}
+
+PhaseShift phase_correlate(const cv::Mat& previous, const cv::Mat& current,
+                           const PhaseCorrelatorParams& params) {
+  if (previous.size() != current.size()) return PhaseShift{};
+  PhaseCorrelatorParams p = params;
+  p.reset_on_size_change = true;
+  PhaseCorrelator correlator(p);
+  correlator.process(previous);
+  PhaseShift out = correlator.process(current);
+  out.reset = false;
+  return out;
+}
+
+// ---- heading (4.1.1) ----------------------------------------------------------------------------
+
+namespace {
+
+// sin(t)/t and (1-cos t)/t with their derivatives, stable at t -> 0.
+void arc_terms(double t, double& s, double& c, double& ds, double& dc) {
+  if (std::fabs(t) < 1e-4) {
+    const double t2 = t * t;
+    s = 1.0 - t2 / 6.0;
+    c = t / 2.0 - t * t2 / 24.0;
+    ds = -t / 3.0;
+    dc = 0.5 - t2 / 8.0;
+  } else {
+    s = std::sin(t) / t;
+    c = (1.0 - std::cos(t)) / t;
+    ds = (t * std::cos(t) - std::sin(t)) / (t * t);
+    dc = (t * std::sin(t) - (1.0 - std::cos(t))) / (t * t);
+  }
+}
+
+}  // namespace
+
+ArcIncrement heading_from_camera_displacement(double dx_m, double dy_m, double camera_offset_m) {
+  if (!(camera_offset_m > 0.0)) {
+    throw std::invalid_argument("heading_from_camera_displacement: camera offset must be > 0");
+  }
+  if (!std::isfinite(dx_m) || !std::isfinite(dy_m)) return ArcIncrement{};
+  const double l = camera_offset_m;
+  ArcIncrement inc;
+  inc.ds = dx_m;
+  inc.dtheta = dy_m / (l + 0.5 * dx_m);
+  if (!std::isfinite(inc.dtheta)) inc.dtheta = dy_m / l;
+  for (int iter = 0; iter < 20; ++iter) {
+    double s, c, dsdt, dcdt;
+    arc_terms(inc.dtheta, s, c, dsdt, dcdt);
+    const double ct = std::cos(inc.dtheta), st = std::sin(inc.dtheta);
+    const double fx = inc.ds * s + l * (ct - 1.0) - dx_m;
+    const double fy = inc.ds * c + l * st - dy_m;
+    // Jacobian d(fx, fy)/d(ds, dtheta).
+    const double j11 = s, j12 = inc.ds * dsdt - l * st;
+    const double j21 = c, j22 = inc.ds * dcdt + l * ct;
+    const double det = j11 * j22 - j12 * j21;
+    if (std::fabs(det) < 1e-15) break;
+    const double step_ds = (j22 * fx - j12 * fy) / det;
+    const double step_dt = (-j21 * fx + j11 * fy) / det;
+    inc.ds -= step_ds;
+    inc.dtheta -= step_dt;
+    if (std::fabs(step_ds) < 1e-14 && std::fabs(step_dt) < 1e-14) break;
+  }
+  if (!std::isfinite(inc.ds) || !std::isfinite(inc.dtheta)) {
+    return ArcIncrement{dx_m, dy_m / l};
+  }
+  return inc;
+}
+
+FilteredHeading filter_heading(double dtheta, DrivingIntention intention,
+                               const IntentionFilterParams& params) {
+  if (!std::isfinite(dtheta)) return FilteredHeading{0.0, true};
+  double lo = -params.turn_max_dtheta, hi = params.turn_max_dtheta;
+  switch (intention) {
+    case DrivingIntention::kUnknown:
+      break;
+    case DrivingIntention::kStopped:
+      lo = hi = 0.0;
+      break;
+    case DrivingIntention::kStraight:
+      lo = -params.straight_max_dtheta;
+      hi = params.straight_max_dtheta;
+      break;
+    case DrivingIntention::kTurnLeft:
+      lo = -params.wrong_way_dtheta;
+      break;
+    case DrivingIntention::kTurnRight:
+      hi = params.wrong_way_dtheta;
+      break;
+  }
+  if (dtheta < lo || dtheta > hi) return FilteredHeading{0.0, dtheta != 0.0};
+  return FilteredHeading{dtheta, false};
+}
+
+}  // namespace furrow::vo

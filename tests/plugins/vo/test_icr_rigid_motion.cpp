@@ -1,0 +1,148 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "vo/icr.hpp"
+#include "vo/klt_tracker.hpp"
+#include "vo/rigid_motion.hpp"
+#include "vo_test_images.hpp"
+
+namespace furrow::vo {
+namespace {
+
+struct Correspondences {
+  std::vector<Eigen::Vector2d> from, to;
+};
+
+Correspondences track(const cv::Mat& a, const cv::Mat& b) {
+  KltParams p;
+  p.max_features = 300;
+  KltTracker tracker(p);
+  tracker.process(a);
+  Correspondences c;
+  for (const Track& t : tracker.process(b).tracks) {
+    c.from.emplace_back(t.prev_pt.x, t.prev_pt.y);
+    c.to.emplace_back(t.cur_pt.x, t.cur_pt.y);
+  }
+  return c;
+}
+
+TEST(IcrRigid, RecoverKnownRotationOfRealTexture) {
+  FURROW_REQUIRE_SHARED_DATA("textures/grass.png");
+  for (const char* name : {"grass.png", "gravel.png"}) {
+    const cv::Mat tex = test::load_texture(name);
+    ASSERT_FALSE(tex.empty());
+    const cv::Rect crop(96, 136, 320, 240);
+    const double angle = 0.05;  // rad, ~2.9 degrees per frame
+    for (const cv::Point2d centre_tex : {cv::Point2d(260, 250), cv::Point2d(150, 420)}) {
+      const cv::Mat a = tex(crop).clone();
+      const cv::Mat b = test::rotated_crop(tex, angle, centre_tex, crop);
+      const Correspondences c = track(a, b);
+      ASSERT_GT(c.from.size(), 80u);
+      const Eigen::Vector2d centre(centre_tex.x - crop.x, centre_tex.y - crop.y);
+
+      RigidFitParams rp;
+      rp.inlier_threshold = 0.5;
+      const RigidMotion2D rm = fit_rigid_motion(c.from, c.to, rp);
+      ASSERT_TRUE(rm.valid);
+      EXPECT_NEAR(rm.angle, angle, 0.01 * angle) << name;
+      ASSERT_TRUE(rm.centre_valid);
+      EXPECT_LT((rm.centre - centre).norm(), 2.0) << name << " " << rm.centre.transpose();
+      EXPECT_GT(rm.inlier_ratio, 0.8);
+
+      const IcrEstimate icr = estimate_icr(c.from, c.to);
+      ASSERT_TRUE(icr.valid);
+      EXPECT_NEAR(icr.dtheta, angle, 0.01 * angle) << name;
+      ASSERT_TRUE(icr.centre_valid);
+      EXPECT_LT((icr.centre - centre).norm(), 3.0) << name << " " << icr.centre.transpose();
+      EXPECT_NEAR(icr.dtheta_thesis, angle, 0.02 * angle) << name;
+      // translation consistent with a rotation about the centre: t = c - R c
+      const Eigen::Matrix2d r = Eigen::Rotation2Dd(angle).toRotationMatrix();
+      EXPECT_LT((icr.translation - (centre - r * centre)).norm(), 1.0);
+    }
+  }
+}
+
+TEST(IcrRigid, PureTranslationHasZeroRotation) {
+  FURROW_REQUIRE_SHARED_DATA("textures/gravel.png");
+  const cv::Mat tex = test::load_texture("gravel.png");
+  const cv::Rect crop(96, 136, 320, 240);
+  const Correspondences c = track(tex(crop).clone(), test::shifted_crop(tex, 3.4, -2.1, crop));
+  ASSERT_GT(c.from.size(), 80u);
+  const IcrEstimate icr = estimate_icr(c.from, c.to);
+  EXPECT_TRUE(std::isfinite(icr.dtheta));
+  EXPECT_LT(std::fabs(icr.dtheta), 1e-3);
+  EXPECT_NEAR(icr.translation.x(), 3.4, 0.05);
+  EXPECT_NEAR(icr.translation.y(), -2.1, 0.05);
+  EXPECT_TRUE(icr.centre.allFinite());
+  const RigidMotion2D rm = fit_rigid_motion(c.from, c.to);
+  EXPECT_LT(std::fabs(rm.angle), 1e-3);
+  EXPECT_NEAR(rm.translation.x(), 3.4, 0.05);
+  EXPECT_NEAR(rm.translation.y(), -2.1, 0.05);
+  EXPECT_TRUE(rm.centre.allFinite());
+}
+
+// Property: as the rotation goes to zero (ICR to infinity) the estimate follows it continuously.
+TEST(IcrRigid, ContinuousThroughStraightMotion) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 320.0);
+  std::normal_distribution<double> noise(0.0, 0.02);
+  std::vector<Eigen::Vector2d> from;
+  for (int i = 0; i < 150; ++i) from.emplace_back(u(rng), 0.75 * u(rng));
+  const Eigen::Vector2d t(0.5, -6.0);
+  for (double angle : {2e-2, 5e-3, 1e-3, 1e-4, 1e-5, 0.0, -1e-5, -1e-4, -1e-3, -2e-2}) {
+    const Eigen::Matrix2d r = Eigen::Rotation2Dd(angle).toRotationMatrix();
+    std::vector<Eigen::Vector2d> to;
+    for (const auto& p : from) to.push_back(r * p + t + Eigen::Vector2d(noise(rng), noise(rng)));
+    const IcrEstimate icr = estimate_icr(from, to);
+    ASSERT_TRUE(std::isfinite(icr.dtheta));
+    ASSERT_TRUE(icr.translation.allFinite());
+    ASSERT_TRUE(icr.centre.allFinite());
+    EXPECT_NEAR(icr.dtheta, angle, 2e-4) << angle;
+    EXPECT_LT((icr.translation - t).norm(), 0.1) << angle;
+    const RigidMotion2D rm = fit_rigid_motion(from, to, RigidFitParams{});
+    EXPECT_NEAR(rm.angle, angle, 1e-4) << angle;
+    if (angle == 0.0) {
+      // Exactly parallel bisectors without noise: no NaN, no centre.
+      std::vector<Eigen::Vector2d> exact;
+      for (const auto& p : from) exact.push_back(p + t);
+      const IcrEstimate straight = estimate_icr(from, exact);
+      EXPECT_EQ(straight.dtheta, 0.0);
+      EXPECT_FALSE(straight.centre_valid);
+      EXPECT_NEAR((straight.translation - t).norm(), 0.0, 1e-9);
+      const RigidMotion2D rs = fit_rigid_motion(from, exact);
+      EXPECT_FALSE(rs.centre_valid);
+      EXPECT_NEAR(rs.angle, 0.0, 1e-12);
+    }
+  }
+}
+
+TEST(IcrRigid, RansacRejectsOutliersDeterministically) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Eigen::Vector2d> from, to;
+  const Eigen::Matrix2d r = Eigen::Rotation2Dd(0.1).toRotationMatrix();
+  for (int i = 0; i < 200; ++i) {
+    from.emplace_back(u(rng), u(rng));
+    to.push_back(r * from.back() + Eigen::Vector2d(0.2, 0.1));
+    if (i % 4 == 0) to.back() += Eigen::Vector2d(u(rng), u(rng));  // 25 % gross outliers
+  }
+  RigidFitParams p;
+  p.inlier_threshold = 0.01;
+  const RigidMotion2D a = fit_rigid_motion(from, to, p);
+  const RigidMotion2D b = fit_rigid_motion(from, to, p);
+  EXPECT_NEAR(a.angle, 0.1, 1e-9);
+  EXPECT_NEAR(a.translation.x(), 0.2, 1e-9);
+  EXPECT_NEAR(a.inlier_ratio, 0.75, 0.02);
+  EXPECT_EQ(a.angle, b.angle);
+  EXPECT_EQ(a.inlier_mask, b.inlier_mask);
+  EXPECT_LT(a.rms_residual, 1e-9);
+  const Eigen::Vector2d c = a.centre;
+  EXPECT_LT((r * c + Eigen::Vector2d(0.2, 0.1) - c).norm(), 1e-9);  // fixed point
+}
+
+}  // namespace
+}  // namespace furrow::vo
