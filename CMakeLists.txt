@@ -47,6 +47,8 @@ add_subdirectory(framework)
 if(FURROW_BUILD_PLUGINS)
   add_subdirectory(plugins)
 endif()
+# After the plugins: the CLI links the verb libraries (sim, calibrate, ab) that exist.
+add_subdirectory(framework/tools)
 if(FURROW_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

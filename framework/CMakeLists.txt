@@ -26,7 +26,6 @@ target_compile_definitions(furrow_core PRIVATE FURROW_PLUGIN_RELDIR="${FURROW_PL
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/CMakeLists.txt)
   add_subdirectory(eval)
 endif()
-add_subdirectory(tools)
 
 # ---- install and export: find_package(Furrow) for out-of-tree plugins -----------------------
 include(CMakePackageConfigHelpers)

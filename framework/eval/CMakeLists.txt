@@ -6,6 +6,7 @@ add_library(furrow_eval STATIC
   src/report.cpp
   src/eval_cli.cpp)
 add_library(Furrow::eval ALIAS furrow_eval)
+add_library(furrow_eval_cli ALIAS furrow_eval)  # the `furrow eval` verb (framework/tools)
 set_target_properties(furrow_eval PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_features(furrow_eval PUBLIC cxx_std_17)
 target_include_directories(furrow_eval PUBLIC

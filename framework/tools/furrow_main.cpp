@@ -14,8 +14,17 @@
 #include "furrow/graph.hpp"
 #include "furrow/registry.hpp"
 #include "furrow/version.hpp"
-#ifdef FURROW_HAVE_EVAL
+#ifdef FURROW_HAVE_EVAL_CLI
 #include "furrow/eval/eval_cli.hpp"
+#endif
+#ifdef FURROW_HAVE_SIM_CLI
+#include "sim_cli.hpp"
+#endif
+#ifdef FURROW_HAVE_CALIBRATE_CLI
+#include "calibrate_cli.hpp"
+#endif
+#ifdef FURROW_HAVE_AB_CLI
+#include "ab_cli.hpp"
 #endif
 
 namespace {
@@ -38,6 +47,9 @@ Verbs:
   dot GRAPH      print the graph as Graphviz DOT
   nodes [TYPE]   list node types found on the plugin path, or describe one
   eval           compare an estimated trajectory with ground truth (furrow eval --help)
+  sim            simulate a scenario into a dataset (furrow sim --help)
+  calibrate      chessboard camera / stereo calibration (furrow calibrate --help)
+  ab             run an A/B experiment: variants x datasets -> report (furrow ab --help)
 
 Graph options (run, check, dot):
   --var NAME=VALUE        set ${NAME} in the graph file (repeatable)
@@ -241,12 +253,21 @@ int cmd_graph(const Args& a) {
 
 int main(int argc, char** argv) {
   int status = 0;
-  if (argc >= 2 && std::strcmp(argv[1], "eval") == 0) {
-#ifdef FURROW_HAVE_EVAL
-    return furrow::eval::run_eval_cli(std::vector<std::string>(argv + 2, argv + argc), std::cout,
-                                      std::cerr);
-#else
-    return usage_error("this build has no evaluation library");
+  // Verbs with their own options, implemented in their own libraries.
+  if (argc >= 2) {
+    const std::string verb = argv[1];
+    const std::vector<std::string> rest(argv + 2, argv + argc);
+#ifdef FURROW_HAVE_EVAL_CLI
+    if (verb == "eval") return furrow::eval::run_eval_cli(rest, std::cout, std::cerr);
+#endif
+#ifdef FURROW_HAVE_SIM_CLI
+    if (verb == "sim") return furrow::sim::run_sim_cli(rest, std::cout, std::cerr);
+#endif
+#ifdef FURROW_HAVE_CALIBRATE_CLI
+    if (verb == "calibrate") return furrow::calibrate::run_calibrate_cli(rest, std::cout, std::cerr);
+#endif
+#ifdef FURROW_HAVE_AB_CLI
+    if (verb == "ab") return furrow::ab::run_ab_cli(rest, std::cout, std::cerr);
 #endif
   }
   auto args = parse_args(argc, argv, status);
