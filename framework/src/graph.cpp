@@ -29,6 +29,18 @@ std::string join_diagnostics(const std::vector<Diagnostic>& d) {
 }
 }  // namespace
 
+namespace {
+// One-diagnostic error (spelled out: nested brace-init here trips a GCC 12 false warning).
+GraphError error_at(const std::string& file, int line, int column, std::string message) {
+  Diagnostic d;
+  d.where.file = file;
+  d.where.line = line;
+  d.where.column = column;
+  d.message = std::move(message);
+  return GraphError(std::vector<Diagnostic>{d});
+}
+}  // namespace
+
 GraphError::GraphError(std::vector<Diagnostic> diagnostics)
     : std::runtime_error(join_diagnostics(diagnostics)), diagnostics_(std::move(diagnostics)) {}
 
@@ -351,10 +363,9 @@ GraphSpec parse_root(const std::string& text, const std::string& file, const Gra
   try {
     root = YAML::Load(text);
   } catch (const YAML::ParserException& ex) {
-    throw GraphError({{{file, ex.mark.line + 1, ex.mark.column + 1},
-                       "YAML syntax error: " + ex.msg}});
+    throw error_at(file, ex.mark.line + 1, ex.mark.column + 1, "YAML syntax error: " + ex.msg);
   } catch (const YAML::Exception& ex) {
-    throw GraphError({{{file, 0, 0}, std::string("YAML error: ") + ex.what()}});
+    throw error_at(file, 0, 0, std::string("YAML error: ") + ex.what());
   }
   return Parser(file, options).parse(root);
 }
@@ -451,6 +462,19 @@ std::optional<ParamValue> convert(const ParamInfo& info, const ParamSetting& s, 
   return std::nullopt;
 }
 
+std::size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
 std::string known_params(const ContractInfo& c) {
   std::string s;
   for (const auto& p : c.params) s += (s.empty() ? "" : ", ") + p.name;
@@ -468,8 +492,18 @@ std::shared_ptr<void> fill_params(const NodeTypeInfo& type, const std::string& n
   for (const auto& [name, s] : settings) {
     const ParamInfo* info = c.param(name);
     if (!info) {
-      std::string msg = "unknown parameter '" + name + "' for " + who + "; known parameters: " +
-                        known_params(c);
+      std::string msg = "unknown parameter '" + name + "' for " + who;
+      std::string best;
+      std::size_t best_d = 3;
+      for (const auto& p : c.params) {
+        const std::size_t d = edit_distance(name, p.name);
+        if (d < best_d) {
+          best_d = d;
+          best = p.name;
+        }
+      }
+      if (!best.empty()) msg += "; did you mean '" + best + "'?";
+      msg += " (known parameters: " + known_params(c) + ")";
       diags.push_back({s.where, msg});
       continue;
     }
@@ -502,7 +536,7 @@ std::shared_ptr<void> fill_params(const NodeTypeInfo& type, const std::string& n
 
 GraphSpec parse_graph_file(const std::filesystem::path& file, const GraphOptions& options) {
   std::ifstream in(file);
-  if (!in) throw GraphError({{{file.string(), 0, 0}, "cannot open graph file"}});
+  if (!in) throw error_at(file.string(), 0, 0, "cannot open graph file");
   std::stringstream ss;
   ss << in.rdbuf();
   GraphSpec g = parse_root(ss.str(), file.string(), options);
@@ -525,11 +559,10 @@ std::shared_ptr<void> make_params_from_yaml(const NodeTypeInfo& type, const std:
     try {
       root = YAML::Load(yaml);
     } catch (const YAML::ParserException& ex) {
-      throw GraphError({{{origin, ex.mark.line + 1, ex.mark.column + 1},
-                         "YAML syntax error: " + ex.msg}});
+      throw error_at(origin, ex.mark.line + 1, ex.mark.column + 1, "YAML syntax error: " + ex.msg);
     }
     if (!root.IsNull()) {
-      if (!root.IsMap()) throw GraphError({{{origin, 1, 1}, "params must be a mapping"}});
+      if (!root.IsMap()) throw error_at(origin, 1, 1, "params must be a mapping");
       // Reuse the graph parser's handling of values by wrapping the snippet in a one-node graph.
       YAML::Node graph;
       YAML::Node node;
@@ -618,6 +651,7 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
       continue;
     }
     const int from_port = sc.output_index(std::string_view(e.from_port));
+    wired[to][to_port] = true;  // even if the rest is wrong: no cascading "missing input"
     if (from_port < 0) {
       std::string names;
       for (const auto& p : sc.outputs) names += (names.empty() ? "" : ", ") + p.name;
@@ -633,7 +667,9 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
                                     in_type});
       continue;
     }
-    if (wired[to][to_port]) {
+    if (std::count_if(spec.edges.begin(), spec.edges.end(), [&](const EdgeSpec& o) {
+          return o.to_node == e.to_node && o.to_port == e.to_port;
+        }) > 1) {
       diags.push_back({e.where, "input '" + e.to_port + "' of node '" + e.to_node +
                                     "' is wired twice"});
       continue;

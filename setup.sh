@@ -1,0 +1,130 @@
+#!/usr/bin/env bash
+# Furrow: one script, two jobs (see README.md).
+#   ./setup.sh run    install Debian packages, build, make the default dataset, run the main job
+#   ./setup.sh test   install Debian packages, build, run every test (incl. ASan/UBSan, fuzzing,
+#                     and an out-of-tree plugin against the installed package)
+# Environment: JOBS (default 2), BUILD_DIR (default build), FURROW_SKIP_APT=1 to skip apt-get.
+set -euo pipefail
+cd "$(dirname "$0")"
+ROOT=$PWD
+JOBS=${JOBS:-2}
+BUILD_DIR=${BUILD_DIR:-build}
+
+PACKAGES=(build-essential cmake ccache pkg-config git
+  libopencv-dev libeigen3-dev libtbb-dev libyaml-cpp-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  python3 python3-matplotlib python3-numpy
+  clang libclang-rt-14-dev)
+
+log() { printf '\n== %s\n' "$*" >&2; }
+
+install_packages() {
+  [ "${FURROW_SKIP_APT:-0}" = 1 ] && return 0
+  local missing=()
+  for p in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  log "installing Debian packages: ${missing[*]}"
+  local sudo=""
+  [ "$(id -u)" -ne 0 ] && sudo="sudo"
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+}
+
+configure_build() {  # dir, extra cmake args...
+  local dir=$1; shift
+  cmake -S "$ROOT" -B "$dir" -DCMAKE_BUILD_TYPE=Release "$@" > "$dir.configure.log" 2>&1 ||
+    { cat "$dir.configure.log"; return 1; }
+}
+
+build_main() {
+  log "building ($BUILD_DIR, -j$JOBS)"
+  configure_build "$BUILD_DIR"
+  cmake --build "$BUILD_DIR" -j"$JOBS"
+}
+
+# The main job: the thesis's field test on a small simulated dataset made by the repository.
+main_job() {
+  local furrow="$BUILD_DIR/bin/furrow"
+  local dataset=${DATASET:-data/default}
+  local out=${OUT:-out/default}
+  if [ -f graphs/field_test.yaml ] && [ -f scenarios/small_default.yaml ] && "$furrow" sim --help > /dev/null 2>&1; then
+    if [ ! -f "$dataset/dataset.yaml" ]; then
+      log "generating the default dataset into $dataset (scenarios/small_default.yaml)"
+      "$furrow" sim scenarios/small_default.yaml --out "$dataset"
+    fi
+    log "running graphs/field_test.yaml on $dataset"
+    "$furrow" run graphs/field_test.yaml --var dataset="$dataset" --var out="$out" --stats
+    log "evaluating $out/trajectory.tum against $dataset/groundtruth.tum"
+    "$furrow" eval --est "$out/trajectory.tum" --gt "$dataset/groundtruth.tum" --plots "$out/plots" \
+      --json "$out/eval.json"
+  else
+    log "running graphs/hello.yaml (framework smoke graph)"
+    "$furrow" run graphs/hello.yaml --var out="$out" --stats
+  fi
+  log "done: results in $out"
+}
+
+test_sanitized() {
+  log "framework tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan)"
+  configure_build build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFURROW_SANITIZE=ON \
+    -DFURROW_BUILD_BENCHMARKS=OFF
+  cmake --build build-asan -j"$JOBS" --target furrow_framework_tests
+  (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+    ctest -L framework --output-on-failure -j"$JOBS")
+}
+
+test_fuzz() {
+  log "fuzzing the graph loader for 30 s (build-fuzz, clang + libFuzzer)"
+  CXX=clang++ CC=clang configure_build build-fuzz -DFURROW_FUZZ=ON -DFURROW_BUILD_TESTS=ON \
+    -DFURROW_BUILD_BENCHMARKS=OFF
+  cmake --build build-fuzz -j"$JOBS" --target fuzz_graph_loader
+  local corpus
+  corpus=$(mktemp -d)
+  cp tests/framework/fuzz_corpus/* "$corpus"/
+  ./build-fuzz/tests/fuzz_graph_loader -max_total_time=30 -print_final_stats=1 "$corpus"
+  rm -rf "$corpus"
+}
+
+test_install() {
+  log "install into a temporary prefix, build the out-of-tree example plugin against it, run it"
+  local prefix work
+  prefix=$(mktemp -d)
+  work=$(mktemp -d)
+  cmake --install "$BUILD_DIR" --prefix "$prefix" > /dev/null
+  cmake -S examples/out_of_tree_plugin -B "$work/build" -DCMAKE_PREFIX_PATH="$prefix" > "$work/configure.log" 2>&1 ||
+    { cat "$work/configure.log"; return 1; }
+  cmake --build "$work/build" -j"$JOBS"
+  env -u FURROW_PLUGIN_PATH FURROW_PLUGIN_PATH="$work/build" "$prefix/bin/furrow" run \
+    examples/out_of_tree_plugin/graph.yaml --var out="$work/out"
+  local lines
+  lines=$(wc -l < "$work/out/above.csv")
+  [ "$lines" -eq 41 ] || { echo "out-of-tree example wrote $lines lines, expected 41"; return 1; }
+  # The installed binary finds its own plugins without any environment variable.
+  env -u FURROW_PLUGIN_PATH "$prefix/bin/furrow" nodes util.counter > /dev/null
+  rm -rf "$prefix" "$work"
+  echo "out-of-tree plugin: ok"
+}
+
+case "${1:-}" in
+  run)
+    install_packages
+    build_main
+    main_job
+    ;;
+  test)
+    install_packages
+    build_main
+    log "unit, plugin and integration tests (ctest)"
+    (cd "$BUILD_DIR" && ctest --output-on-failure -j"$JOBS" --timeout 600)
+    test_install
+    test_sanitized
+    test_fuzz
+    log "all tests passed"
+    ;;
+  *)
+    echo "usage: ./setup.sh run|test" >&2
+    exit 2
+    ;;
+esac
