@@ -141,7 +141,9 @@ class RuntimeNode final : public Context {
 
   // Gathering and handling.
   tbb::spin_mutex mu_;
-  bool replay_busy_ = false;  // under mu_
+  std::atomic<std::uint64_t> park_seq_{0};  // tokens parked so far (written under mu_)
+  std::uint64_t drained_seq_ = 0;           // park_seq_ the worker has looked at (busy_ holder)
+  std::atomic<std::int64_t> parked_{0};     // tokens in the ring now (written under mu_)
   // Replay: tokens of epochs not handled yet; ring_[k] holds epoch next_epoch_ + k.
   struct Slot {
     int count = 0;
@@ -185,6 +187,8 @@ class RuntimeNode final : public Context {
 
   void on_token(const Token& t);
   void handle_replay(const Token& t);
+  void park(const Token& t);
+  void drain_and_release(bool progressed);
   bool epoch_ready();
   bool take_ready_epoch(std::uint64_t& epoch);
   void handle_live();
@@ -318,50 +322,72 @@ void RuntimeNode::drain_inbox_into_assembler() {
   }
 }
 
-// Replay: handle complete epochs in epoch order. Whoever finds the node idle does the work; others
-// park their token in the ring and return (the worker looks at the ring before letting go).
+// Replay: handle complete epochs in epoch order. Whoever holds busy_ does the work; a token that
+// finds the node busy is parked in the ring and the worker picks it up. The common case, an idle
+// node getting the one token that completes its next epoch, takes one lock and never parks.
 void RuntimeNode::handle_replay(const Token& t) {
-  std::unique_lock<tbb::spin_mutex> lock(mu_);
-  if (!replay_busy_) {
-    // Fast path, the common case: the node is idle and this token alone completes the next
-    // epoch. Handle it straight from the token, without parking it in the ring.
+  bool fast = false;
+  if (!busy_.exchange(true, std::memory_order_acquire)) {
+    std::lock_guard<tbb::spin_mutex> lock(mu_);
     const std::uint64_t published = rt_.log_.published();
     while (next_epoch_ < t.epoch && next_epoch_ < published &&
            need_[rt_.log_.source(next_epoch_)] == 0) {
       ++next_epoch_;
     }
     if (t.epoch == next_epoch_ && need_[rt_.log_.source(t.epoch)] == 1) {
-      replay_busy_ = true;
       ++next_epoch_;
-      lock.unlock();
-      process_epoch(t.epoch, &t, 1);
-      lock.lock();
-      std::uint64_t epoch = 0;
-      while (take_ready_epoch(epoch)) {
-        lock.unlock();
-        process_epoch(epoch, ready_.data(), ready_.size());
-        lock.lock();
-      }
-      replay_busy_ = false;
-      return;
+      fast = true;
+    } else {
+      park(t);
     }
+  } else {
+    {
+      std::lock_guard<tbb::spin_mutex> lock(mu_);
+      park(t);
+    }
+    // The worker may have let go between its last look and our park: then it is ours.
+    if (busy_.exchange(true, std::memory_order_seq_cst)) return;
   }
+  if (fast) process_epoch(t.epoch, &t, 1);
+  drain_and_release(fast);
+}
+
+// Precondition: mu_ held.
+void RuntimeNode::park(const Token& t) {
   ensure_ring(t.epoch);
   Slot& slot = slot_of(t.epoch);
   if (slot.count++ == 0) slot.first = t;
   else slot.rest.push_back(t);
   ring_end_ = std::max(ring_end_, t.epoch + 1);
   max_queue_ = std::max<std::size_t>(max_queue_, ring_end_ - next_epoch_);
-  // Whoever finds the node idle handles every complete epoch; others just leave their token.
-  if (replay_busy_) return;
-  replay_busy_ = true;
-  std::uint64_t epoch = 0;
-  while (take_ready_epoch(epoch)) {
-    lock.unlock();
-    process_epoch(epoch, ready_.data(), ready_.size());
-    lock.lock();
+  parked_.fetch_add(1, std::memory_order_relaxed);
+  park_seq_.fetch_add(1, std::memory_order_seq_cst);  // pairs with drain_and_release()
+}
+
+// Precondition: busy_ held. Handles every complete parked epoch, then lets go of busy_.
+// `progressed`: the caller just advanced next_epoch_, which may have made parked epochs ready.
+void RuntimeNode::drain_and_release(bool progressed) {
+  for (;;) {
+    std::uint64_t seen = park_seq_.load(std::memory_order_acquire);
+    if (seen != drained_seq_ || (progressed && parked_.load(std::memory_order_relaxed) > 0)) {
+      std::unique_lock<tbb::spin_mutex> lock(mu_);
+      seen = park_seq_.load(std::memory_order_relaxed);
+      std::uint64_t epoch = 0;
+      while (take_ready_epoch(epoch)) {
+        lock.unlock();
+        process_epoch(epoch, ready_.data(), ready_.size());
+        lock.lock();
+        seen = park_seq_.load(std::memory_order_relaxed);
+      }
+      drained_seq_ = seen;
+    }
+    const std::uint64_t drained = drained_seq_;
+    busy_.store(false, std::memory_order_seq_cst);
+    // A token parked after our last look saw busy_ set and left it to us.
+    if (park_seq_.load(std::memory_order_seq_cst) == drained) return;
+    if (busy_.exchange(true, std::memory_order_acquire)) return;
+    progressed = false;
   }
-  replay_busy_ = false;
 }
 
 // Precondition: mu_ held. Skips epochs whose source does not reach this node.
@@ -379,6 +405,7 @@ bool RuntimeNode::epoch_ready() {
 bool RuntimeNode::take_ready_epoch(std::uint64_t& epoch) {
   if (!epoch_ready()) return false;
   Slot& slot = slot_of(next_epoch_);
+  parked_.fetch_sub(slot.count, std::memory_order_relaxed);
   ready_.clear();
   ready_.push_back(std::move(slot.first));
   for (auto& t : slot.rest) ready_.push_back(std::move(t));
