@@ -31,8 +31,11 @@ set(FURROW_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/${FURROW_PLUGIN_INSTALL_DIR})
 set(FURROW_SHARED_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared/data)
 
 if(FURROW_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
+  # vptr is off: oneTBB's flow-graph headers downcast in destruct_and_deallocate in a way UBSan's
+  # vptr check rejects (a false positive inside the library, not in Furrow's code).
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=vptr -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize=vptr)
 endif()
 
 find_package(Threads REQUIRED)

@@ -26,6 +26,12 @@ target_compile_definitions(furrow_core PRIVATE FURROW_PLUGIN_RELDIR="${FURROW_PL
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/CMakeLists.txt)
   add_subdirectory(eval)
 endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ab/CMakeLists.txt)
+  add_subdirectory(ab)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/calibrate/CMakeLists.txt)
+  add_subdirectory(calibrate)
+endif()
 
 # ---- install and export: find_package(Furrow) for out-of-tree plugins -----------------------
 include(CMakePackageConfigHelpers)

@@ -129,6 +129,7 @@ class RuntimeNode final : public Context {
     return in_edges_.back().second;
   }
   std::vector<std::pair<int, InEdge>> feedback_out_;  // (target node, ports) of feedback edges
+  std::vector<RuntimeNode*> successors_;              // forward successors, once each
   std::vector<int> need_;                              // per source: forward preds it reaches
   std::vector<std::size_t> fifo_capacity_;             // live: capacity of each input lane
 
@@ -181,7 +182,6 @@ class RuntimeNode final : public Context {
   std::int64_t calls_ = 0, emitted_ = 0;
   std::vector<std::int64_t> latency_ns_;
   std::size_t max_queue_ = 0;
-  std::atomic<std::int64_t> dropped_{0};
   std::map<std::string, std::int64_t> counters_;
   std::vector<TraceEvent> trace_;
 
@@ -283,13 +283,7 @@ void RuntimeNode::on_token(const Token& t) {
   if (rt_.options_.mode == RunMode::kReplay) {
     handle_replay(t);
   } else {
-    {
-      std::lock_guard<tbb::spin_mutex> lock(mu_);
-      deliver(t);
-      queued_ = assembler_.depth();
-      max_queue_ = std::max(max_queue_, assembler_.depth());
-    }
-    handle_live();
+    handle_live();  // live: send() already put the packets into our lanes; this is the wake-up
   }
 }
 
@@ -303,7 +297,7 @@ void RuntimeNode::deliver(const Token& t) {
   t.for_each([&](const OutputSet::Emission& e) {
     for (const InEdge& edge : *edges) {
       if (edge.from_port == static_cast<int>(e.port)) {
-        dropped_ += static_cast<std::int64_t>(assembler_.push(edge.to_port, e.packet));
+        assembler_.push(edge.to_port, e.packet);
       }
     }
   });
@@ -318,7 +312,7 @@ void RuntimeNode::drain_inbox_into_assembler() {
     box.swap(inbox_);
   }
   for (auto& [port, p] : box) {
-    dropped_ += static_cast<std::int64_t>(assembler_.push(port, std::move(p)));
+    assembler_.push(port, std::move(p));
   }
 }
 
@@ -551,6 +545,20 @@ void RuntimeNode::send(std::uint64_t epoch, Emissions& out) {
     t.many = std::make_shared<const Emissions>(std::move(out));
   }
   out.clear();
+  if (rt_.options_.mode == RunMode::kLive) {
+    // Live: packets go straight into each successor's lanes, where queue policies apply and
+    // depth is visible to back-pressure at once; the flow graph only carries a wake-up.
+    for (RuntimeNode* succ : successors_) {
+      std::lock_guard<tbb::spin_mutex> lock(succ->mu_);
+      succ->deliver(t);
+      const std::size_t depth = succ->assembler_.depth();
+      succ->queued_.store(depth, std::memory_order_relaxed);
+      succ->max_queue_ = std::max(succ->max_queue_, depth);
+    }
+    t = Token();
+    t.epoch = epoch;
+    t.from = index_;
+  }
   if (tbb_) {
     std::get<0>(tbb_->output_ports()).try_put(t);
   } else {
@@ -629,6 +637,7 @@ void Runtime::build() {
     }
     if (dup) continue;
     RuntimeNode& src = *nodes_[e.from];
+    src.successors_.push_back(nodes_[e.to].get());
     if (src.tbb_) {
       tbb::flow::make_edge(tbb::flow::output_port<0>(*src.tbb_), *nodes_[e.to]->tbb_);
     } else {
@@ -902,7 +911,7 @@ RunResult Runtime::collect(double wall_s) {
     s.calls = n->calls_;
     s.emitted = n->emitted_;
     s.max_queue = n->max_queue_;
-    s.dropped = n->dropped_ + static_cast<std::int64_t>(n->assembler_.dropped());
+    s.dropped = static_cast<std::int64_t>(n->assembler_.dropped());
     s.counters = n->counters_;
     auto lat = n->latency_ns_;
     if (!lat.empty()) {

@@ -69,9 +69,9 @@ class Parser {
     }
     static const std::set<std::string> kTop = {"name", "description", "vars", "nodes"};
     for (const auto& kv : root) {
-      const std::string key = kv.first.as<std::string>();
-      if (!kTop.count(key)) {
-        error(at(kv.first), "unknown top-level key '" + key +
+      const std::string name = key(kv.first);
+      if (!kTop.count(name)) {
+        error(at(kv.first), "unknown top-level key '" + name +
                                 "' (expected one of: name, description, vars, nodes)");
       }
     }
@@ -93,6 +93,13 @@ class Parser {
   }
 
  private:
+  // A mapping key; anything but a plain scalar is reported here (and yields "").
+  std::string key(const YAML::Node& k) {
+    if (k.IsScalar()) return k.Scalar();
+    error(at(k), "keys must be plain names, not lists, mappings or empty");
+    return "";
+  }
+
   std::string scalar(const YAML::Node& n, const std::string& what) {
     if (!n.IsScalar()) {
       error(at(n), "'" + what + "' must be a single value");
@@ -108,10 +115,10 @@ class Parser {
       } else {
         for (const auto& kv : vars) {
           if (!kv.second.IsScalar()) {
-            error(at(kv.second), "variable '" + kv.first.as<std::string>() + "' must be a single value");
+            error(at(kv.second), "variable '" + key(kv.first) + "' must be a single value");
             continue;
           }
-          vars_[kv.first.as<std::string>()] = kv.second.Scalar();
+          vars_[key(kv.first)] = kv.second.Scalar();
         }
       }
     }
@@ -191,9 +198,9 @@ class Parser {
     static const std::set<std::string> kKeys = {"id", "type", "params", "inputs", "input_policy",
                                                 "doc"};
     for (const auto& kv : n) {
-      const std::string key = kv.first.as<std::string>();
-      if (!kKeys.count(key)) {
-        error(at(kv.first), "unknown key '" + key +
+      const std::string name = key(kv.first);
+      if (!kKeys.count(name)) {
+        error(at(kv.first), "unknown key '" + name +
                                 "' in node entry (expected: id, type, params, inputs, input_policy, doc)");
       }
     }
@@ -234,9 +241,11 @@ class Parser {
       } else if (!params.IsMap()) {
         error(at(params), "'params' of node '" + spec.id + "' must be a mapping name: value");
       } else {
-        for (const auto& kv : params) spec.params[kv.first.as<std::string>()] = setting(kv.second);
-        param_key_where_[spec.id] = {};
-        for (const auto& kv : params) spec.params[kv.first.as<std::string>()].where = at(kv.first);
+        for (const auto& kv : params) {
+          ParamSetting st = setting(kv.second);
+          st.where = at(kv.first);  // the key's line: where a user looks for the parameter
+          spec.params[key(kv.first)] = std::move(st);
+        }
       }
     }
     if (const YAML::Node inputs = n["inputs"]) {
@@ -254,7 +263,7 @@ class Parser {
                   GraphSpec& g) {
     EdgeSpec e;
     e.to_node = to_node;
-    e.to_port = key.as<std::string>();
+    e.to_port = this->key(key);
     e.where = at(value);
     std::string from;
     if (value.IsScalar()) {
@@ -262,7 +271,7 @@ class Parser {
     } else if (value.IsMap()) {
       static const std::set<std::string> kKeys = {"from", "queue", "capacity", "feedback"};
       for (const auto& kv : value) {
-        const std::string k = kv.first.as<std::string>();
+        const std::string k = this->key(kv.first);
         if (!kKeys.count(k)) {
           error(at(kv.first), "unknown key '" + k + "' in input '" + e.to_port +
                                   "' (expected: from, queue, capacity, feedback)");
@@ -355,7 +364,6 @@ class Parser {
   std::vector<Diagnostic> diags_;
   std::map<std::string, std::string> vars_, declared_;
   std::set<std::string> used_;
-  std::map<std::string, std::map<std::string, SourceLocation>> param_key_where_;
 };
 
 GraphSpec parse_root(const std::string& text, const std::string& file, const GraphOptions& options) {
@@ -367,7 +375,11 @@ GraphSpec parse_root(const std::string& text, const std::string& file, const Gra
   } catch (const YAML::Exception& ex) {
     throw error_at(file, 0, 0, std::string("YAML error: ") + ex.what());
   }
-  return Parser(file, options).parse(root);
+  try {
+    return Parser(file, options).parse(root);
+  } catch (const YAML::Exception& ex) {  // backstop: a node shape the parser did not expect
+    throw error_at(file, ex.mark.line + 1, ex.mark.column + 1, std::string("YAML error: ") + ex.msg);
+  }
 }
 
 // ---- parameter conversion -------------------------------------------------------------------
@@ -570,8 +582,12 @@ std::shared_ptr<void> make_params_from_yaml(const NodeTypeInfo& type, const std:
       node["type"] = type.contract.type_name;
       node["params"] = root;
       graph["nodes"].push_back(node);
-      GraphSpec g = Parser(origin, GraphOptions{}).parse(graph);
-      settings = g.nodes.at(0).params;
+      try {
+        GraphSpec g = Parser(origin, GraphOptions{}).parse(graph);
+        settings = g.nodes.at(0).params;
+      } catch (const YAML::Exception& ex) {
+        throw error_at(origin, ex.mark.line + 1, ex.mark.column + 1, std::string("YAML error: ") + ex.msg);
+      }
     }
   }
   std::map<std::string, ParamValue> local;
@@ -590,7 +606,7 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
     vn.id = n.id;
     vn.where = n.where;
     index[n.id] = static_cast<int>(vg.nodes.size());
-    const RegisteredType* t = registry.find(n.type);
+    std::shared_ptr<const RegisteredType> t = registry.find_shared(n.type);
     if (!t) {
       std::string msg = "unknown node type '" + n.type + "' for node '" + n.id + "'";
       auto near = registry.near_matches(n.type);
@@ -735,7 +751,12 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
     }
   }
   if (vg.topo_order.size() != n) {
-    // Walk one cycle to name it.
+    // Walk one cycle to name it. Every node left with in-degree > 0 has a predecessor that is
+    // left too, so walking predecessors always closes a cycle (successors may lead out of it).
+    std::vector<std::vector<int>> pred(n);
+    for (const auto& e : vg.edges) {
+      if (!e.feedback) pred[e.to].push_back(e.from);
+    }
     int start = -1;
     for (std::size_t i = 0; i < n; ++i) {
       if (indeg[i] > 0) {
@@ -749,21 +770,22 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
     while (seen[u] < 0) {
       seen[u] = static_cast<int>(path.size());
       path.push_back(u);
-      int next = -1;
-      for (int v : succ[u]) {
+      int prev = -1;
+      for (int v : pred[u]) {
         if (indeg[v] > 0) {
-          next = v;
+          prev = v;
           break;
         }
       }
-      u = next;
+      u = prev;
     }
+    // path holds u ... back to u in predecessor order: print it forwards.
+    std::vector<int> cycle(path.begin() + seen[u], path.end());
+    std::reverse(cycle.begin(), cycle.end());
     std::string cyc;
-    for (std::size_t k = static_cast<std::size_t>(seen[u]); k < path.size(); ++k) {
-      cyc += vg.nodes[path[k]].id + " -> ";
-    }
-    cyc += vg.nodes[u].id;
-    diags.push_back({vg.nodes[u].where, "cycle without a declared feedback edge: " + cyc +
+    for (int k : cycle) cyc += vg.nodes[k].id + " -> ";
+    cyc += vg.nodes[cycle.front()].id;
+    diags.push_back({vg.nodes[cycle.front()].where, "cycle without a declared feedback edge: " + cyc +
                                             "; mark one of its inputs with 'feedback: true'"});
   }
   if (!diags.empty()) throw GraphError(diags);

@@ -19,8 +19,7 @@
 namespace furrow {
 
 struct NodeRegistry::Impl {
-  std::map<std::string, RegisteredType> types;
-  std::vector<std::unique_ptr<NodeTypeInfo>> owned;  // types added in-process
+  std::map<std::string, std::shared_ptr<RegisteredType>> types;
 };
 
 NodeRegistry::NodeRegistry() : impl_(std::make_unique<Impl>()) {}
@@ -107,17 +106,18 @@ bool NodeRegistry::load_library(const std::filesystem::path& path) {
     const NodeTypeInfo& info = d->node_types[i];
     auto [it, inserted] = impl_->types.try_emplace(info.contract.type_name);
     if (!inserted) {
-      it->second.also_found_in.push_back(p);
+      it->second->also_found_in.push_back(p);
       errors_.push_back({p, "node type '" + info.contract.type_name + "' is already registered by " +
-                                (it->second.plugin_path.empty() ? std::string("the runtime")
-                                                                : it->second.plugin_path) +
+                                (it->second->plugin_path.empty() ? std::string("the runtime")
+                                                                 : it->second->plugin_path) +
                                 "; a graph using it is refused until one of the two is removed"});
       continue;
     }
-    it->second.info = &info;
-    it->second.plugin_path = p;
-    it->second.plugin_name = plugin_name;
-    it->second.library = library;
+    it->second = std::make_shared<RegisteredType>();
+    it->second->info = &info;
+    it->second->plugin_path = p;
+    it->second->plugin_name = plugin_name;
+    it->second->library = library;
   }
   return true;
 }
@@ -142,20 +142,27 @@ void NodeRegistry::load_default_path() {
 }
 
 void NodeRegistry::add(const NodeTypeInfo& info, const std::string& origin) {
-  impl_->owned.push_back(std::make_unique<NodeTypeInfo>(info));
   auto [it, inserted] = impl_->types.try_emplace(info.contract.type_name);
   if (!inserted) {
-    it->second.also_found_in.push_back(origin);
+    it->second->also_found_in.push_back(origin);
     errors_.push_back({origin, "node type '" + info.contract.type_name + "' is already registered"});
     return;
   }
-  it->second.info = impl_->owned.back().get();
-  it->second.plugin_path = origin;
+  auto t = std::make_shared<RegisteredType>();
+  t->owned = std::make_shared<const NodeTypeInfo>(info);
+  t->info = t->owned.get();
+  t->plugin_path = origin;
+  it->second = std::move(t);
 }
 
 const RegisteredType* NodeRegistry::find(const std::string& type_name) const {
   auto it = impl_->types.find(type_name);
-  return it == impl_->types.end() ? nullptr : &it->second;
+  return it == impl_->types.end() ? nullptr : it->second.get();
+}
+
+std::shared_ptr<const RegisteredType> NodeRegistry::find_shared(const std::string& type_name) const {
+  auto it = impl_->types.find(type_name);
+  return it == impl_->types.end() ? nullptr : it->second;
 }
 
 std::vector<std::string> NodeRegistry::near_matches(const std::string& type_name,
@@ -177,7 +184,7 @@ std::vector<std::string> NodeRegistry::near_matches(const std::string& type_name
 
 std::vector<const RegisteredType*> NodeRegistry::types() const {
   std::vector<const RegisteredType*> out;
-  for (const auto& [name, t] : impl_->types) out.push_back(&t);
+  for (const auto& [name, t] : impl_->types) out.push_back(t.get());
   return out;
 }
 

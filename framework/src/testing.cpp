@@ -1,5 +1,6 @@
 #include "furrow/testing.hpp"
 
+#include <algorithm>
 #include <iostream>
 
 #include "input_assembler.hpp"
@@ -98,25 +99,39 @@ void HarnessBase::push(const std::string& input_port, Packet packet) {
 
 Status HarnessBase::run() {
   if (!impl_->opened) return Status::error("NodeHarness: open() first");
-  for (auto& [i, p] : impl_->pushed) impl_->assembler.push(i, std::move(p));
-  impl_->pushed.clear();
+  // Packets arrive in stamp order (pushes with equal stamps keep their order), and for sync and
+  // latest each is offered before the next arrives, as in a replay.
+  std::stable_sort(impl_->pushed.begin(), impl_->pushed.end(),
+                   [](const auto& a, const auto& b) { return a.second.stamp() < b.second.stamp(); });
+  std::vector<std::pair<std::size_t, Packet>> pushed;
+  pushed.swap(impl_->pushed);
   std::vector<Packet> slots;
   Timestamp stamp = 0;
   std::vector<OutputSet::Emission> out;
   const ContractInfo& c = impl_->type->contract;
-  while (impl_->assembler.pop(slots, stamp)) {
-    Status st;
-    try {
-      InputSet in(c, slots.data(), stamp);
-      OutputSet os(c, out);
-      st = impl_->node->process(in, os);
-    } catch (const std::exception& e) {
-      st = Status::error(std::string("threw: ") + e.what());
+  auto drain = [&]() -> Status {
+    while (impl_->assembler.pop(slots, stamp)) {
+      Status st;
+      try {
+        InputSet in(c, slots.data(), stamp);
+        OutputSet os(c, out);
+        st = impl_->node->process(in, os);
+      } catch (const std::exception& e) {
+        st = Status::error(std::string("threw: ") + e.what());
+      }
+      st = impl_->absorb(st, out);
+      if (!st.is_ok()) return st;
     }
-    st = impl_->absorb(st, out);
-    if (!st.is_ok()) return st;
+    return Status::ok();
+  };
+  for (auto& [i, p] : pushed) {
+    impl_->assembler.push(i, std::move(p));
+    if (impl_->policy != InputPolicy::kMerge) {
+      Status st = drain();
+      if (!st.is_ok()) return st;
+    }
   }
-  return Status::ok();
+  return drain();
 }
 
 Status HarnessBase::produce(std::size_t max_batches) {

@@ -92,7 +92,9 @@ GraphSpec parse_graph_string(const std::string& yaml, const std::string& name,
 
 struct ValidatedNode {
   std::string id;
-  const RegisteredType* type = nullptr;
+  // Shared with the registry and declared before `params`: the type's library stays loaded until
+  // the Params it made are gone, so a ValidatedGraph may outlive its registry.
+  std::shared_ptr<const RegisteredType> type;
   std::shared_ptr<void> params;  // filled Params of the node type
   std::map<std::string, ParamValue> values;  // every parameter's value actually used
   InputPolicy input_policy = InputPolicy::kMerge;

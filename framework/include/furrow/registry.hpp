@@ -28,6 +28,7 @@ struct RegisteredType {
   std::string plugin_path;  // "" for types added in-process (tests, built-ins)
   std::string plugin_name;
   std::shared_ptr<void> library;           // keeps the .so loaded
+  std::shared_ptr<const NodeTypeInfo> owned;  // types added in-process
   std::vector<std::string> also_found_in;  // other plugin files registering the same type name
 };
 
@@ -50,6 +51,9 @@ class NodeRegistry {
   void add(const NodeTypeInfo& info, const std::string& origin = "");
 
   const RegisteredType* find(const std::string& type_name) const;
+  // The same, sharing ownership: a ValidatedGraph holds its types (and so their libraries) this
+  // way, so it may outlive the registry.
+  std::shared_ptr<const RegisteredType> find_shared(const std::string& type_name) const;
   // Registered names close to `type_name` (edit distance, shared prefix), best first.
   std::vector<std::string> near_matches(const std::string& type_name, std::size_t max = 3) const;
   std::vector<const RegisteredType*> types() const;  // sorted by name

@@ -1,0 +1,87 @@
+# Framework tests: loader, parser/validator, harness, executor, CLI; and the graph-loader fuzzer.
+
+# ---- loader fixtures: tiny real plugins, each case in its own folder so that none of them lands in
+# the main plugin folder (${FURROW_PLUGIN_OUTPUT_DIR}) where `furrow nodes` would see them.
+set(FURROW_FIXTURE_DIR ${CMAKE_BINARY_DIR}/tests/plugins_fixture)
+set(_fx ${CMAKE_CURRENT_SOURCE_DIR}/plugins)
+
+# (a) a good plugin
+furrow_add_plugin(fixture_good SOURCES ${_fx}/fixture_nodes.cpp ${_fx}/fixture_plugin.cpp
+                  OUTPUT_DIR ${FURROW_FIXTURE_DIR}/good NO_INSTALL)
+# (b) a shared library without the entry point
+add_library(fixture_no_entry MODULE ${_fx}/no_entry.cpp)
+set_target_properties(fixture_no_entry PROPERTIES
+  PREFIX "lib" OUTPUT_NAME fixture_no_entry
+  LIBRARY_OUTPUT_DIRECTORY ${FURROW_FIXTURE_DIR}/no_entry)
+# (c) the same sources built for another ABI major (the definitions go to the object library,
+# which is what compiles the sources)
+furrow_add_plugin(fixture_abi_major SOURCES ${_fx}/fixture_nodes.cpp ${_fx}/fixture_plugin.cpp
+                  OUTPUT_DIR ${FURROW_FIXTURE_DIR}/abi_major NO_INSTALL)
+target_compile_definitions(furrow_fixture_abi_major_nodes PRIVATE
+  FURROW_PLUGIN_ABI_MAJOR=99 FIXTURE_EXPECT_ABI_MAJOR=99)
+# (d) a newer ABI minor than the runtime's
+furrow_add_plugin(fixture_abi_minor SOURCES ${_fx}/fixture_nodes.cpp ${_fx}/fixture_plugin.cpp
+                  OUTPUT_DIR ${FURROW_FIXTURE_DIR}/abi_minor NO_INSTALL)
+target_compile_definitions(furrow_fixture_abi_minor_nodes PRIVATE
+  FURROW_PLUGIN_ABI_MINOR=7 FIXTURE_EXPECT_ABI_MINOR=7)
+# (e) a text file named like a plugin
+file(MAKE_DIRECTORY ${FURROW_FIXTURE_DIR}/junk)
+file(WRITE ${FURROW_FIXTURE_DIR}/junk/libjunk.so "this is not a shared library\n")
+# (f) two plugins registering the same type name, in one folder
+foreach(_which a b)
+  furrow_add_plugin(fixture_dup_${_which} SOURCES ${_fx}/fixture_nodes.cpp ${_fx}/fixture_plugin.cpp
+                    OUTPUT_DIR ${FURROW_FIXTURE_DIR}/dup NO_INSTALL)
+  target_compile_definitions(furrow_fixture_dup_${_which}_nodes PRIVATE
+    FIXTURE_TYPE_NAME="fixture.dup" FIXTURE_PLUGIN_NAME="dup_${_which}")
+endforeach()
+set(_fixture_targets furrow_fixture_good fixture_no_entry furrow_fixture_abi_major
+    furrow_fixture_abi_minor furrow_fixture_dup_a furrow_fixture_dup_b)
+
+# ---- test executables
+set(_fw_defs
+  FURROW_TEST_PLUGIN_DIR="${FURROW_PLUGIN_OUTPUT_DIR}"
+  FURROW_TEST_FIXTURE_DIR="${FURROW_FIXTURE_DIR}"
+  FURROW_TEST_BINARY="${CMAKE_BINARY_DIR}/bin/furrow"
+  FURROW_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+furrow_add_test(test_framework_loader SOURCES test_loader.cpp LIBS Furrow::furrow ${CMAKE_DL_LIBS})
+furrow_add_test(test_framework_graph SOURCES test_graph.cpp LIBS Furrow::furrow)
+furrow_add_test(test_framework_harness SOURCES test_harness.cpp LIBS Furrow::furrow)
+furrow_add_test(test_framework_executor SOURCES test_executor.cpp LIBS Furrow::furrow)
+furrow_add_test(test_framework_cli SOURCES test_cli.cpp LIBS Furrow::furrow)
+foreach(_t loader graph harness executor cli)
+  target_compile_definitions(test_framework_${_t} PRIVATE ${_fw_defs})
+  if(TARGET furrow_util)
+    add_dependencies(test_framework_${_t} furrow_util)
+  endif()
+endforeach()
+add_dependencies(test_framework_loader ${_fixture_targets})
+add_dependencies(test_framework_cli furrow)
+
+# ---- libFuzzer target (clang only). The parser and validator sources are compiled into the
+# fuzzer itself so that they carry the coverage and sanitizer instrumentation; no dlopen.
+if(FURROW_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "FURROW_FUZZ needs clang++ (CXX=clang++), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  set(_src ${PROJECT_SOURCE_DIR}/framework/src)
+  add_executable(fuzz_graph_loader fuzz_graph_loader.cpp
+    ${_src}/graph.cpp ${_src}/params.cpp ${_src}/node.cpp ${_src}/registry.cpp)
+  target_include_directories(fuzz_graph_loader PRIVATE ${PROJECT_SOURCE_DIR}/framework/include)
+  target_compile_features(fuzz_graph_loader PRIVATE cxx_std_17)
+  target_compile_definitions(fuzz_graph_loader PRIVATE
+    FURROW_PLUGIN_RELDIR="${FURROW_PLUGIN_INSTALL_DIR}")
+  target_compile_options(fuzz_graph_loader PRIVATE
+    -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer -g)
+  target_link_options(fuzz_graph_loader PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_libraries(fuzz_graph_loader PRIVATE yaml-cpp opencv_core Eigen3::Eigen
+                        Threads::Threads ${CMAKE_DL_LIBS} furrow_warnings)
+  set_target_properties(fuzz_graph_loader PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+endif()
+
+# `ctest -L framework` runs these; `furrow_framework_tests` builds them (and what they need), for
+# the sanitizer build in setup.sh.
+set(_fw_tests test_framework_loader test_framework_graph test_framework_harness
+    test_framework_executor test_framework_cli)
+add_custom_target(furrow_framework_tests DEPENDS ${_fw_tests} furrow furrow_util ${_fixture_targets})

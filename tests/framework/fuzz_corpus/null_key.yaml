@@ -1,0 +1,3 @@
+nodes:
+  - ? : p
+    type: t.params

@@ -1,0 +1,151 @@
+// The real `furrow` binary as a subprocess: run, check, and SIGINT.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct Child {
+  pid_t pid = -1;
+  fs::path err_file;
+};
+
+// Starts `furrow args...` with stdout/stderr in files under `dir`.
+Child spawn(const std::vector<std::string>& args, const fs::path& dir) {
+  Child c;
+  c.err_file = dir / "stderr.txt";
+  const fs::path out_file = dir / "stdout.txt";
+  std::vector<std::string> argv_s = {FURROW_TEST_BINARY};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& s : argv_s) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  c.pid = ::fork();
+  if (c.pid == 0) {
+    const int out = ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int err = ::open(c.err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(out, 1);
+    ::dup2(err, 2);
+    ::chdir(FURROW_TEST_SOURCE_DIR);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return c;
+}
+
+// Waits up to `timeout_s`; returns the exit status, or -1 on timeout (the child is then killed).
+int wait_for(pid_t pid, double timeout_s, bool* signalled = nullptr) {
+  const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
+  for (;;) {
+    int status = 0;
+    const pid_t r = ::waitpid(pid, &status, WNOHANG);
+    if (r == pid) {
+      if (signalled) *signalled = WIFSIGNALED(status);
+      if (WIFEXITED(status)) return WEXITSTATUS(status);
+      return 128 + WTERMSIG(status);
+    }
+    if (Clock::now() > deadline) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      return -1;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+std::size_t count_lines(const std::string& s) {
+  std::size_t n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(fs::exists(FURROW_TEST_BINARY)) << FURROW_TEST_BINARY;
+    dir_ = fs::temp_directory_path() /
+           ("furrow_cli_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+TEST_F(Cli, RunHelloWrites301Lines) {
+  const fs::path out = dir_ / "hello";
+  Child c = spawn({"run", "graphs/hello.yaml", "--var", "out=" + out.string()}, dir_);
+  const int rc = wait_for(c.pid, 60);
+  ASSERT_EQ(rc, 0) << slurp(c.err_file);
+  const std::string csv = slurp(out / "values.csv");
+  EXPECT_EQ(count_lines(csv), 301u) << slurp(c.err_file);
+  EXPECT_EQ(csv.rfind("stamp_ns,type,value\n0,Scalar,1\n", 0), 0u) << csv.substr(0, 80);
+  EXPECT_NE(csv.find("\n9966666667,Scalar,150.5\n"), std::string::npos) << "last value";
+}
+
+TEST_F(Cli, CheckOnABadGraphExits2WithFileAndLine) {
+  const fs::path graph = dir_ / "bad.yaml";
+  std::ofstream(graph) << "nodes:\n  - id: counter\n    type: util.counter\n"
+                          "  - id: s\n    type: util.scal\n    inputs: {in: counter.out}\n";
+  Child c = spawn({"check", graph.string()}, dir_);
+  const int rc = wait_for(c.pid, 60);
+  EXPECT_EQ(rc, 2);
+  const std::string err = slurp(c.err_file);
+  EXPECT_NE(err.find(graph.string() + ":5:"), std::string::npos) << err;
+  EXPECT_NE(err.find("util.scale"), std::string::npos) << err;
+}
+
+TEST_F(Cli, CheckOnAGoodGraphExits0) {
+  Child c = spawn({"check", "graphs/hello.yaml"}, dir_);
+  EXPECT_EQ(wait_for(c.pid, 60), 0) << slurp(c.err_file);
+  EXPECT_NE(slurp(dir_ / "stdout.txt").find("ok (3 nodes, 2 edges)"), std::string::npos);
+}
+
+TEST_F(Cli, SigintStopsAnEndlessRunWith130AndFlushesTheSink) {
+  const fs::path graph = dir_ / "endless.yaml";
+  const fs::path csv = dir_ / "endless.csv";
+  std::ofstream(graph) << "nodes:\n"
+                          "  - id: counter\n    type: util.counter\n"
+                          "    params: {count: 0, rate_hz: 2000}\n"
+                          "  - id: sink\n    type: util.csv_sink\n"
+                          "    params: {path: " << csv.string() << "}\n"
+                          "    inputs: {in: counter.out}\n";
+  Child c = spawn({"run", graph.string(), "--mode", "live"}, dir_);
+  // Wait until it is running for real (the file exists and has data), then Ctrl-C.
+  const auto deadline = Clock::now() + std::chrono::seconds(20);
+  while (Clock::now() < deadline && (!fs::exists(csv) || fs::file_size(csv) == 0)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ASSERT_EQ(::kill(c.pid, SIGINT), 0);
+  bool signalled = false;
+  const int rc = wait_for(c.pid, 5.0, &signalled);
+  ASSERT_NE(rc, -1) << "furrow did not exit within 5 s of SIGINT";
+  EXPECT_FALSE(signalled);
+  EXPECT_EQ(rc, 130) << slurp(c.err_file);
+  const std::string data = slurp(csv);
+  ASSERT_FALSE(data.empty());
+  EXPECT_EQ(data.back(), '\n') << "last line incomplete: the sink was not flushed";
+  EXPECT_GT(count_lines(data), 2u);
+  EXPECT_NE(slurp(c.err_file).find("stopped by signal"), std::string::npos);
+}
+
+}  // namespace

@@ -1,0 +1,563 @@
+// Graph parser and validator: one test per error class, each asserting the reported line and a key
+// phrase. Types: the real util plugin plus in-process test types (test_nodes.hpp).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <unistd.h>
+
+#include "furrow/graph.hpp"
+#include "furrow/registry.hpp"
+#include "test_nodes.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+class GraphTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    registry_ = new furrow::NodeRegistry;
+    const fs::path util = fs::path(FURROW_TEST_PLUGIN_DIR) / "libfurrow_util.so";
+    ASSERT_TRUE(registry_->load_library(util))
+        << util << ": " << (registry_->errors().empty() ? "" : registry_->errors()[0].message);
+    furrow::test::add_test_types(*registry_);
+  }
+  static void TearDownTestSuite() {
+    delete registry_;
+    registry_ = nullptr;
+  }
+
+  static furrow::ValidatedGraph check(const std::string& yaml, const furrow::GraphOptions& o = {}) {
+    return furrow::validate_graph(furrow::parse_graph_string(yaml, "test.yaml", o), *registry_);
+  }
+  // The diagnostics of a graph that must be refused (parse or validation).
+  static std::vector<furrow::Diagnostic> errors(const std::string& yaml,
+                                                const furrow::GraphOptions& o = {}) {
+    try {
+      check(yaml, o);
+    } catch (const furrow::GraphError& e) {
+      EXPECT_FALSE(e.diagnostics().empty());
+      EXPECT_NE(std::string(e.what()).find("error:"), std::string::npos);
+      return e.diagnostics();
+    }
+    ADD_FAILURE() << "graph was accepted:\n" << yaml;
+    return {};
+  }
+  // Exactly one diagnostic, at `line`, containing every phrase.
+  static void expect_one(const std::string& yaml, int line, std::vector<std::string> phrases,
+                         const furrow::GraphOptions& o = {}) {
+    const auto d = errors(yaml, o);
+    ASSERT_EQ(d.size(), 1u) << dump(d);
+    EXPECT_EQ(d[0].where.line, line) << d[0].str();
+    for (const auto& p : phrases) EXPECT_NE(d[0].message.find(p), std::string::npos) << d[0].str();
+  }
+  // The first diagnostic is at `line` with every phrase; what follows may only be the
+  // "missing required input" that a broken wire also leaves behind.
+  static void expect_first(const std::string& yaml, int line, std::vector<std::string> phrases) {
+    const auto d = errors(yaml);
+    ASSERT_GE(d.size(), 1u);
+    EXPECT_EQ(d[0].where.line, line) << d[0].str();
+    for (const auto& p : phrases) EXPECT_NE(d[0].message.find(p), std::string::npos) << d[0].str();
+    for (std::size_t i = 1; i < d.size(); ++i) {
+      EXPECT_NE(d[i].message.find("missing required input"), std::string::npos) << dump(d);
+    }
+  }
+  static std::string dump(const std::vector<furrow::Diagnostic>& d) {
+    std::string s;
+    for (const auto& x : d) s += x.str() + "\n";
+    return s;
+  }
+
+  static furrow::NodeRegistry* registry_;
+};
+furrow::NodeRegistry* GraphTest::registry_ = nullptr;
+
+// A valid base: counter -> scale -> record.
+const char* kGood = R"(name: good
+vars:
+  gain: 2
+nodes:
+  - id: counter
+    type: util.counter
+    params: {count: 10, rate_hz: 30}
+  - id: scale
+    type: util.scale
+    params:
+      gain: ${gain}
+    inputs:
+      in: counter.out
+  - id: rec
+    type: t.record
+    inputs:
+      a: scale.out
+)";
+
+TEST_F(GraphTest, ValidGraphIsAccepted) {
+  const auto g = check(kGood);
+  ASSERT_EQ(g.nodes.size(), 3u);
+  ASSERT_EQ(g.edges.size(), 2u);
+  EXPECT_EQ(g.spec.name, "good");
+  EXPECT_EQ(g.nodes[1].id, "scale");
+  EXPECT_EQ(std::get<double>(g.nodes[1].values.at("gain")), 2.0);
+  EXPECT_EQ(std::get<double>(g.nodes[1].values.at("offset")), 0.0);  // default recorded too
+  EXPECT_EQ(g.topo_order, (std::vector<int>{0, 1, 2}));
+  EXPECT_EQ(g.nodes[1].where.line, 8);
+}
+
+TEST_F(GraphTest, YamlSyntaxError) {
+  const std::string yaml = "nodes:\n  - id: a\n    type: [util.pass\n  - id: b\n";
+  const auto d = errors(yaml);
+  ASSERT_EQ(d.size(), 1u) << dump(d);
+  EXPECT_NE(d[0].message.find("YAML syntax error"), std::string::npos) << d[0].str();
+  EXPECT_GE(d[0].where.line, 3) << d[0].str();
+  EXPECT_LE(d[0].where.line, 5) << d[0].str();
+  EXPECT_EQ(d[0].where.file, "test.yaml");
+}
+
+TEST_F(GraphTest, UnknownNodeTypeListsNearMatches) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: s
+    type: util.scal
+    inputs: {in: counter.out}
+)";
+  expect_one(yaml, 5, {"unknown node type 'util.scal'", "did you mean", "util.scale"});
+}
+
+TEST_F(GraphTest, UnknownParameter) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+    params:
+      count: 3
+      rte_hz: 30
+)";
+  expect_one(yaml, 6, {"unknown parameter 'rte_hz'", "util.counter", "rate_hz"});
+}
+
+TEST_F(GraphTest, WrongParameterType) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+    params:
+      count: lots
+)";
+  expect_one(yaml, 5, {"parameter 'count'", "expected int", "lots"});
+}
+
+TEST_F(GraphTest, OutOfRangeValue) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: p
+    type: t.params
+    params:
+      name: x
+      window: 500
+    inputs: {in: counter.out}
+)";
+  expect_one(yaml, 8, {"parameter 'window'", "out of range [1", "100"});
+}
+
+TEST_F(GraphTest, ChoiceAndListSizeChecked) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: p
+    type: t.params
+    params:
+      name: x
+      mode: medium
+      offsets: [1, 2, 3]
+    inputs: {in: counter.out}
+)";
+  const auto d = errors(yaml);
+  ASSERT_EQ(d.size(), 2u) << dump(d);
+  EXPECT_EQ(d[0].where.line, 8);
+  EXPECT_NE(d[0].message.find("not one of: fast, slow"), std::string::npos) << d[0].str();
+  EXPECT_EQ(d[1].where.line, 9);
+  EXPECT_NE(d[1].message.find("list of 2 elements"), std::string::npos) << d[1].str();
+}
+
+TEST_F(GraphTest, InputWiredToMissingNode) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: s
+    type: util.scale
+    inputs:
+      in: countr.out
+)";
+  expect_first(yaml, 7, {"wired to missing node 'countr'"});
+}
+
+TEST_F(GraphTest, InputWiredToMissingPort) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: s
+    type: util.scale
+    inputs:
+      in: counter.output
+)";
+  expect_first(yaml, 7, {"has no output 'output'", "outputs: out"});
+}
+
+TEST_F(GraphTest, WiringToAMissingInputPort) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: s
+    type: util.scale
+    inputs:
+      in: counter.out
+      gain: counter.out
+)";
+  expect_one(yaml, 8, {"has no input 'gain'", "inputs: in"});
+}
+
+TEST_F(GraphTest, PortTypeMismatchNamesBothTypes) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: sink
+    type: t.pose
+    inputs:
+      pose: counter.out
+)";
+  expect_first(yaml, 7, {"port type mismatch", "Scalar", "Pose2D"});
+}
+
+TEST_F(GraphTest, DuplicateNodeId) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: counter
+    type: util.counter
+)";
+  expect_one(yaml, 4, {"duplicate node id 'counter'", "test.yaml:2"});
+}
+
+const char* kCycle = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: mux
+    type: util.mux
+    inputs:
+      a: counter.out
+      b: {from: back.out%s}
+  - id: back
+    type: util.pass
+    inputs:
+      in: mux.out
+)";
+
+std::string with_feedback(const char* fmt, const char* extra) {
+  char buf[1024];
+  std::snprintf(buf, sizeof buf, fmt, extra);
+  return buf;
+}
+
+TEST_F(GraphTest, CycleWithoutFeedbackEdge) {
+  const auto d = errors(with_feedback(kCycle, ""));
+  ASSERT_EQ(d.size(), 1u) << dump(d);
+  EXPECT_NE(d[0].message.find("cycle without a declared feedback edge"), std::string::npos);
+  EXPECT_NE(d[0].message.find("mux"), std::string::npos) << d[0].str();
+  EXPECT_NE(d[0].message.find("back"), std::string::npos) << d[0].str();
+  EXPECT_TRUE(d[0].where.line == 4 || d[0].where.line == 9) << d[0].str();
+}
+
+TEST_F(GraphTest, SameCycleWithFeedbackValidates) {
+  const auto g = check(with_feedback(kCycle, ", feedback: true"));
+  ASSERT_EQ(g.edges.size(), 3u);
+  int feedback = 0;
+  for (const auto& e : g.edges) feedback += e.feedback ? 1 : 0;
+  EXPECT_EQ(feedback, 1);
+  EXPECT_EQ(g.topo_order, (std::vector<int>{0, 1, 2}));
+}
+
+// A node downstream of a cycle but listed before it: the cycle must still be found and named
+// (the cycle walk must not start from a node that is only *behind* the cycle).
+TEST_F(GraphTest, CycleReportedWhenASinkBehindItComesFirst) {
+  const std::string yaml = R"(nodes:
+  - id: rec
+    type: t.record
+    inputs: {a: mux.out}
+  - id: counter
+    type: util.counter
+  - id: mux
+    type: util.mux
+    inputs:
+      a: counter.out
+      b: back.out
+  - id: back
+    type: util.pass
+    inputs:
+      in: mux.out
+)";
+  const auto d = errors(yaml);
+  ASSERT_EQ(d.size(), 1u) << dump(d);
+  EXPECT_NE(d[0].message.find("cycle without a declared feedback edge"), std::string::npos);
+  EXPECT_NE(d[0].message.find("mux"), std::string::npos) << d[0].str();
+  EXPECT_NE(d[0].message.find("back"), std::string::npos) << d[0].str();
+  EXPECT_EQ(d[0].message.find("rec ->"), std::string::npos) << d[0].str();
+}
+
+TEST_F(GraphTest, MissingRequiredInput) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: s
+    type: util.scale
+)";
+  expect_one(yaml, 4, {"missing required input 'in'", "Scalar", "node 's'"});
+}
+
+TEST_F(GraphTest, MissingRequiredParameter) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: sink
+    type: util.csv_sink
+    inputs: {in: counter.out}
+)";
+  expect_one(yaml, 4, {"missing required parameter 'path'", "util.csv_sink"});
+}
+
+TEST_F(GraphTest, SeveralErrorsReportedAtOnce) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+    params: {count: -1, colour: red}
+  - id: s
+    type: util.scal
+  - id: p
+    type: util.pass
+    inputs: {in: nowhere.out}
+  - id: sink
+    type: util.csv_sink
+    inputs: {in: counter.out}
+)";
+  const auto d = errors(yaml);
+  ASSERT_GE(d.size(), 5u) << dump(d);
+  std::string all = dump(d);
+  for (const char* p : {"test.yaml:4", "out of range", "unknown parameter 'colour'", "test.yaml:6",
+                        "unknown node type 'util.scal'", "test.yaml:9", "missing node 'nowhere'",
+                        "test.yaml:10", "missing required parameter 'path'"}) {
+    EXPECT_NE(all.find(p), std::string::npos) << p << " not in\n" << all;
+  }
+}
+
+TEST_F(GraphTest, SeveralParseErrorsReportedAtOnce) {
+  const std::string yaml = R"(nodes:
+  - id: a
+    type: util.counter
+    colour: red
+  - id: 1bad
+    type: util.counter
+  - type: util.counter
+)";
+  const auto d = errors(yaml);
+  ASSERT_EQ(d.size(), 3u) << dump(d);
+  EXPECT_EQ(d[0].where.line, 4);
+  EXPECT_NE(d[0].message.find("unknown key 'colour'"), std::string::npos);
+  EXPECT_EQ(d[1].where.line, 5);
+  EXPECT_NE(d[1].message.find("must start with a letter"), std::string::npos);
+  EXPECT_EQ(d[2].where.line, 7);
+  EXPECT_NE(d[2].message.find("without 'id'"), std::string::npos);
+}
+
+TEST_F(GraphTest, VariableSubstitutionAndOverride) {
+  auto g = check(kGood);
+  EXPECT_EQ(std::get<double>(g.nodes[1].values.at("gain")), 2.0);
+  furrow::GraphOptions o;
+  o.vars["gain"] = "-3.5";
+  g = check(kGood, o);
+  EXPECT_EQ(std::get<double>(g.nodes[1].values.at("gain")), -3.5);
+  EXPECT_EQ(g.spec.vars.at("gain"), "-3.5");
+}
+
+TEST_F(GraphTest, VariableInsideText) {
+  const std::string yaml = R"(vars: {dir: /tmp/x}
+nodes:
+  - id: counter
+    type: util.counter
+  - id: sink
+    type: util.csv_sink
+    params: {path: "${dir}/run_${dir}.csv"}
+    inputs: {in: counter.out}
+)";
+  const auto g = check(yaml);
+  EXPECT_EQ(std::get<std::string>(g.nodes[1].values.at("path")), "/tmp/x/run_/tmp/x.csv");
+}
+
+TEST_F(GraphTest, UnknownVariable) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+    params:
+      count: ${n}
+)";
+  expect_one(yaml, 5, {"unknown variable '${n}'", "--var n="});
+}
+
+TEST_F(GraphTest, VarOnCommandLineDefinesAnUndeclaredVariable) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+    params:
+      count: ${n}
+)";
+  furrow::GraphOptions o;
+  o.vars["n"] = "7";
+  const auto g = check(yaml, o);
+  EXPECT_EQ(std::get<std::int64_t>(g.nodes[0].values.at("count")), 7);
+}
+
+TEST_F(GraphTest, UnknownVarOnCommandLine) {
+  furrow::GraphOptions o;
+  o.vars["gian"] = "1";
+  const auto d = errors(kGood, o);
+  ASSERT_EQ(d.size(), 1u) << dump(d);
+  EXPECT_NE(d[0].message.find("--var 'gian' is not a variable"), std::string::npos) << d[0].str();
+  EXPECT_NE(d[0].message.find("variables: gain"), std::string::npos) << d[0].str();
+}
+
+TEST_F(GraphTest, SetOverridesAParameter) {
+  furrow::GraphOptions o;
+  o.sets = {"scale.offset=4.25", "counter.count=5"};
+  const auto g = check(kGood, o);
+  EXPECT_EQ(std::get<double>(g.nodes[1].values.at("offset")), 4.25);
+  EXPECT_EQ(std::get<std::int64_t>(g.nodes[0].values.at("count")), 5);
+  EXPECT_EQ(std::get<double>(g.nodes[0].values.at("rate_hz")), 30.0);  // untouched
+}
+
+TEST_F(GraphTest, SetOfAListParameter) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: p
+    type: t.params
+    params: {name: x}
+    inputs: {in: counter.out}
+)";
+  furrow::GraphOptions o;
+  o.sets = {"p.offsets=[0.5, -1]"};
+  const auto g = check(yaml, o);
+  EXPECT_EQ(std::get<std::vector<double>>(g.nodes[1].values.at("offsets")),
+            (std::vector<double>{0.5, -1.0}));
+}
+
+TEST_F(GraphTest, SetToUnknownNode) {
+  furrow::GraphOptions o;
+  o.sets = {"scaler.gain=2"};
+  const auto d = errors(kGood, o);
+  ASSERT_EQ(d.size(), 1u) << dump(d);
+  EXPECT_EQ(d[0].where.line, 0);
+  EXPECT_NE(d[0].where.file.find("--set scaler.gain=2"), std::string::npos) << d[0].str();
+  EXPECT_NE(d[0].message.find("no node 'scaler'"), std::string::npos) << d[0].str();
+}
+
+TEST_F(GraphTest, SetOfUnknownParameterIsReported) {
+  furrow::GraphOptions o;
+  o.sets = {"scale.gian=2"};
+  const auto d = errors(kGood, o);
+  ASSERT_EQ(d.size(), 1u) << dump(d);
+  EXPECT_NE(d[0].message.find("unknown parameter 'gian'"), std::string::npos) << d[0].str();
+  EXPECT_NE(d[0].where.str().find("--set scale.gian=2"), std::string::npos) << d[0].str();
+}
+
+TEST_F(GraphTest, MalformedSet) {
+  furrow::GraphOptions o;
+  o.sets = {"scale=2"};
+  expect_one(kGood, 0, {"expected --set node.param=value"}, o);
+}
+
+TEST_F(GraphTest, ParseFileRecordsFileNameInDiagnostics) {
+  const fs::path dir = fs::temp_directory_path() / ("furrow_graph_test_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path file = dir / "bad.yaml";
+  std::ofstream(file) << "nodes:\n  - id: x\n    type: util.nope\n";
+  try {
+    furrow::validate_graph(furrow::parse_graph_file(file), *registry_);
+    ADD_FAILURE() << "accepted";
+  } catch (const furrow::GraphError& e) {
+    EXPECT_NE(std::string(e.what()).find(file.string() + ":3:"), std::string::npos) << e.what();
+  }
+  try {
+    furrow::parse_graph_file(dir / "missing.yaml");
+    ADD_FAILURE() << "accepted a missing file";
+  } catch (const furrow::GraphError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot open graph file"), std::string::npos);
+  }
+  fs::remove_all(dir);
+}
+
+TEST_F(GraphTest, ToDotHasNodesAndEdges) {
+  const auto g = check(with_feedback(kCycle, ", feedback: true"));
+  const std::string dot = furrow::to_dot(g);
+  EXPECT_EQ(dot.rfind("digraph", 0), 0u) << dot;
+  for (const char* s : {"\"counter\" [label=\"counter\\nutil.counter\"", "\"mux\" [label=",
+                        "\"back\" [label=", "\"counter\" -> \"mux\" [label=\"out -> a\\nScalar\"",
+                        "\"mux\" -> \"back\"", "\"back\" -> \"mux\" [label=\"out -> b"}) {
+    EXPECT_NE(dot.find(s), std::string::npos) << s << " not in\n" << dot;
+  }
+  EXPECT_NE(dot.find("style=dashed"), std::string::npos) << "feedback edge not drawn dashed";
+  EXPECT_EQ(dot.back(), '\n');
+}
+
+TEST_F(GraphTest, QueueOptionsParsedAndChecked) {
+  const std::string yaml = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: s
+    type: util.pass
+    inputs:
+      in: {from: counter.out, queue: latest}
+  - id: t
+    type: util.pass
+    inputs:
+      in: {from: counter.out, capacity: 4}
+)";
+  const auto g = check(yaml);
+  ASSERT_EQ(g.edges.size(), 2u);
+  EXPECT_EQ(g.edges[0].queue, furrow::QueuePolicy::kLatest);
+  EXPECT_EQ(g.edges[0].capacity, 1u);
+  EXPECT_EQ(g.edges[1].queue, furrow::QueuePolicy::kFifo);
+  EXPECT_EQ(g.edges[1].capacity, 4u);
+
+  const std::string bad = R"(nodes:
+  - id: counter
+    type: util.counter
+  - id: s
+    type: util.pass
+    inputs:
+      in: {from: counter.out, capacity: 0, queue: lifo}
+)";
+  const auto d = errors(bad);
+  ASSERT_EQ(d.size(), 2u) << dump(d);
+  EXPECT_EQ(d[0].where.line, 7);
+  EXPECT_EQ(d[1].where.line, 7);
+}
+
+// Any malformed graph must come back as GraphError, never as another exception type.
+TEST_F(GraphTest, NonScalarKeysAreGraphErrors) {
+  for (const char* yaml : {"? [a, b]\n: 1\nnodes: []\n",
+                           "nodes:\n  - id: a\n    type: util.counter\n    params: {[x]: 1}\n",
+                           "nodes:\n  - {id: a, type: util.pass, inputs: {[in]: b.out}}\n",
+                           "nodes:\n  - id: a\n    ? {k: v}\n    : 1\n"}) {
+    try {
+      check(yaml);
+      ADD_FAILURE() << "accepted:\n" << yaml;
+    } catch (const furrow::GraphError&) {
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "non-GraphError exception '" << e.what() << "' for:\n" << yaml;
+    }
+  }
+}
+
+}  // namespace
