@@ -9,6 +9,9 @@ cd "$(dirname "$0")"
 ROOT=$PWD
 JOBS=${JOBS:-2}
 BUILD_DIR=${BUILD_DIR:-build}
+# ccache: paths below the checkout are hashed relative to it, so a fresh clone elsewhere (CI)
+# reuses what an earlier build compiled.
+export CCACHE_BASEDIR="$ROOT" CCACHE_NOHASHDIR=1
 
 PACKAGES=(build-essential cmake ccache pkg-config git
   libopencv-dev libeigen3-dev libtbb-dev libyaml-cpp-dev
