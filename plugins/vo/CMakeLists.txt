@@ -11,3 +11,17 @@ add_library(furrow_vo_core STATIC
 set_target_properties(furrow_vo_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(furrow_vo_core PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
 target_link_libraries(furrow_vo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen PRIVATE furrow_warnings)
+
+# Node wrappers (plugin `vo`): one node per *_node.cpp; tests link furrow_vo_nodes.
+furrow_add_plugin(vo SOURCES
+  common_node.cpp
+  phase_correlation_node.cpp
+  klt_node.cpp
+  ground_projection_node.cpp
+  icr_node.cpp
+  rigid_motion_node.cpp
+  arc_motion_node.cpp
+  camera_fusion_node.cpp
+  odometry_node.cpp
+  plugin.cpp
+  LIBS furrow_vo_core)

@@ -1,0 +1,92 @@
+#include "vo/common_node.hpp"
+
+#include <cmath>
+
+namespace furrow::vo {
+
+Status require_ground_field(const msg::FlowField& f, const char* port) {
+  if (is_ground_field(f)) return Status::ok();
+  return Status::error("input '" + std::string(port) + "' from camera '" + f.camera +
+                       "' is an image field in pixels (" + std::to_string(f.image_size.width) +
+                       "x" + std::to_string(f.image_size.height) +
+                       "); put vo.ground_projection in front of this node");
+}
+
+FrameGate::Verdict FrameGate::check(Context& ctx, Timestamp stamp, const cv::Mat& image) {
+  if (has_prev_ && stamp <= prev_stamp_) {
+    ctx.warning("frame at " + std::to_string(stamp) + " ns is not after the previous one (" +
+                std::to_string(prev_stamp_) + " ns): rejected");
+    ctx.count("out_of_order");
+    return Verdict::kReject;
+  }
+  dt_ = has_prev_ ? to_seconds(stamp - prev_stamp_) : 0.0;
+  has_prev_ = true;
+  prev_stamp_ = stamp;
+  if (image.empty()) return Verdict::kAccept;  // handled by the trackers (zero motion)
+  const cv::Size size = image.size();
+  if (!size_.empty() && size != size_) {
+    ctx.warning("frame size changed from " + std::to_string(size_.width) + "x" +
+                std::to_string(size_.height) + " to " + std::to_string(size.width) + "x" +
+                std::to_string(size.height) + " at " + std::to_string(stamp) +
+                " ns: tracking restarts");
+    ctx.count("size_changes");
+    size_ = size;
+    return Verdict::kSizeChanged;
+  }
+  size_ = size;
+  return Verdict::kAccept;
+}
+
+msg::GroundDisplacement no_motion(const std::string& camera) {
+  msg::GroundDisplacement d;
+  d.camera = camera;
+  return d;
+}
+
+MotionStatistics motion_statistics(const std::vector<Eigen::Vector2d>& prev,
+                                   const std::vector<Eigen::Vector2d>& cur, double dtheta,
+                                   VarianceMode mode, double min_variance, double fallback_var) {
+  MotionStatistics s;
+  const double c = std::cos(dtheta), sn = std::sin(dtheta);
+  std::vector<Eigen::Vector2d> d;
+  d.reserve(prev.size());
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  for (std::size_t i = 0; i < prev.size() && i < cur.size(); ++i) {
+    const Eigen::Vector2d& q = cur[i];
+    d.push_back(prev[i] - Eigen::Vector2d(c * q.x() - sn * q.y(), sn * q.x() + c * q.y()));
+    centroid += q;
+  }
+  FusionParams fp;
+  fp.variance = mode;
+  fp.min_variance = min_variance;
+  const DisplacementMeasurement m = summarize_displacements(d, fp);
+  if (!m.valid) {
+    s.var_dx = s.var_dy = std::max(fallback_var, min_variance);
+    s.var_dtheta = s.var_dx / 0.01;  // about 10 cm lever arm
+    return s;
+  }
+  s.var_dx = m.variance.x();
+  s.var_dy = m.variance.y();
+  centroid /= static_cast<double>(d.size());
+  double spread = 0.0;
+  for (std::size_t i = 0; i < d.size(); ++i) spread += (cur[i] - centroid).squaredNorm();
+  // Residual variance per axis (sample mode: of one vector), turned into the heading variance of
+  // a least-squares rotation fit over all vectors.
+  const double sigma2 = 0.5 * (m.variance.x() + m.variance.y()) *
+                        (mode == VarianceMode::kOfMean ? static_cast<double>(d.size()) : 1.0);
+  s.var_dtheta = std::max(sigma2 / std::max(spread, 1e-12), min_variance);
+  if (mode == VarianceMode::kSample) s.var_dtheta *= static_cast<double>(d.size());
+  return s;
+}
+
+VarianceMode parse_variance_mode(const std::string& s) {
+  return s == "of_mean" ? VarianceMode::kOfMean : VarianceMode::kSample;
+}
+
+bool displacement_is_finite(const msg::GroundDisplacement& d) {
+  return std::isfinite(d.dx) && std::isfinite(d.dy) && std::isfinite(d.dtheta) &&
+         std::isfinite(d.var_dx) && std::isfinite(d.var_dy) && std::isfinite(d.var_dtheta) &&
+         std::isfinite(d.confidence);
+}
+
+}  // namespace furrow::vo

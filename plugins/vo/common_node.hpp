@@ -1,0 +1,65 @@
+#pragma once
+// Helpers shared by the vo.* node wrappers (no node of their own).
+//
+// FlowField unit convention (msg::FlowField has no unit field, so the image size says it):
+// - image field: image_size is the frame size (> 0); prev/cur are pixels, u right, v down, of that
+//   camera's (undistorted) image. vo.klt and vo.phase_correlation emit these.
+// - ground field: image_size is 0x0; prev/cur are metres on the ground plane in the vehicle body
+//   frame (x forward, y left, origin at the axle centre): `prev` in body(k-1), `cur` the same ground
+//   point in body(k). vo.ground_projection emits these; vo.icr, vo.rigid_motion and vo.arc_motion
+//   accept only these. `camera` keeps the camera id either way.
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "furrow/messages.hpp"
+#include "furrow/node.hpp"
+#include "vo/camera_fusion.hpp"
+
+namespace furrow::vo {
+
+inline bool is_ground_field(const msg::FlowField& f) { return f.image_size.empty(); }
+
+// Error for a motion node fed an image (pixel) field.
+Status require_ground_field(const msg::FlowField& f, const char* port);
+
+// Per-stream bookkeeping of an image node: rejects frames whose stamp is not after the previous
+// accepted one (counted "out_of_order" warning) and notices frame size changes (counted
+// "size_changes" warning; the caller resets its tracker).
+class FrameGate {
+ public:
+  enum class Verdict { kAccept, kReject, kSizeChanged };
+  Verdict check(Context& ctx, Timestamp stamp, const cv::Mat& image);
+  // Seconds since the previous accepted frame (0 for the first one). Valid after kAccept/kSizeChanged.
+  double dt() const { return dt_; }
+
+ private:
+  bool has_prev_ = false;
+  Timestamp prev_stamp_ = 0;
+  cv::Size size_;
+  double dt_ = 0.0;
+};
+
+// Zero motion, zero confidence: what a motion node emits when it has nothing to say.
+msg::GroundDisplacement no_motion(const std::string& camera);
+
+struct MotionStatistics {
+  double var_dx = 0.0, var_dy = 0.0, var_dtheta = 0.0;
+};
+
+// Variances of a rigid body motion (dx, dy, dtheta) estimated from ground correspondences
+// prev_i ~ R cur_i + t. The translation variance comes from the spread of the per-vector
+// displacements prev_i - R cur_i (thesis 4.4.5 step 4, `mode` sample or of-mean); the heading
+// variance is the first-order least-squares one, sigma^2 / sum |cur_i - mean(cur)|^2, with sigma^2
+// the per-axis residual variance. With fewer than 2 vectors `fallback_var` (m^2) is used.
+MotionStatistics motion_statistics(const std::vector<Eigen::Vector2d>& prev,
+                                   const std::vector<Eigen::Vector2d>& cur, double dtheta,
+                                   VarianceMode mode, double min_variance, double fallback_var);
+
+VarianceMode parse_variance_mode(const std::string& s);
+
+// Replaces non-finite fields of a displacement by zero motion with zero confidence.
+bool displacement_is_finite(const msg::GroundDisplacement& d);
+
+}  // namespace furrow::vo

@@ -1,0 +1,54 @@
+#pragma once
+#include <string>
+
+#include "furrow/messages.hpp"
+#include "furrow/node.hpp"
+#include "vo/common_node.hpp"
+#include "vo/icr.hpp"
+
+namespace furrow::vo {
+
+// vo.icr: vehicle motion from a ground flow field through the instantaneous centre of rotation
+// (thesis 4.2.2, fig. 4.6, and 4.4.5 steps 4-5).
+//
+// Input `flow` (ground FlowField, metres, body frame; from vo.ground_projection). Output
+// `displacement` (GroundDisplacement): pose of body(k) in body(k-1), dx forward and dy left in
+// metres, dtheta counter-clockwise in rad, per-axis variances (m^2, rad^2) and confidence. The
+// heading is the median over vector pairs of the bisector geometry (`heading: bisector`, finite
+// when driving straight), or the thesis' chord / distance-to-ICR (`heading: thesis`); the
+// translation is the median of prev - R cur. Fewer than `min_tracks` tracks give zero motion,
+// confidence 0.
+//
+//   - id: motion
+//     type: vo.icr
+//     params: {min_tracks: 8}
+//     inputs: {flow: project.flow}
+class IcrNode : public Node {
+ public:
+  struct Params {
+    std::string heading = "bisector";
+    int min_tracks = 6;
+    int max_pairs = 20000;
+    int seed = 0x1c2;
+    double min_separation = 0.05;
+    double min_crossing_sin = 1e-3;
+    double min_rotation_for_centre = 1e-5;
+    std::string variance = "of_mean";
+    double min_variance = 1e-10;
+  };
+  static constexpr Input<msg::FlowField> kFlow{"flow", "ground field (m, body frame)"};
+  static constexpr Output<msg::GroundDisplacement> kDisplacement{
+      "displacement", "body(k) in body(k-1): dx, dy (m), dtheta (rad) with variances"};
+  static void declare(Contract<Params>& c);
+
+  explicit IcrNode(const Params& p);
+  Status open(Context& ctx) override;
+  Status process(const InputSet& in, OutputSet& out) override;
+
+ private:
+  Params p_;
+  IcrParams icr_;
+  Context* ctx_ = nullptr;
+};
+
+}  // namespace furrow::vo

@@ -1,0 +1,137 @@
+#include "vo/klt_node.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "furrow/plugin.hpp"
+
+namespace furrow::vo {
+
+KltParams KltNode::to_core(const Params& p) {
+  KltParams k;
+  k.max_features = p.max_features;
+  k.quality_level = p.quality_level;
+  k.min_distance = p.min_distance;
+  k.block_size = p.block_size;
+  k.win_size = cv::Size(p.win_size, p.win_size);
+  k.max_level = p.max_level;
+  k.max_iterations = p.max_iterations;
+  k.epsilon = p.epsilon;
+  k.min_eig_threshold = p.min_eig_threshold;
+  k.max_fb_error = p.max_fb_error;
+  k.max_residual = p.max_residual;
+  k.border = p.border;
+  k.replenish_fraction = p.replenish_fraction;
+  k.grid_cols = p.grid_cols;
+  k.grid_rows = p.grid_rows;
+  k.min_occupied_fraction = p.min_occupied_fraction;
+  k.fb_max_level = p.fb_max_level;
+  k.predict_motion = p.predict_motion;
+  k.predicted_max_level = p.predicted_max_level;
+  k.reset_on_size_change = true;
+  return k;
+}
+
+void KltNode::declare(Contract<Params>& c) {
+  c.summary("Shi-Tomasi + pyramidal Lucas-Kanade feature tracking -> image flow field (px)");
+  c.description(
+      "Features are carried from frame to frame and replenished when too few survive or they "
+      "cluster; each track passed a forward-backward round trip and a photometric residual check. "
+      "Frames whose stamp is not after the previous one are rejected (counter out_of_order); a "
+      "frame size change restarts tracking (counter size_changes).");
+  c.thesis("4.2, 4.2.1");
+  c.example("- id: klt\n  type: vo.klt\n  params: {max_features: 200}\n"
+            "  inputs: {image: undistort.image}");
+  c.input(kImage);
+  c.output(kFlow);
+  c.param(&Params::max_features, "max_features", "features kept alive").range(2, 10000);
+  c.param(&Params::quality_level, "quality_level",
+          "Shi-Tomasi: fraction of the best corner's minimum eigenvalue")
+      .range(1e-6, 1.0);
+  c.param(&Params::min_distance, "min_distance", "distance between features").range(0, 200).unit("px");
+  c.param(&Params::block_size, "block_size", "Shi-Tomasi covariance window").range(2, 31).unit("px");
+  c.param(&Params::win_size, "win_size", "Lucas-Kanade window side per pyramid level")
+      .range(5, 101)
+      .unit("px");
+  c.param(&Params::max_level, "max_level", "pyramid levels above the base").range(0, 8);
+  c.param(&Params::max_iterations, "max_iterations", "Lucas-Kanade iterations").range(1, 1000);
+  c.param(&Params::epsilon, "epsilon", "Lucas-Kanade termination step").range(1e-6, 10).unit("px");
+  c.param(&Params::min_eig_threshold, "min_eig_threshold",
+          "Lucas-Kanade: drop features whose gradient matrix is weaker than this")
+      .range(0, 1);
+  c.param(&Params::max_fb_error, "max_fb_error", "forward-backward round-trip error allowed")
+      .range(1e-3, 100)
+      .unit("px");
+  c.param(&Params::max_residual, "max_residual",
+          "mean absolute grey-level difference over the window allowed")
+      .range(1e-3, 255)
+      .unit("grey levels");
+  c.param(&Params::border, "border", "tracks ending closer to the image border are dropped")
+      .range(0, 100)
+      .unit("px");
+  c.param(&Params::replenish_fraction, "replenish_fraction",
+          "detect new features when fewer than this share of max_features are alive")
+      .range(0, 1);
+  c.param(&Params::grid_cols, "grid_cols", "occupancy grid columns (clustering check)").range(1, 64);
+  c.param(&Params::grid_rows, "grid_rows", "occupancy grid rows (clustering check)").range(1, 64);
+  c.param(&Params::min_occupied_fraction, "min_occupied_fraction",
+          "detect new features when fewer grid cells than this share hold one")
+      .range(0, 1);
+  c.param(&Params::fb_max_level, "fb_max_level", "pyramid levels of the backward check").range(0, 8);
+  c.param(&Params::predict_motion, "predict_motion",
+          "start each feature at its last flow (constant velocity) and search fewer levels");
+  c.param(&Params::predicted_max_level, "predicted_max_level",
+          "pyramid levels searched from the predicted position")
+      .range(0, 8);
+}
+
+KltNode::KltNode(const Params& p) : p_(p), tracker_(to_core(p)) {}
+
+Status KltNode::open(Context& ctx) {
+  ctx_ = &ctx;
+  return Status::ok();
+}
+
+Status KltNode::process(const InputSet& in, OutputSet& out) {
+  const msg::ImageFrame& frame = *in.get(kImage);
+  const FrameGate::Verdict v = gate_.check(*ctx_, in.stamp(), frame.image);
+  if (v == FrameGate::Verdict::kReject) return Status::ok();
+  if (v == FrameGate::Verdict::kSizeChanged) tracker_.reset();
+
+  msg::FlowField field;
+  field.camera = frame.camera;
+  field.image_size = frame.image.size();
+  field.dt = gate_.dt();
+  if (frame.image.empty()) {
+    ctx_->count("empty_frames");
+    out.emit(kFlow, in.stamp(), std::move(field));
+    return Status::ok();
+  }
+  const FlowField f = tracker_.process(frame.image);
+  field.tracks.reserve(f.tracks.size());
+  for (const Track& t : f.tracks) {
+    if (!std::isfinite(t.cur_pt.x) || !std::isfinite(t.cur_pt.y) || !std::isfinite(t.prev_pt.x) ||
+        !std::isfinite(t.prev_pt.y)) {
+      continue;
+    }
+    msg::Track m;
+    m.prev = t.prev_pt;
+    m.cur = t.cur_pt;
+    const double qf = 1.0 - static_cast<double>(t.fb_error) / p_.max_fb_error;
+    const double qr = 1.0 - static_cast<double>(t.residual) / p_.max_residual;
+    const double q = std::clamp(qf, 0.0, 1.0) * std::clamp(qr, 0.0, 1.0);
+    m.quality = std::isfinite(q) ? static_cast<float>(q) : 0.f;
+    m.id = t.id;
+    m.age = t.age;
+    field.tracks.push_back(m);
+  }
+  const double alive = static_cast<double>(field.tracks.size() + f.lost);
+  field.confidence = field.tracks.empty() ? 0.0 : static_cast<double>(field.tracks.size()) / alive;
+  if (field.tracks.empty() && !f.reset) ctx_->count("no_tracks");
+  out.emit(kFlow, in.stamp(), std::move(field));
+  return Status::ok();
+}
+
+}  // namespace furrow::vo
+
+FURROW_REGISTER_NODE(furrow::vo::KltNode, "vo.klt")

@@ -1,0 +1,95 @@
+#include "vo/phase_correlation_node.hpp"
+
+#include <cmath>
+
+#include "furrow/plugin.hpp"
+
+namespace furrow::vo {
+namespace {
+
+PhaseCorrelatorParams to_core(const PhaseCorrelationNode::Params& p) {
+  PhaseCorrelatorParams c;
+  c.window = p.window == "none" ? WindowType::kNone : WindowType::kHanning;
+  c.subpixel = p.subpixel == "sinc" ? SubPixelMethod::kSinc : SubPixelMethod::kCentroid;
+  c.centroid_radius = p.centroid_radius;
+  c.min_response = p.min_response;
+  c.min_texture_stddev = p.min_texture_stddev;
+  c.reset_on_size_change = true;
+  return c;
+}
+
+}  // namespace
+
+void PhaseCorrelationNode::declare(Contract<Params>& c) {
+  c.summary("FFT phase correlation of consecutive frames -> one-vector image flow field (px)");
+  c.description(
+      "Each frame is windowed and transformed once; its spectrum is correlated with the previous "
+      "frame's (eq. 4.3-4.5). The shift is emitted as one track ending at the image centre, so "
+      "vo.ground_projection and the motion nodes are the same as after vo.klt. Frames whose stamp "
+      "is not after the previous one are rejected (counter out_of_order); a frame size change "
+      "restarts the correlation (counter size_changes).");
+  c.thesis("4.1, eq. 4.1-4.5");
+  c.example("- id: phase\n  type: vo.phase_correlation\n  params: {min_response: 0.05}\n"
+            "  inputs: {image: undistort.image}");
+  c.input(kImage);
+  c.output(kFlow);
+  c.param(&Params::window, "window", "taper against the FFT wrap-around edge")
+      .choices({"hanning", "none"});
+  c.param(&Params::subpixel, "subpixel",
+          "peak interpolation: centroid (as cv::phaseCorrelate) or sinc (Foroosh 2002, less bias)")
+      .choices({"centroid", "sinc"});
+  c.param(&Params::centroid_radius, "centroid_radius", "half size of the centroid window")
+      .range(1, 10)
+      .unit("px");
+  c.param(&Params::min_response, "min_response",
+          "peak responses below this are rejected (confidence 0, no vector)")
+      .range(0.0, 1.0);
+  c.param(&Params::min_texture_stddev, "min_texture_stddev",
+          "frames with less grey-level spread have no texture to correlate")
+      .range(0.0, 255.0)
+      .unit("grey levels");
+}
+
+PhaseCorrelationNode::PhaseCorrelationNode(const Params& p) : p_(p), correlator_(to_core(p)) {}
+
+Status PhaseCorrelationNode::open(Context& ctx) {
+  ctx_ = &ctx;
+  return Status::ok();
+}
+
+Status PhaseCorrelationNode::process(const InputSet& in, OutputSet& out) {
+  const msg::ImageFrame& frame = *in.get(kImage);
+  const FrameGate::Verdict v = gate_.check(*ctx_, in.stamp(), frame.image);
+  if (v == FrameGate::Verdict::kReject) return Status::ok();
+  if (v == FrameGate::Verdict::kSizeChanged) correlator_.reset();
+
+  msg::FlowField field;
+  field.camera = frame.camera;
+  field.image_size = frame.image.size();
+  field.dt = gate_.dt();
+  if (frame.image.empty()) {
+    ctx_->count("empty_frames");
+  } else {
+    const PhaseShift s = correlator_.process(frame.image);
+    if (s.valid && std::isfinite(s.shift.x) && std::isfinite(s.shift.y) &&
+        std::isfinite(s.response)) {
+      const cv::Point2f centre(0.5f * static_cast<float>(field.image_size.width),
+                               0.5f * static_cast<float>(field.image_size.height));
+      msg::Track t;
+      t.cur = centre;
+      t.prev = centre - cv::Point2f(static_cast<float>(s.shift.x), static_cast<float>(s.shift.y));
+      t.quality = static_cast<float>(std::min(1.0, std::max(0.0, s.response)));
+      t.age = 1;
+      field.tracks.push_back(t);
+      field.confidence = t.quality;
+    } else if (!s.reset) {
+      ctx_->count("low_response");
+    }
+  }
+  out.emit(kFlow, in.stamp(), std::move(field));
+  return Status::ok();
+}
+
+}  // namespace furrow::vo
+
+FURROW_REGISTER_NODE(furrow::vo::PhaseCorrelationNode, "vo.phase_correlation")

@@ -1,0 +1,50 @@
+#pragma once
+#include <string>
+
+#include "furrow/messages.hpp"
+#include "furrow/node.hpp"
+#include "vo/common_node.hpp"
+#include "vo/rigid_motion.hpp"
+
+namespace furrow::vo {
+
+// vo.rigid_motion: vehicle motion from a ground flow field by a robust 2-D rigid fit (seeded
+// two-point RANSAC, then least squares on the inliers). The A/B alternative to vo.icr (4.2.2):
+// same ports, same units.
+//
+// Input `flow` (ground FlowField, metres, body frame). Output `displacement`
+// (GroundDisplacement): pose of body(k) in body(k-1) (dx, dy m; dtheta rad), variances from the
+// inliers' spread, confidence = field confidence * inlier ratio.
+//
+//   - id: motion
+//     type: vo.rigid_motion
+//     params: {inlier_threshold: 0.002}
+//     inputs: {flow: project.flow}
+class RigidMotionNode : public Node {
+ public:
+  struct Params {
+    int min_tracks = 6;
+    double inlier_threshold = 0.002;
+    int max_iterations = 200;
+    double ransac_confidence = 0.999;
+    int seed = 0x5eed;
+    int refine_iterations = 3;
+    std::string variance = "of_mean";
+    double min_variance = 1e-10;
+  };
+  static constexpr Input<msg::FlowField> kFlow{"flow", "ground field (m, body frame)"};
+  static constexpr Output<msg::GroundDisplacement> kDisplacement{
+      "displacement", "body(k) in body(k-1): dx, dy (m), dtheta (rad) with variances"};
+  static void declare(Contract<Params>& c);
+
+  explicit RigidMotionNode(const Params& p);
+  Status open(Context& ctx) override;
+  Status process(const InputSet& in, OutputSet& out) override;
+
+ private:
+  Params p_;
+  RigidFitParams fit_;
+  Context* ctx_ = nullptr;
+};
+
+}  // namespace furrow::vo

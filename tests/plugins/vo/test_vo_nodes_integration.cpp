@@ -1,0 +1,189 @@
+// End to end: `furrow sim` makes small straight and square-loop datasets (downward camera,
+// 320x240, 30 fps), graphs/vo_klt_icr.yaml (and the other single-camera graphs) run on them
+// through validate_graph / run_graph with the plugins of this build (FURROW_PLUGIN_PATH), and the
+// trajectory is compared with groundtruth.tum: final position error in % of the distance driven
+// and final heading error. Thesis Table 4.1: 8.13 % / 5.93 % loop closure; goals < 0.5 % straight
+// 10 m, < 1 % loop closure, heading < 2 deg. The figures are printed and recorded as test
+// properties; the assertions only catch a broken chain (they are far looser than the goals).
+//
+// Datasets are cached under <build>/test_data/vo_nodes/ (delete the folder after changing the
+// simulator). Skips when the furrow binary or the io / undistort / vo plugins are not built.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "furrow/executor.hpp"
+#include "furrow/graph.hpp"
+#include "furrow/registry.hpp"
+#include "test_data.hpp"
+
+namespace furrow::vo {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TumPose {
+  double t, x, y, theta;
+};
+
+std::vector<TumPose> read_tum(const fs::path& file) {
+  std::vector<TumPose> v;
+  std::ifstream in(file);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream s(line);
+    double t, x, y, z, qx, qy, qz, qw;
+    if (!(s >> t >> x >> y >> z >> qx >> qy >> qz >> qw)) continue;
+    v.push_back({t, x, y, 2.0 * std::atan2(qz, qw)});
+  }
+  return v;
+}
+
+double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
+
+const fs::path kFurrow = fs::path(::furrow::test::binary_dir()) / "bin" / "furrow";
+
+// Generates (once) a dataset from a scenario text.
+fs::path dataset(const std::string& name, const std::string& scenario) {
+  const fs::path root = fs::path(::furrow::test::binary_dir()) / "test_data" / "vo_nodes";
+  const fs::path dir = root / name;
+  if (fs::exists(dir / "groundtruth.tum") && fs::exists(dir / "dataset.yaml")) return dir;
+  fs::create_directories(root);
+  const fs::path yaml = root / (name + ".yaml");
+  std::ofstream(yaml) << scenario;
+  const std::string cmd = "\"" + kFurrow.string() + "\" sim \"" + yaml.string() + "\" --out \"" +
+                          dir.string() + "\" --force --quiet";
+  if (std::system(cmd.c_str()) != 0) return {};
+  return dir;
+}
+
+struct Result {
+  double distance = 0, final_error = 0, heading_error_deg = 0;
+  std::size_t poses = 0;
+  bool ok = false;
+};
+
+Result run_vo(const std::string& graph, const fs::path& data, const std::string& tag) {
+  Result r;
+  const fs::path out = fs::path(::furrow::test::binary_dir()) / "test_data" / "vo_nodes" /
+                       ("out_" + tag + "_" + graph);
+  fs::remove_all(out);
+  GraphOptions opt;
+  opt.vars["dataset"] = data.string();
+  opt.vars["out"] = out.string();
+  NodeRegistry registry;
+  registry.load_default_path();
+  try {
+    const GraphSpec spec =
+        parse_graph_file(fs::path(::furrow::test::source_dir()) / "graphs" / (graph + ".yaml"), opt);
+    const ValidatedGraph g = validate_graph(spec, registry);
+    RunOptions ro;
+    ro.threads = 2;
+    const RunResult rr = run_graph(g, ro);
+    EXPECT_TRUE(rr.status) << rr.status.message();
+    if (!rr.status) return r;
+  } catch (const GraphError& e) {
+    ADD_FAILURE() << e.what();
+    return r;
+  }
+  const auto est = read_tum(out / "trajectory.tum");
+  const auto gt = read_tum(data / "groundtruth.tum");
+  if (est.empty() || gt.size() < 2) {
+    ADD_FAILURE() << "empty trajectory or groundtruth";
+    return r;
+  }
+  for (std::size_t i = 1; i < gt.size(); ++i) {
+    r.distance += std::hypot(gt[i].x - gt[i - 1].x, gt[i].y - gt[i - 1].y);
+  }
+  // Ground truth at the estimate's last stamp (nearest sample).
+  const TumPose& e = est.back();
+  const TumPose* g = &gt.front();
+  for (const TumPose& p : gt) {
+    if (std::abs(p.t - e.t) < std::abs(g->t - e.t)) g = &p;
+  }
+  for (const TumPose& p : est) {
+    EXPECT_TRUE(std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.theta));
+  }
+  r.final_error = std::hypot(e.x - g->x, e.y - g->y);
+  r.heading_error_deg = std::abs(wrap(e.theta - g->theta)) * 180.0 / M_PI;
+  r.poses = est.size();
+  r.ok = true;
+  return r;
+}
+
+void report(const std::string& what, const Result& r) {
+  const double pct = 100.0 * r.final_error / std::max(r.distance, 1e-9);
+  std::cout << "[ figures  ] " << what << ": distance " << r.distance << " m, final error "
+            << r.final_error << " m = " << pct << " % of distance, heading error "
+            << r.heading_error_deg << " deg, " << r.poses << " poses\n";
+  ::testing::Test::RecordProperty(what + "_final_error_pct", std::to_string(pct));
+  ::testing::Test::RecordProperty(what + "_heading_error_deg", std::to_string(r.heading_error_deg));
+}
+
+bool plugins_available() {
+  NodeRegistry registry;
+  registry.load_default_path();
+  for (const char* t : {"capture.dataset", "undistort", "vo.klt", "io.tum_sink"}) {
+    if (!registry.find(t)) return false;
+  }
+  return fs::exists(kFurrow);
+}
+
+constexpr const char* kStraight = R"(name: vo_nodes_straight_10m
+seed: 11
+vehicle:
+  start: {x: 1.0, y: 2.0, theta: 0.0}
+  manoeuvre: {pattern: straight, length_m: 10}
+  controller: {gear: 3, throttle: 0.8}
+sensors:
+  down: {preset: tractor, rate_hz: 30, width: 320, height: 240}
+  groundtruth: {rate_hz: 30}
+texture: procedural
+)";
+
+constexpr const char* kSquare = R"(name: vo_nodes_square_5m
+seed: 21
+vehicle:
+  start: {x: 2.0, y: 2.0, theta: 0.0}
+  manoeuvre: {pattern: square_loop, side_m: 5, turn: left}
+  controller: {gear: 3, throttle: 0.8, lookahead_m: 1.0}
+sensors:
+  down: {preset: tractor, rate_hz: 30, width: 320, height: 240}
+  groundtruth: {rate_hz: 30}
+texture: procedural
+)";
+
+TEST(VoNodesIntegration, StraightTenMetres) {
+  if (!plugins_available()) GTEST_SKIP() << "furrow binary or io/undistort/vo plugins not built";
+  const fs::path data = dataset("straight_10m_320", kStraight);
+  ASSERT_FALSE(data.empty()) << "furrow sim failed";
+  for (const char* graph : {"vo_klt_icr", "vo_klt_rigid", "vo_phase_correlation"}) {
+    const Result r = run_vo(graph, data, "straight");
+    ASSERT_TRUE(r.ok) << graph;
+    report(std::string("straight_10m_") + graph, r);
+    EXPECT_GT(r.distance, 9.0);
+    EXPECT_LT(r.final_error, 0.10 * r.distance) << graph;
+    EXPECT_LT(r.heading_error_deg, 10.0) << graph;
+  }
+}
+
+TEST(VoNodesIntegration, SquareLoop) {
+  if (!plugins_available()) GTEST_SKIP() << "furrow binary or io/undistort/vo plugins not built";
+  const fs::path data = dataset("square_5m_320", kSquare);
+  ASSERT_FALSE(data.empty()) << "furrow sim failed";
+  const Result r = run_vo("vo_klt_icr", data, "square");
+  ASSERT_TRUE(r.ok);
+  report("square_5m_vo_klt_icr", r);
+  EXPECT_GT(r.distance, 15.0);
+  EXPECT_LT(r.final_error, 0.10 * r.distance);
+}
+
+}  // namespace
+}  // namespace furrow::vo
