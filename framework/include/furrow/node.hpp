@@ -49,7 +49,8 @@ enum class Concurrency { kSerial, kReentrant };
 enum class NodeKind { kTransform, kSource };
 
 // How a node with several inputs is fed (chosen per node in YAML, default from the contract):
-// - kMerge: one packet at a time, in timestamp order across inputs (EKF: 30 Hz odometry, 5 Hz range).
+// - kMerge: one packet at a time, in timestamp order across inputs (EKF: 30 Hz odometry, 5 Hz range);
+//   at equal stamps the input declared first goes first.
 // - kSync: one call per set of packets with equal timestamps on every input.
 // - kLatest: one call per packet on the primary (first) input, with the newest packet seen on each
 //   other input (absent until one has arrived).
@@ -251,6 +252,16 @@ class Context {
   virtual bool stop_requested() const = 0;
   // The folder of the graph file, to resolve relative paths in parameters.
   virtual const std::filesystem::path& graph_dir() const = 0;
+  // How every node resolves a path parameter: absolute as given; relative to the working directory
+  // if it exists there (paths given on the command line, e.g. --var dataset=data/x); otherwise
+  // relative to the graph file's folder (paths written in the graph).
+  std::filesystem::path resolve_path(const std::string& path) const {
+    const std::filesystem::path p(path);
+    if (p.empty() || p.is_absolute()) return p;
+    std::error_code ec;
+    if (std::filesystem::exists(p, ec)) return p;
+    return graph_dir() / p;
+  }
   // A line on stderr prefixed with the node id; `warning` lines are also counted in --stats.
   virtual void info(const std::string& message) = 0;
   virtual void warning(const std::string& message) = 0;
@@ -261,16 +272,16 @@ class Context {
 class Node {
  public:
   virtual ~Node() = default;
-  virtual Status open(Context& ctx) { return Status::ok(); }
+  virtual Status open(Context& /*ctx*/) { return Status::ok(); }
   // Transform nodes and sinks: one call per input set (see InputPolicy).
-  virtual Status process(const InputSet& in, OutputSet& out) {
+  virtual Status process(const InputSet& /*in*/, OutputSet& /*out*/) {
     return Status::error("this node takes no inputs");
   }
   // Sources: emit the next batch (usually all packets of one timestamp). Return end_of_stream()
   // when exhausted. In replay mode the runtime merges batches of all sources by timestamp.
-  virtual Status produce(OutputSet& out) { return Status::end_of_stream(); }
+  virtual Status produce(OutputSet& /*out*/) { return Status::end_of_stream(); }
   // Always called once at the end, also after an error elsewhere: flush and close files here.
-  virtual Status close(Context& ctx) { return Status::ok(); }
+  virtual Status close(Context& /*ctx*/) { return Status::ok(); }
 };
 
 // A registered node type: its contract and how to make its Params and instances.
