@@ -123,8 +123,15 @@ bool NodeRegistry::load_library(const std::filesystem::path& path) {
 }
 
 void NodeRegistry::load_directory(const std::filesystem::path& dir) {
-  searched_.push_back(dir.string());
   std::error_code ec;
+  // A folder named twice (FURROW_PLUGIN_PATH and --plugin-path, or the build folder twice) is
+  // loaded once; otherwise every type in it would look registered twice.
+  const std::string key = std::filesystem::weakly_canonical(dir, ec).string();
+  if (std::find(searched_.begin(), searched_.end(), key.empty() ? dir.string() : key) !=
+      searched_.end()) {
+    return;
+  }
+  searched_.push_back(key.empty() ? dir.string() : key);
   if (!std::filesystem::is_directory(dir, ec)) return;
   std::vector<std::filesystem::path> files;
   for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
