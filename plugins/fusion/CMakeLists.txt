@@ -12,3 +12,11 @@ target_compile_features(furrow_fusion_core PUBLIC cxx_std_17)
 target_include_directories(furrow_fusion_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/plugins>)
 target_link_libraries(furrow_fusion_core PUBLIC Eigen3::Eigen PRIVATE furrow_warnings)
+
+# Nodes around the core library: fusion.ekf, fusion.gate, fusion.fix_position (thesis ch. 6).
+furrow_add_plugin(fusion SOURCES
+  ekf_node.cpp
+  gate_node.cpp
+  fix_position_node.cpp
+  plugin.cpp
+  LIBS furrow_fusion_core)

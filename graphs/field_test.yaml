@@ -1,0 +1,114 @@
+# The thesis's full localization system (chapter 7, Table 7.1): downward-camera KLT visual
+# odometry fused with stereo-station range-bearing fixes in the gated EKF of chapter 6.
+#
+#   furrow sim scenarios/field_test.yaml --out /tmp/ft
+#   furrow run graphs/field_test.yaml --var dataset=/tmp/ft --var out=/tmp/ftout --stats
+#   furrow eval --est /tmp/ftout/trajectory.tum --gt /tmp/ft/groundtruth.tum
+#
+# Writes ${out}/trajectory.tum (EKF), ${out}/vo_trajectory.tum (VO alone, thesis Figure 7.4),
+# ${out}/stereo_trajectory.tum and ${out}/stereo_fixes.csv (station alone, Figure 7.5: tag
+# position from each fix) and ${out}/nis.csv (NIS of every gated fix, eq. 6.10).
+# A/B: `--set ekf.gate=none` is the thesis's run without gating (Figure 7.6); see also
+# graphs/field_test_no_gate.yaml and graphs/field_test_phase_correlation.yaml.
+# The start pose (VO and EKF) is the dataset's first groundtruth pose, as in graphs/vo_*.yaml (the
+# thesis's world frame is the station, so the start must be known). Without one, use
+# `--set ekf.init=first_fix` (position from the first fix, heading from initial_pose[2]).
+name: field_test
+description: KLT + ICR visual odometry fused with stereo range-bearing fixes in the gated EKF
+vars:
+  dataset: out/datasets/field_test
+  out: out/field_test
+  down_height: "0.60"
+  down_ahead: "0.75"
+nodes:
+  - id: data
+    type: capture.dataset
+    params: {path: "${dataset}", require: [down, stereo, groundtruth]}
+
+  # --- Relative localization: graphs/vo_klt_icr.yaml's chain (thesis 4.2, 4.2.1, 4.2.2, 4.3.2) ---
+  - id: undistort
+    type: undistort
+    params: {calibration: "${dataset}/calib/down.yaml", width: 320, height: 240}
+    inputs: {in: data.down}
+  # --- method ---
+  - id: flow
+    type: vo.klt
+    params: {max_features: 200}
+    inputs: {image: undistort.out}
+  - id: project
+    type: vo.ground_projection
+    params: {model: pinhole, calibration: "${dataset}/calib/down.yaml", height: "${down_height}", ahead: "${down_ahead}"}
+    inputs: {flow: flow.flow}
+  - id: motion
+    type: vo.icr
+    params: {heading: bisector}
+    inputs: {flow: project.flow}
+  # --- end of method ---
+  - id: odometry
+    type: vo.odometry
+    params: {model: se2}
+    inputs: {displacement: motion.displacement, start: data.groundtruth}
+
+  # --- Absolute localization: stereo station at the field corner (thesis chapter 5) ---
+  - id: detect
+    type: stereo.tag_detect
+    inputs:
+      stereo: data.stereo
+  - id: match
+    type: stereo.match
+    params: {max_disparity: 160, row_tolerance: 1, refine_centroid: true}
+    inputs:
+      stereo: data.stereo
+      tag: detect.tag
+  - id: range_bearing
+    type: stereo.range_bearing
+    params:
+      calibration: ${dataset}/calib/stereo.yaml
+    inputs:
+      tag: match.tag
+      servo: data.servo
+
+  # --- Fusion (thesis chapter 6) ---
+  - id: ekf
+    type: fusion.ekf
+    doc: the gate is inside the filter so it judges each fix against the prediction at its stamp
+    params:
+      init: params
+      initial_sigma: [0.05, 0.05, 0.02]
+      gate: chi_square
+      gate_probability: 0.95
+    inputs:
+      increment: odometry.increment
+      fix: range_bearing.range
+      start: data.groundtruth
+
+  # --- Outputs ---
+  - id: trajectory
+    type: io.tum_sink
+    params: {path: "${out}/trajectory.tum"}
+    inputs:
+      pose: ekf.pose
+  - id: vo_trajectory
+    type: io.tum_sink
+    params: {path: "${out}/vo_trajectory.tum"}
+    inputs:
+      pose: odometry.pose
+  - id: stereo_position
+    type: fusion.fix_position
+    inputs:
+      fix: range_bearing.range
+  - id: stereo_trajectory
+    type: io.tum_sink
+    params: {path: "${out}/stereo_trajectory.tum"}
+    inputs:
+      pose: stereo_position.pose
+  - id: stereo_fixes
+    type: util.csv_sink
+    params: {path: "${out}/stereo_fixes.csv"}
+    inputs:
+      in: stereo_position.pose
+  - id: nis
+    type: util.csv_sink
+    params: {path: "${out}/nis.csv"}
+    inputs:
+      in: ekf.nis
