@@ -81,19 +81,40 @@ std::string describe_type(const RegisteredType& t) {
   auto ports = [&](const char* title, const std::vector<PortInfo>& list) {
     os << "\n" << title << ":\n";
     if (list.empty()) os << "  (none)\n";
+    std::size_t wn = 4, wt = 4;
     for (const auto& p : list) {
-      os << "  " << pad(p.name, 16) << pad(p.type, 20) << p.doc << (p.optional ? " (optional)" : "")
-         << "\n";
+      wn = std::max(wn, p.name.size());
+      wt = std::max(wt, p.type.size());
+    }
+    for (const auto& p : list) {
+      os << "  " << pad(p.name, wn + 2) << pad(p.type, wt + 2) << p.doc
+         << (p.optional ? " (optional)" : "") << "\n";
     }
   };
   ports("Inputs", c.inputs);
   ports("Outputs", c.outputs);
   os << "\nParameters:\n";
   if (c.params.empty()) os << "  (none)\n";
+  // Column widths from the longest entry, so long names and defaults stay aligned.
+  std::size_t wn = 4, wt = 4, wd = 7, wr = 5, wu = 4;
+  auto default_text = [](const ParamInfo& p) {
+    return p.required ? std::string("(required)") : format_param_value(p.default_value);
+  };
   for (const auto& p : c.params) {
-    os << "  " << pad(p.name, 20) << pad(to_string(p.type), 16)
-       << pad(p.required ? "(required)" : format_param_value(p.default_value), 14)
-       << pad(range_text(p), 16) << pad(p.unit.empty() ? "-" : p.unit, 8) << p.doc << "\n";
+    wn = std::max(wn, p.name.size());
+    wt = std::max(wt, std::string(to_string(p.type)).size());
+    wd = std::max(wd, std::min<std::size_t>(default_text(p).size(), 24));
+    wr = std::max(wr, range_text(p).size());
+    wu = std::max(wu, p.unit.size());
+  }
+  if (!c.params.empty()) {
+    os << "  " << pad("name", wn + 1) << pad("type", wt + 1) << pad("default", wd + 1)
+       << pad("range", wr + 1) << pad("unit", wu + 1) << "doc\n";
+  }
+  for (const auto& p : c.params) {
+    os << "  " << pad(p.name, wn + 1) << pad(to_string(p.type), wt + 1)
+       << pad(default_text(p), wd + 1) << pad(range_text(p), wr + 1)
+       << pad(p.unit.empty() ? "-" : p.unit, wu + 1) << p.doc << "\n";
   }
   os << "\nExample:\n";
   std::istringstream ex(example_yaml(c));
