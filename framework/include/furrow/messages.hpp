@@ -113,8 +113,18 @@ struct ActuatorCommand {
   double brake = 1.0;
   double throttle = 0.0;
   int gear = 0;
-  // The safe state: main clutch disengaged, brake on, idle.
-  static ActuatorCommand safe() { return ActuatorCommand{}; }
+  // The safe state: main clutch disengaged, brake on, idle, and both steering clutches released,
+  // because the disc brake holds a wheel only once its steering clutch is out (3.2); with them
+  // engaged the "stopped" tractor coasts about 8 m in the simulator.
+  static ActuatorCommand safe() {
+    ActuatorCommand c;
+    c.left_clutch = 0.0;
+    c.right_clutch = 0.0;
+    c.main_clutch = 0.0;
+    c.brake = 1.0;
+    c.throttle = 0.0;
+    return c;
+  }
 };
 
 // Free-form diagnostics a node publishes about itself.
