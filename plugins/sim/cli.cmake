@@ -1,0 +1,12 @@
+# `furrow sim` verb: scenario files -> dataset folders. The furrow CLI links furrow_sim_cli when
+# this target exists (framework/tools/CMakeLists.txt) and includes "sim_cli.hpp".
+if(TARGET furrow_sim_scene AND TARGET furrow_dataset)
+  add_library(furrow_sim_cli STATIC
+    ${CMAKE_CURRENT_LIST_DIR}/cli/scenario.cpp
+    ${CMAKE_CURRENT_LIST_DIR}/cli/sim_cli.cpp)
+  set_target_properties(furrow_sim_cli PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(furrow_sim_cli PUBLIC ${CMAKE_CURRENT_LIST_DIR}/cli)
+  target_link_libraries(furrow_sim_cli
+    PUBLIC furrow_sim_scene furrow_dataset
+    PRIVATE yaml-cpp furrow_warnings)
+endif()

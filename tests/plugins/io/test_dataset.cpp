@@ -1,0 +1,388 @@
+// Dataset folders: record -> capture.dataset round trip (bit-exact images and stamps), every bad
+// input case with its error, skip_corrupt, the TUM sink, atomic folder creation, flat replay
+// memory.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+#include <sstream>
+
+#include "furrow/testing.hpp"
+#include "io/capture_dataset.hpp"
+#include "io/dataset.hpp"
+#include "io/record.hpp"
+#include "io/tum_sink.hpp"
+#include "test_data.hpp"
+
+namespace fs = std::filesystem;
+using furrow::Packet;
+using furrow::Status;
+using furrow::io::CaptureDataset;
+using furrow::io::Record;
+using furrow::io::TumSink;
+using furrow::testing::NodeHarness;
+namespace msg = furrow::msg;
+
+namespace {
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path p =
+      fs::temp_directory_path() / ("furrow_io_" + std::to_string(::getpid()) + "_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+cv::Mat noise_image(int w, int h, int type, int seed) {
+  cv::Mat m(h, w, type);
+  cv::RNG rng(seed);
+  rng.fill(m, cv::RNG::UNIFORM, 0, 256);
+  return m;
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+struct Recorded {
+  std::vector<std::int64_t> stamps;
+  std::vector<cv::Mat> down, left, right;
+  std::vector<msg::Pose2D> poses;
+  std::vector<msg::ServoCommand> servos;
+  std::vector<msg::ActuatorCommand> cmds;
+};
+
+// Records `n` frames of every stream with io.record into `dir`.
+Recorded record_dataset(const fs::path& dir, int n, int w = 64, int h = 48) {
+  Recorded r;
+  NodeHarness<Record> rec("path: '" + dir.string() + "'");
+  EXPECT_TRUE(rec.open());
+  for (int i = 0; i < n; ++i) {
+    const std::int64_t t = 1'000'000'000LL + i * 33'333'333LL + (i % 3);  // odd ns survive
+    r.stamps.push_back(t);
+    msg::ImageFrame f{"down", i, noise_image(w, h, CV_8UC1, i)};
+    r.down.push_back(f.image);
+    rec.push(Record::kDown, t, f);
+    msg::ImagePair pair;
+    pair.left = {"stereo/left", i, noise_image(w, h, CV_8UC3, 100 + i)};
+    pair.right = {"stereo/right", i, noise_image(w, h, CV_8UC3, 200 + i)};
+    r.left.push_back(pair.left.image);
+    r.right.push_back(pair.right.image);
+    rec.push(Record::kStereo, t, pair);
+    msg::Pose2D p;
+    p.x = 0.1 * i + 1e-13;
+    p.y = -0.37 * i;
+    p.theta = std::remainder(0.3 * i, 2 * M_PI);
+    r.poses.push_back(p);
+    rec.push(Record::kGroundtruth, t, p);
+    msg::ServoCommand s{-0.7 + 0.01 * i, -0.71 + 0.01 * i};
+    r.servos.push_back(s);
+    rec.push(Record::kServo, t, s);
+    msg::ActuatorCommand c;
+    c.throttle = 0.8;
+    c.main_clutch = 1;
+    c.brake = 0;
+    c.right_clutch = i % 2;
+    c.gear = 3;
+    r.cmds.push_back(c);
+    rec.push(Record::kActuators, t, c);
+  }
+  EXPECT_TRUE(rec.run());
+  const Status st = rec.close();
+  EXPECT_TRUE(st) << st.message();
+  return r;
+}
+
+std::string replay_error(const std::string& params) {
+  NodeHarness<CaptureDataset> cap(params);
+  Status st = cap.open();
+  if (!st) return st.message();
+  st = cap.produce();
+  return st ? std::string() : st.message();
+}
+
+bool bit_equal(const cv::Mat& a, const cv::Mat& b) {
+  return a.type() == b.type() && a.size() == b.size() && cv::norm(a, b, cv::NORM_INF) == 0;
+}
+
+}  // namespace
+
+TEST(IoDataset, TumTimeIsExact) {
+  for (std::int64_t t : {0LL, 1LL, 999'999'999LL, 1'000'000'000LL, 1'234'567'890'123LL, -5LL}) {
+    const auto back = furrow::io::parse_tum_time(furrow::io::format_tum_time(t));
+    ASSERT_TRUE(back);
+    EXPECT_EQ(*back, t);
+  }
+  EXPECT_EQ(furrow::io::format_tum_time(1'500'000'000LL), "1.500000000");
+}
+
+TEST(IoDataset, RecordThenReplayIsBitExact) {
+  const fs::path root = temp_dir("roundtrip");
+  const fs::path dir = root / "ds";
+  const Recorded r = record_dataset(dir, 12);
+  ASSERT_TRUE(fs::exists(dir / "dataset.yaml"));
+  EXPECT_FALSE(fs::exists(root / "ds.partial"));
+  std::string err;
+  const auto info = furrow::io::read_dataset_info(dir, &err);
+  ASSERT_TRUE(info) << err;
+  EXPECT_EQ(info->streams.size(), 5u);
+
+  NodeHarness<CaptureDataset> cap("path: '" + dir.string() +
+                                  "'\nrequire: [down, stereo, groundtruth, servo, actuators]");
+  ASSERT_TRUE(cap.open());
+  const Status st = cap.produce();
+  ASSERT_TRUE(st) << st.message();
+  const auto down = cap.outputs(CaptureDataset::kDown);
+  const auto stereo = cap.outputs(CaptureDataset::kStereo);
+  const auto gt = cap.outputs(CaptureDataset::kGroundtruth);
+  const auto servo = cap.outputs(CaptureDataset::kServo);
+  const auto act = cap.outputs(CaptureDataset::kActuators);
+  EXPECT_TRUE(cap.outputs(CaptureDataset::kFront).empty());  // absent stream never emits
+  ASSERT_EQ(down.size(), r.stamps.size());
+  ASSERT_EQ(stereo.size(), r.stamps.size());
+  ASSERT_EQ(gt.size(), r.stamps.size());
+  ASSERT_EQ(servo.size(), r.stamps.size());
+  ASSERT_EQ(act.size(), r.stamps.size());
+  for (std::size_t i = 0; i < r.stamps.size(); ++i) {
+    EXPECT_EQ(down[i].stamp(), r.stamps[i]);
+    EXPECT_EQ(stereo[i].stamp(), r.stamps[i]);
+    EXPECT_EQ(gt[i].stamp(), r.stamps[i]);
+    EXPECT_EQ(servo[i].stamp(), r.stamps[i]);
+    EXPECT_EQ(act[i].stamp(), r.stamps[i]);
+    const auto& f = down[i].get<msg::ImageFrame>();
+    EXPECT_EQ(f.camera, "down");
+    EXPECT_EQ(f.index, static_cast<std::int64_t>(i));
+    EXPECT_TRUE(bit_equal(f.image, r.down[i])) << "down frame " << i;
+    const auto& p = stereo[i].get<msg::ImagePair>();
+    EXPECT_TRUE(bit_equal(p.left.image, r.left[i])) << "left frame " << i;
+    EXPECT_TRUE(bit_equal(p.right.image, r.right[i])) << "right frame " << i;
+    const auto& pose = gt[i].get<msg::Pose2D>();
+    EXPECT_EQ(pose.x, r.poses[i].x);
+    EXPECT_EQ(pose.y, r.poses[i].y);
+    EXPECT_NEAR(pose.theta, r.poses[i].theta, 1e-14);  // through the yaw quaternion
+    EXPECT_EQ(servo[i].get<msg::ServoCommand>().pan_angle, r.servos[i].pan_angle);
+    EXPECT_EQ(servo[i].get<msg::ServoCommand>().applied_pan_angle, r.servos[i].applied_pan_angle);
+    const auto& c = act[i].get<msg::ActuatorCommand>();
+    EXPECT_EQ(c.right_clutch, r.cmds[i].right_clutch);
+    EXPECT_EQ(c.brake, r.cmds[i].brake);
+    EXPECT_EQ(c.gear, 3);
+  }
+  fs::remove_all(root);
+}
+
+TEST(IoDataset, RequireNamesMissingStream) {
+  const fs::path root = temp_dir("require");
+  record_dataset(root / "ds", 2);
+  fs::remove(root / "ds" / "actuators.csv");
+  const std::string e =
+      replay_error("path: '" + (root / "ds").string() + "'\nrequire: [down, actuators]");
+  EXPECT_NE(e.find("required stream 'actuators'"), std::string::npos) << e;
+  const std::string e2 = replay_error("path: '" + (root / "ds").string() + "'\nrequire: [lidar]");
+  EXPECT_NE(e2.find("unknown stream 'lidar'"), std::string::npos) << e2;
+  const std::string e3 = replay_error("path: '" + (root / "nope").string() + "'");
+  EXPECT_NE(e3.find("does not exist"), std::string::npos) << e3;
+  fs::remove_all(root);
+}
+
+TEST(IoDataset, MissingImageNamesFileAndFrame) {
+  const fs::path root = temp_dir("missing");
+  record_dataset(root / "ds", 6);
+  fs::remove(root / "ds" / "down" / "000003.png");
+  // Keep the PNG count consistent with the rows by also dropping... nothing: fewer PNGs than rows
+  // is allowed at open (the gap is found at the frame).
+  const std::string e = replay_error("path: '" + (root / "ds").string() + "'");
+  EXPECT_NE(e.find("missing image"), std::string::npos) << e;
+  EXPECT_NE(e.find("000003.png"), std::string::npos) << e;
+  EXPECT_NE(e.find("frame 3"), std::string::npos) << e;
+  fs::remove_all(root);
+}
+
+TEST(IoDataset, CorruptImageNamesFileAndFrameAndCanBeSkipped) {
+  const fs::path root = temp_dir("corrupt");
+  record_dataset(root / "ds", 6);
+  {
+    std::ofstream f(root / "ds" / "down" / "000002.png", std::ios::binary | std::ios::trunc);
+    f << "\x89PNG garbage, not an image";
+  }
+  const std::string e = replay_error("path: '" + (root / "ds").string() + "'");
+  EXPECT_NE(e.find("corrupt"), std::string::npos) << e;
+  EXPECT_NE(e.find("000002.png"), std::string::npos) << e;
+  EXPECT_NE(e.find("frame 2"), std::string::npos) << e;
+
+  NodeHarness<CaptureDataset> cap("path: '" + (root / "ds").string() + "'\nskip_corrupt: true");
+  ASSERT_TRUE(cap.open());
+  const Status st = cap.produce();
+  ASSERT_TRUE(st) << st.message();
+  EXPECT_EQ(cap.outputs(CaptureDataset::kDown).size(), 5u);
+  EXPECT_EQ(cap.outputs(CaptureDataset::kGroundtruth).size(), 6u);
+  EXPECT_EQ(cap.counters().at("skipped_frames"), 1);
+  fs::remove_all(root);
+}
+
+TEST(IoDataset, ShortTimestampFileFailsAtOpen) {
+  const fs::path root = temp_dir("short");
+  record_dataset(root / "ds", 5);
+  const fs::path ts = root / "ds" / "down" / "timestamps.csv";
+  std::string text = read_text(ts);
+  text.erase(text.rfind('\n', text.size() - 2) + 1);  // drop the last row
+  std::ofstream(ts, std::ios::trunc) << text;
+  const std::string e = replay_error("path: '" + (root / "ds").string() + "'");
+  EXPECT_NE(e.find("shorter than the image list"), std::string::npos) << e;
+  EXPECT_NE(e.find("timestamps.csv"), std::string::npos) << e;
+  fs::remove_all(root);
+}
+
+TEST(IoDataset, NonMonotonicStampsNameFileAndLine) {
+  const fs::path root = temp_dir("monotonic");
+  record_dataset(root / "ds", 5);
+  const fs::path ts = root / "ds" / "down" / "timestamps.csv";
+  std::ofstream(ts, std::ios::trunc) << "index,stamp_ns\n0,100\n1,200\n2,150\n3,400\n4,500\n";
+  const std::string e = replay_error("path: '" + (root / "ds").string() + "'\nstreams: [down]");
+  EXPECT_NE(e.find("timestamps.csv:4"), std::string::npos) << e;
+  EXPECT_NE(e.find("not after"), std::string::npos) << e;
+
+  std::ofstream(root / "ds" / "groundtruth.tum", std::ios::trunc)
+      << "1.0 0 0 0 0 0 0 1\n0.5 0 0 0 0 0 0 1\n";
+  const std::string e2 =
+      replay_error("path: '" + (root / "ds").string() + "'\nstreams: [groundtruth]");
+  EXPECT_NE(e2.find("groundtruth.tum:2"), std::string::npos) << e2;
+  fs::remove_all(root);
+}
+
+TEST(IoDataset, WriterLeavesNothingOnAbortAndRefusesExisting) {
+  const fs::path root = temp_dir("atomic");
+  {
+    furrow::io::DatasetWriter w;
+    ASSERT_TRUE(w.open(root / "ds", false));
+    ASSERT_TRUE(w.write_image("down", 1, noise_image(32, 32, CV_8UC1, 1)));
+    EXPECT_TRUE(fs::exists(root / "ds.partial"));
+    EXPECT_FALSE(fs::exists(root / "ds"));
+    // Destroyed without finish(): like an error midway.
+  }
+  EXPECT_FALSE(fs::exists(root / "ds.partial"));
+  EXPECT_FALSE(fs::exists(root / "ds"));
+  {
+    furrow::io::DatasetWriter w;
+    ASSERT_TRUE(w.open(root / "ds", false));
+    ASSERT_TRUE(w.write_image("down", 1, noise_image(32, 32, CV_8UC1, 1)));
+    const Status bad = w.write_image("down", 1, noise_image(32, 32, CV_8UC1, 2));
+    EXPECT_FALSE(bad);
+    EXPECT_NE(bad.message().find("not after"), std::string::npos);
+    ASSERT_TRUE(w.finish({}));
+  }
+  EXPECT_TRUE(fs::exists(root / "ds" / "dataset.yaml"));
+  furrow::io::DatasetWriter w2;
+  const Status st = w2.open(root / "ds", false);
+  EXPECT_FALSE(st);
+  EXPECT_NE(st.message().find("already exists"), std::string::npos);
+  fs::remove_all(root);
+}
+
+TEST(IoDataset, TumSinkWritesTumLines) {
+  const fs::path root = temp_dir("tum");
+  const fs::path path = root / "sub" / "trajectory.tum";
+  NodeHarness<TumSink> sink("path: '" + path.string() + "'");
+  ASSERT_TRUE(sink.open());
+  msg::Pose2D p;
+  p.x = 1.5;
+  p.y = -2.0;
+  p.theta = M_PI / 2;
+  sink.push(TumSink::kPose, 2'000'000'001LL, p);
+  ASSERT_TRUE(sink.run());
+  ASSERT_TRUE(sink.close());
+  std::istringstream line(read_text(path));
+  std::string t;
+  double x, y, z, qx, qy, qz, qw;
+  line >> t >> x >> y >> z >> qx >> qy >> qz >> qw;
+  EXPECT_EQ(t, "2.000000001");
+  EXPECT_EQ(x, 1.5);
+  EXPECT_EQ(y, -2.0);
+  EXPECT_EQ(z, 0.0);
+  EXPECT_EQ(qx, 0.0);
+  EXPECT_EQ(qy, 0.0);
+  EXPECT_NEAR(qz, std::sqrt(0.5), 1e-15);
+  EXPECT_NEAR(qw, std::sqrt(0.5), 1e-15);
+  fs::remove_all(root);
+}
+
+namespace {
+
+long rss_kb() {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return 0;
+}
+
+// Minimal runtime context to drive a source without the harness (which keeps every output).
+class BareContext : public furrow::Context {
+ public:
+  const std::string& node_id() const override { return id_; }
+  const std::string& node_type() const override { return id_; }
+  furrow::RunMode mode() const override { return furrow::RunMode::kReplay; }
+  double realtime_factor() const override { return 0; }
+  bool stop_requested() const override { return false; }
+  const fs::path& graph_dir() const override { return dir_; }
+  void info(const std::string&) override {}
+  void warning(const std::string&) override {}
+  void count(const std::string&, std::int64_t) override {}
+
+ private:
+  std::string id_ = "capture";
+  fs::path dir_ = ".";
+};
+
+}  // namespace
+
+TEST(IoDataset, ReplayMemoryStaysFlat) {
+  const fs::path root = temp_dir("memory");
+  const int n = 150;
+  {
+    // 640x480 smooth frames: small PNGs on disk, 300 kB each decoded (45 MB if preloaded).
+    furrow::io::DatasetWriter w;
+    ASSERT_TRUE(w.open(root / "ds", false));
+    cv::Mat small = noise_image(40, 30, CV_8UC1, 5), big;
+    for (int i = 0; i < n; ++i) {
+      cv::resize(small, big, {640, 480}, 0, 0, cv::INTER_LINEAR);
+      big += cv::Scalar(i % 50);
+      ASSERT_TRUE(w.write_image("down", 1000 + i * 33'000'000LL, big));
+    }
+    ASSERT_TRUE(w.finish({}));
+  }
+  CaptureDataset::Params p;
+  p.path = (root / "ds").string();
+  static const furrow::NodeTypeInfo type =
+      furrow::make_node_type<CaptureDataset>("capture.dataset");
+  CaptureDataset node(p);
+  BareContext ctx;
+  ASSERT_TRUE(node.open(ctx));
+  std::vector<furrow::OutputSet::Emission> sink;
+  long after_warmup = 0, peak = 0;
+  int frames = 0;
+  for (;;) {
+    sink.clear();
+    furrow::OutputSet out(type.contract, sink);
+    const Status st = node.produce(out);
+    if (st.is_end_of_stream()) break;
+    ASSERT_TRUE(st) << st.message();
+    frames += static_cast<int>(sink.size());
+    if (frames == 10) after_warmup = rss_kb();
+    if (frames > 10) peak = std::max(peak, rss_kb());
+  }
+  node.close(ctx);
+  EXPECT_EQ(frames, n);
+  // Preloading would add ~45 MB; streaming stays within a few frames.
+  EXPECT_LT(peak - after_warmup, 8 * 1024)
+      << "RSS grew from " << after_warmup << " kB to " << peak << " kB";
+  fs::remove_all(root);
+}
