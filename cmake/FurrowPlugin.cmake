@@ -46,6 +46,12 @@ function(furrow_add_plugin name)
   endif()
   # Unresolved symbols are errors at link time, not at dlopen time on the tractor.
   target_link_options(${_mod} PRIVATE -Wl,--no-undefined)
+  # Export the entry point only: static libraries linked in (built with default visibility)
+  # would otherwise leak their symbols out of the plugin.
+  set(_map ${CMAKE_CURRENT_BINARY_DIR}/${_mod}.map)
+  file(WRITE ${_map} "{ global: furrow_plugin_entry; local: *; };\n")
+  target_link_options(${_mod} PRIVATE -Wl,--version-script=${_map})
+  set_property(TARGET ${_mod} APPEND PROPERTY LINK_DEPENDS ${_map})
   if(NOT ARG_NO_INSTALL AND DEFINED FURROW_PLUGIN_INSTALL_DIR AND PROJECT_NAME STREQUAL "Furrow")
     # In-tree plugins install next to the runtime and find libfurrow two folders up.
     set_target_properties(${_mod} PROPERTIES INSTALL_RPATH "$ORIGIN/../..")
