@@ -1,0 +1,3 @@
+furrow_add_test(test_undistort
+  SOURCES test_undistort.cpp
+  LIBS furrow_undistort_nodes opencv_calib3d)
