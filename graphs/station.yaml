@@ -1,0 +1,60 @@
+# Stereo station (thesis chapter 5, field test 7.1): the red ball on the tractor seen by the
+# rotatable stereo pair at the field corner (world origin). Per pair: tag detection in the right
+# image -> scan-line match in the left image -> range and bearing with covariance; the pan
+# tracker runs in dry-run mode on replayed data (the recorded servo angle is what the pair saw).
+#
+#   furrow run graphs/station.yaml --var dataset=DATASET --var out=OUT
+#
+# Writes ${out}/range_bearing.csv (one line per pair) and ${out}/servo_frames.bin (the Maestro
+# frames the tracker would have sent). For live use set tracker.device (e.g. /dev/ttyACM0) and
+# feed range.servo from tracker.servo instead of the recording.
+name: station
+description: Stereo station - red-ball detection, scan-line matching, range/bearing (thesis 5.1-5.5)
+vars:
+  dataset: out/sim/station
+  out: out/station
+  # OpenCV FileStorage stereo calibration (P1/P2 or camera_matrix + baseline); empty = the
+  # station defaults below (f 700 px, B 0.40 m, rectified 640x480).
+  calibration: ""
+nodes:
+  - id: capture
+    type: capture.dataset
+    params:
+      path: ${dataset}
+  - id: detect
+    type: stereo.tag_detect
+    params: {hue_min: 345, hue_max: 10, sat_min: 0.8, val_min: 0.12, template_size: 20}
+    inputs:
+      stereo: capture.stereo
+  - id: match
+    type: stereo.match
+    params: {max_disparity: 160, row_tolerance: 1, refine_centroid: true}
+    inputs:
+      stereo: capture.stereo
+      tag: detect.tag
+  - id: range
+    type: stereo.range_bearing
+    params:
+      calibration: ${calibration}
+      focal_px: 700
+      cx_px: 319.5
+      baseline_m: 0.40
+      sigma_disparity: 0.25
+      max_range: 40
+    inputs:
+      tag: match.tag
+      servo: capture.servo
+  - id: tracker
+    type: stereo.servo_tracker
+    params:
+      dry_run: ${out}/servo_frames.bin
+      focal_px: 700
+      cx_px: 319.5
+    inputs:
+      tag: match.tag
+  - id: range_csv
+    type: util.csv_sink
+    params:
+      path: ${out}/range_bearing.csv
+    inputs:
+      in: range.range
