@@ -1,5 +1,7 @@
 // util.csv_sink: writes every packet it receives as a CSV line `stamp_ns,type,values...`.
-// Scalars write their value, poses x,y,theta; other types only their name. Flushed at close,
+// Scalar: value. Pose2D: x,y,theta. RangeBearing: valid,range,bearing,cov_rr,cov_rb,cov_bb,
+// world_x,world_y. MotionIncrement: d_distance,d_theta,confidence. GroundDisplacement:
+// dx,dy,dtheta,confidence. Other types: only their name. Flushed at close,
 // also when the graph stops on an error elsewhere.
 #include <filesystem>
 #include <fstream>
@@ -42,6 +44,17 @@ class CsvSink : public Node {
     file_ << p.stamp() << "," << p.type_name();
     if (const auto* s = p.get_if<msg::Scalar>()) file_ << "," << s->value;
     if (const auto* q = p.get_if<msg::Pose2D>()) file_ << "," << q->x << "," << q->y << "," << q->theta;
+    if (const auto* r = p.get_if<msg::RangeBearing>()) {
+      file_ << "," << r->valid << "," << r->range << "," << r->bearing << "," << r->covariance(0, 0)
+            << "," << r->covariance(0, 1) << "," << r->covariance(1, 1) << "," << r->world_x << ","
+            << r->world_y;
+    }
+    if (const auto* m = p.get_if<msg::MotionIncrement>()) {
+      file_ << "," << m->d_distance << "," << m->d_theta << "," << m->confidence;
+    }
+    if (const auto* g = p.get_if<msg::GroundDisplacement>()) {
+      file_ << "," << g->dx << "," << g->dy << "," << g->dtheta << "," << g->confidence;
+    }
     file_ << "\n";
     if (!file_) return Status::error("write to '" + p_.path + "' failed");
     return Status::ok();
