@@ -92,7 +92,9 @@ TEST(StereoBadInput, TwoRedObjectsPickLargestWithLowerConfidence) {
   const double single = detect(scene({{{300, 200}, 10}})).confidence;
   const auto equal = detect(scene({{{150, 200}, 10}, {{450, 300}, 10}}));
   ASSERT_TRUE(equal.found);
-  EXPECT_LE(equal.confidence, 0.5 * single + 1e-9);
+  // Equal radii rasterize to areas a few pixels apart, so "about halved", not exactly.
+  EXPECT_LE(equal.confidence, 0.55 * single);
+  EXPECT_GE(equal.confidence, 0.45 * single);
   const auto unequal = detect(scene({{{150, 200}, 6}, {{450, 300}, 12}}));
   ASSERT_TRUE(unequal.found);
   EXPECT_NEAR(unequal.right_px.x, 450, 1.0);  // rule: the largest blob
