@@ -187,7 +187,7 @@ class InputSet {
   }
   template <class T>
   const Packet* packet(const Input<T>& port) const {
-    return packet_at(index_of(&port, port.name));
+    return packet_at(find_index(&port, port.name));
   }
   template <class T>
   bool has(const Input<T>& port) const {
@@ -200,6 +200,13 @@ class InputSet {
   std::size_t size() const { return contract_->inputs.size(); }
 
  private:
+  int find_index(const void* key, const char* name) const {
+    // Most nodes have one or two inputs: look there first without a call.
+    const auto& in = contract_->inputs;
+    if (!in.empty() && in[0].key == key) return 0;
+    if (in.size() > 1 && in[1].key == key) return 1;
+    return index_of(key, name);
+  }
   int index_of(const void* key, const char* name) const;
   const ContractInfo* contract_;
   const Packet* slots_;
@@ -218,7 +225,7 @@ class OutputSet {
 
   template <class T>
   void emit(const Output<T>& port, Timestamp stamp, T value) {
-    sink_->push_back(Emission{index_of(&port, port.name), Packet::make<T>(stamp, std::move(value))});
+    sink_->push_back(Emission{find_index(&port, port.name), Packet::make<T>(stamp, std::move(value))});
   }
   // Forwards an existing packet (no copy). Precondition: it holds T.
   template <class T>
@@ -227,11 +234,17 @@ class OutputSet {
       throw PacketTypeError("emit on port '" + std::string(port.name) + "': packet holds '" +
                             std::string(packet.type_name()) + "'");
     }
-    sink_->push_back(Emission{index_of(&port, port.name), std::move(packet)});
+    sink_->push_back(Emission{find_index(&port, port.name), std::move(packet)});
   }
   std::size_t emitted() const { return sink_->size(); }
 
  private:
+  std::uint32_t find_index(const void* key, const char* name) const {
+    const auto& out = contract_->outputs;
+    if (!out.empty() && out[0].key == key) return 0;
+    if (out.size() > 1 && out[1].key == key) return 1;
+    return index_of(key, name);
+  }
   std::uint32_t index_of(const void* key, const char* name) const;
   const ContractInfo* contract_;
   std::vector<Emission>* sink_;
