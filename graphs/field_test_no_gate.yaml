@@ -44,6 +44,9 @@ nodes:
   # --- Absolute localization: stereo station at the field corner (thesis chapter 5) ---
   - id: detect
     type: stereo.tag_detect
+    # The thresholds tuned on the station renders, as in graphs/station.yaml (pinned, not left
+    # to the plugin's defaults).
+    params: {hue_min: 345, hue_max: 10, sat_min: 0.8, val_min: 0.12, template_size: 20}
     inputs:
       stereo: data.stereo
   - id: match
