@@ -71,8 +71,9 @@ main_job() {
 
 test_sanitized() {
   log "framework tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan)"
+  # Only the util plugin: the framework tests need nothing else, and this keeps the stage short.
   configure_build build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFURROW_SANITIZE=ON \
-    -DFURROW_BUILD_BENCHMARKS=OFF
+    -DFURROW_BUILD_BENCHMARKS=OFF -DFURROW_PLUGINS=util
   cmake --build build-asan -j"$JOBS" --target furrow_framework_tests
   (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest -L framework --output-on-failure -j"$JOBS")
@@ -81,7 +82,7 @@ test_sanitized() {
 test_fuzz() {
   log "fuzzing the graph loader for 30 s (build-fuzz, clang + libFuzzer)"
   CXX=clang++ CC=clang configure_build build-fuzz -DFURROW_FUZZ=ON -DFURROW_BUILD_TESTS=ON \
-    -DFURROW_BUILD_BENCHMARKS=OFF
+    -DFURROW_BUILD_BENCHMARKS=OFF -DFURROW_PLUGINS=util
   cmake --build build-fuzz -j"$JOBS" --target fuzz_graph_loader
   local corpus
   corpus=$(mktemp -d)
