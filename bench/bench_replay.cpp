@@ -1,0 +1,158 @@
+// Dataset replay against plain image decoding (issue 4: replay must not be slower than decoding
+// its images). Writes a 60-frame 640x480 grey dataset once with the dataset writer, then measures
+// per frame, in the same run:
+//   BM_DecodePngs     cv::imread of each PNG file of the stream (the floor);
+//   BM_ReplayDataset  capture.dataset's produce(), frames dropped after use (what a graph pays).
+// and prints replay / decode. Command: ./build/bin/bench_replay --benchmark_repetitions=5
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "furrow/node.hpp"
+#include "io/capture_dataset.hpp"
+#include "io/dataset.hpp"
+
+namespace {
+
+constexpr int kFrames = 60;
+
+const std::filesystem::path& dataset_dir() {
+  static const std::filesystem::path dir = [] {
+    const auto d = std::filesystem::temp_directory_path() / "furrow_bench_replay";
+    std::filesystem::remove_all(d);
+    furrow::io::DatasetWriter w;
+    if (!w.open(d, true).is_ok()) std::abort();
+    std::mt19937 rng(7);
+    cv::Mat base(480 + kFrames, 640, CV_8UC1);
+    cv::randu(base, 0, 255);
+    cv::GaussianBlur(base, base, cv::Size(0, 0), 1.5);  // soil-like, compresses like a photo
+    for (int i = 0; i < kFrames; ++i) {
+      const cv::Mat frame = base.rowRange(i, i + 480).clone();
+      if (!w.write_image("down", static_cast<std::int64_t>(i) * 33'333'333, frame).is_ok()) std::abort();
+    }
+    if (!w.finish(furrow::io::DatasetInfo{}).is_ok()) std::abort();
+    return d;
+  }();
+  return dir;
+}
+
+std::vector<std::filesystem::path> pngs() {
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(dataset_dir() / "down")) {
+    if (e.path().extension() == ".png") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+void BM_DecodePngs(benchmark::State& state) {
+  const auto files = pngs();
+  for (auto _ : state) {
+    for (const auto& f : files) {
+      cv::Mat m = cv::imread(f.string(), cv::IMREAD_UNCHANGED);
+      benchmark::DoNotOptimize(m.data);
+    }
+  }
+  state.counters["us_per_frame"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * static_cast<double>(files.size()),
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+// The least a graph needs: the node itself behind a bare Context, each frame dropped after use as a
+// consumer would (the test harness keeps every output, which would add fresh-memory page faults).
+class BenchContext final : public furrow::Context {
+ public:
+  const std::string& node_id() const override { return id_; }
+  const std::string& node_type() const override { return type_; }
+  furrow::RunMode mode() const override { return furrow::RunMode::kReplay; }
+  double realtime_factor() const override { return 0.0; }
+  bool stop_requested() const override { return false; }
+  const std::filesystem::path& graph_dir() const override { return dir_; }
+  void info(const std::string&) override {}
+  void warning(const std::string&) override {}
+  void count(const std::string&, std::int64_t) override {}
+
+ private:
+  std::string id_ = "data", type_ = "capture.dataset";
+  std::filesystem::path dir_ = std::filesystem::current_path();
+};
+
+void BM_ReplayDataset(benchmark::State& state) {
+  static const furrow::NodeTypeInfo type =
+      furrow::make_node_type<furrow::io::CaptureDataset>("capture.dataset");
+  furrow::io::CaptureDataset::Params params;
+  params.path = dataset_dir().string();
+  BenchContext ctx;
+  std::vector<furrow::OutputSet::Emission> out;
+  for (auto _ : state) {
+    furrow::io::CaptureDataset node(params);
+    if (!node.open(ctx).is_ok()) state.SkipWithError("open failed");
+    int frames = 0;
+    for (;;) {
+      out.clear();
+      furrow::OutputSet os(type.contract, out);
+      const furrow::Status st = node.produce(os);
+      if (st.is_end_of_stream()) break;
+      if (!st.is_ok()) {
+        state.SkipWithError(st.message().c_str());
+        break;
+      }
+      frames += static_cast<int>(out.size());
+    }
+    node.close(ctx);
+    if (frames != kFrames) state.SkipWithError("replay lost frames");
+  }
+  state.counters["us_per_frame"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * kFrames,
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+BENCHMARK(BM_DecodePngs)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ReplayDataset)->Unit(benchmark::kMillisecond);
+
+class RatioReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    ConsoleReporter::ReportRuns(runs);
+    for (const auto& r : runs) {
+      const bool agg = r.run_type == Run::RT_Aggregate;
+      if (agg && r.aggregate_name != "median") continue;
+      if (!agg && seen_aggregate_) continue;
+      if (agg) seen_aggregate_ = true;
+      auto it = r.counters.find("us_per_frame");
+      if (it != r.counters.end()) per_frame_[r.run_name.function_name] = it->second.value * 1e6;
+    }
+  }
+  void print() const {
+    auto d = per_frame_.find("BM_DecodePngs");
+    auto r = per_frame_.find("BM_ReplayDataset");
+    if (d == per_frame_.end() || r == per_frame_.end()) return;
+    std::printf("\ndecode %.0f us/frame, replay %.0f us/frame, replay / decode = %.2f\n", d->second,
+                r->second, r->second / d->second);
+  }
+
+ private:
+  std::map<std::string, double> per_frame_;
+  bool seen_aggregate_ = false;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  RatioReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  reporter.print();
+  benchmark::Shutdown();
+  std::filesystem::remove_all(dataset_dir());
+  return 0;
+}
