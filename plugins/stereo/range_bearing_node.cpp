@@ -50,10 +50,7 @@ Status RangeBearingNode::open(Context& ctx) {
   calib_.cx_px = p_.cx_px;
   calib_.baseline_m = p_.baseline_m;
   calib_.doffs_px = p_.doffs_px;
-  const auto resolve = [&](const std::string& path) {
-    std::filesystem::path f(path);
-    return f.is_relative() ? (ctx.graph_dir() / f).string() : path;
-  };
+  const auto resolve = [&](const std::string& path) { return ctx.resolve_path(path).string(); };
   std::string error;
   if (!p_.calibration.empty()) {
     auto c = load_stereo_calibration(resolve(p_.calibration), &error);

@@ -266,13 +266,15 @@ class Context {
   // The folder of the graph file, to resolve relative paths in parameters.
   virtual const std::filesystem::path& graph_dir() const = 0;
   // How every node resolves a path parameter: absolute as given; relative to the working directory
-  // if it exists there (paths given on the command line, e.g. --var dataset=data/x); otherwise
-  // relative to the graph file's folder (paths written in the graph).
+  // if it, or for a glob or a file still to be written its folder, exists there (paths given on
+  // the command line, e.g. --var dataset=data/x); otherwise relative to the graph file's folder
+  // (paths written in the graph).
   std::filesystem::path resolve_path(const std::string& path) const {
     const std::filesystem::path p(path);
     if (p.empty() || p.is_absolute()) return p;
     std::error_code ec;
     if (std::filesystem::exists(p, ec)) return p;
+    if (p.has_parent_path() && std::filesystem::is_directory(p.parent_path(), ec)) return p;
     return graph_dir() / p;
   }
   // A line on stderr prefixed with the node id; `warning` lines are also counted in --stats.
