@@ -1,0 +1,54 @@
+# Stereo station on live cameras (thesis 5.2, 7.1): two USB cameras on the pan platform at the
+# field corner, rectified with a `furrow calibrate stereo` file, the pan servo driven through a
+# Pololu Maestro. Same chain as graphs/station.yaml, but the bearing uses the tracker's own
+# estimate of the applied pan angle instead of a recorded one.
+#
+#   furrow run graphs/station_live.yaml --mode live --var calibration=calib/stereo.yaml \
+#       --var servo=/dev/ttyACM0 --var out=out/station_live
+#
+# Edges from the cameras are `latest`: a slow frame never queues up stale pairs (drops are
+# counted in --stats). Ctrl-C stops the cameras, flushes the CSV and closes the servo port.
+name: station_live
+description: Live stereo station - V4L2 pair, rectification, red-ball tracking with the pan servo
+vars:
+  calibration: calib/stereo.yaml
+  left: "0"
+  right: "1"
+  servo: /dev/ttyACM0
+  out: out/station_live
+nodes:
+  - id: cameras
+    type: capture.stereo_camera
+    params: {left_device: "${left}", right_device: "${right}", width: 640, height: 480, fps: 15}
+  - id: rectify
+    type: stereo.rectify
+    params: {calibration: "${calibration}", write_calibration: "${out}/rectified.yaml"}
+    inputs:
+      in: {from: cameras.pair, queue: latest}
+  - id: detect
+    type: stereo.tag_detect
+    params: {hue_min: 345, hue_max: 10, sat_min: 0.8, val_min: 0.12, template_size: 20}
+    inputs:
+      stereo: {from: rectify.out, queue: latest}
+  - id: match
+    type: stereo.match
+    params: {max_disparity: 160, row_tolerance: 1, refine_centroid: true}
+    inputs:
+      stereo: rectify.out
+      tag: detect.tag
+  - id: tracker
+    type: stereo.servo_tracker
+    params: {device: "${servo}", dry_run: "${out}/servo_frames.bin"}
+    inputs:
+      tag: match.tag
+  - id: range
+    type: stereo.range_bearing
+    params: {calibration: "${out}/rectified.yaml", sigma_disparity: 0.25, max_range: 40}
+    inputs:
+      tag: match.tag
+      servo: tracker.servo
+  - id: range_csv
+    type: util.csv_sink
+    params: {path: "${out}/range_bearing.csv"}
+    inputs:
+      in: range.range
