@@ -112,16 +112,6 @@ std::vector<std::string> list_images(const std::string& pattern) {
   return out;
 }
 
-std::string resolve_param_path(const Context& ctx, const std::string& path) {
-  if (path.empty()) return path;
-  const fs::path p(path);
-  std::error_code ec;
-  if (p.is_absolute() || fs::exists(p, ec) || !p.has_parent_path()) {
-    return ctx.resolve_path(path).string();
-  }
-  return (ctx.resolve_path(p.parent_path().string()) / p.filename()).string();
-}
-
 std::int64_t FrameGapDetector::add(std::int64_t stamp_ns) {
   std::int64_t dropped = 0;
   if (last_ && period_ns_ > 0) {

@@ -1,6 +1,6 @@
 #pragma once
-// Pieces shared by the capture sources: timestamp files, image lists, path parameters,
-// frame-gap (drop) counting and live pacing. Only resolve_param_path needs the framework.
+// Pieces shared by the capture sources: timestamp files, image lists,
+// frame-gap (drop) counting and live pacing. Path parameters use Context::resolve_path.
 #include <chrono>
 #include <cstdint>
 #include <filesystem>
@@ -25,10 +25,6 @@ std::optional<StampTable> read_stamp_csv(const std::string& path, std::string* e
 // `pattern` is a folder (every image file in it) or a glob (cv::glob); sorted by name.
 std::vector<std::string> list_images(const std::string& pattern);
 
-// A path parameter resolved with the framework's rule (Context::resolve_path). For a glob or a
-// file still to be written, the rule is applied to its folder, so 'frames/*.png' given on the
-// command line resolves like 'frames' would.
-std::string resolve_param_path(const Context& ctx, const std::string& path);
 
 // Counts frames lost between grabs from the stamp gaps: a gap longer than 1.5 frame periods
 // means round(gap / period) - 1 frames were dropped.

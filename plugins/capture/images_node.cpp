@@ -42,11 +42,11 @@ Status ImagesNode::open(Context& ctx) {
   imread_flags_ = p_.color == "grey"  ? cv::IMREAD_GRAYSCALE
                   : p_.color == "bgr" ? cv::IMREAD_COLOR
                                       : cv::IMREAD_UNCHANGED;
-  pattern_ = resolve_param_path(ctx, p_.path);
+  pattern_ = ctx.resolve_path(p_.path).string();
   files_ = list_images(pattern_);
   if (files_.empty()) return Status::error("no images match '" + pattern_ + "'");
   if (!p_.timestamps.empty()) {
-    stamps_path_ = resolve_param_path(ctx, p_.timestamps);
+    stamps_path_ = ctx.resolve_path(p_.timestamps).string();
     std::string error;
     stamps_ = read_stamp_csv(stamps_path_, &error);
     if (!stamps_) return Status::error(error);

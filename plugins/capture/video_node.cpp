@@ -41,7 +41,7 @@ std::string VideoNode::frame_name(std::int64_t i) const {
 
 Status VideoNode::open(Context& ctx) {
   ctx_ = &ctx;
-  path_ = resolve_param_path(ctx, p_.path);
+  path_ = ctx.resolve_path(p_.path).string();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path_, ec)) {
     return Status::error("video '" + path_ + "' does not exist");
@@ -60,7 +60,7 @@ Status VideoNode::open(Context& ctx) {
   const double container_fps = cap_.get(cv::CAP_PROP_FPS);
   const double container_count = cap_.get(cv::CAP_PROP_FRAME_COUNT);
   if (!p_.timestamps.empty()) {
-    stamps_path_ = resolve_param_path(ctx, p_.timestamps);
+    stamps_path_ = ctx.resolve_path(p_.timestamps).string();
     std::string error;
     stamps_ = read_stamp_csv(stamps_path_, &error);
     if (!stamps_) return Status::error(error);

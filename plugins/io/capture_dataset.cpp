@@ -55,11 +55,8 @@ std::optional<std::int64_t> CaptureDataset::Source::peek() {
 
 Status CaptureDataset::open(Context& ctx) {
   ctx_ = &ctx;
-  fs::path dir(p_.path);
+  const fs::path dir = ctx.resolve_path(p_.path);
   std::error_code ec;
-  if (dir.is_relative() && !fs::exists(dir, ec) && fs::exists(ctx.graph_dir() / dir, ec)) {
-    dir = ctx.graph_dir() / dir;
-  }
   if (!fs::is_directory(dir, ec))
     return Status::error("dataset folder '" + p_.path + "' does not exist");
   for (const auto& s : p_.require) {

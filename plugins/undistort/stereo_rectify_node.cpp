@@ -38,7 +38,7 @@ void StereoRectifyNode::declare(Contract<Params>& c) {
 }
 
 Status StereoRectifyNode::open(Context& ctx) {
-  path_ = resolve_param_path(ctx, p_.calibration);
+  path_ = ctx.resolve_path(p_.calibration).string();
   interpolation_ = interpolation_from_name(p_.interpolation);
   if (interpolation_ < 0) return Status::error("interpolation: unknown '" + p_.interpolation + "'");
   std::string error;
@@ -50,7 +50,7 @@ Status StereoRectifyNode::open(Context& ctx) {
   if (!error.empty()) return Status::error(error);
   maps_ = make_stereo_maps(calib_, out);
   if (!p_.write_calibration.empty()) {
-    const std::string w = resolve_param_path(ctx, p_.write_calibration);
+    const std::string w = ctx.resolve_path(p_.write_calibration).string();
     std::error_code ec;
     const std::filesystem::path wp(w);
     if (wp.has_parent_path()) std::filesystem::create_directories(wp.parent_path(), ec);

@@ -13,16 +13,6 @@ int interpolation_from_name(const std::string& name) {
   return -1;
 }
 
-std::string resolve_param_path(const Context& ctx, const std::string& path) {
-  if (path.empty()) return path;
-  const std::filesystem::path p(path);
-  std::error_code ec;
-  if (p.is_absolute() || std::filesystem::exists(p, ec) || !p.has_parent_path()) {
-    return ctx.resolve_path(path).string();
-  }
-  return (ctx.resolve_path(p.parent_path().string()) / p.filename()).string();
-}
-
 std::string output_size_from_params(int width, int height, cv::Size calibrated, cv::Size* out) {
   if ((width == 0) != (height == 0)) {
     return "width and height must both be set or both be 0 (got " + std::to_string(width) + "x" +
@@ -72,7 +62,7 @@ void UndistortNode::declare(Contract<Params>& c) {
 }
 
 Status UndistortNode::open(Context& ctx) {
-  path_ = resolve_param_path(ctx, p_.calibration);
+  path_ = ctx.resolve_path(p_.calibration).string();
   interpolation_ = interpolation_from_name(p_.interpolation);
   if (interpolation_ < 0) return Status::error("interpolation: unknown '" + p_.interpolation + "'");
   std::string error;
@@ -84,7 +74,7 @@ Status UndistortNode::open(Context& ctx) {
   if (!error.empty()) return Status::error(error);
   table_ = make_undistort_maps(calib_, out, p_.alpha);
   if (!p_.write_calibration.empty()) {
-    const std::string w = resolve_param_path(ctx, p_.write_calibration);
+    const std::string w = ctx.resolve_path(p_.write_calibration).string();
     std::error_code ec;
     const std::filesystem::path wp(w);
     if (wp.has_parent_path()) std::filesystem::create_directories(wp.parent_path(), ec);

@@ -30,9 +30,6 @@ namespace furrow::undistort {
 
 // "nearest" / "linear" / "cubic" -> cv::INTER_*; -1 for anything else.
 int interpolation_from_name(const std::string& name);
-// A path parameter resolved with the framework's rule (Context::resolve_path); for a file still
-// to be written the rule is applied to its folder.
-std::string resolve_param_path(const Context& ctx, const std::string& path);
 // Output size from width/height params (0, 0 = calibration size); "" or why they are bad.
 std::string output_size_from_params(int width, int height, cv::Size calibrated, cv::Size* out);
 

@@ -78,8 +78,7 @@ Status GroundProjectionNode::open(Context& ctx) {
     }
     return Status::ok();
   }
-  std::filesystem::path path = p_.calibration;
-  if (path.is_relative() && !std::filesystem::exists(path)) path = ctx.graph_dir() / path;
+  const std::filesystem::path path = ctx.resolve_path(p_.calibration);
   try {
     cv::FileStorage fs(path.string(), cv::FileStorage::READ);
     if (!fs.isOpened()) return Status::error("calibration: cannot open '" + path.string() + "'");
