@@ -3,6 +3,8 @@
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -10,6 +12,7 @@
 #include <vector>
 
 #include "cli_common.hpp"
+#include "freeze.hpp"
 #include "furrow/executor.hpp"
 #include "furrow/graph.hpp"
 #include "furrow/registry.hpp"
@@ -45,13 +48,15 @@ Verbs:
   run GRAPH      run a graph (replay a dataset, or live onboard)
   check GRAPH    validate a graph without running it
   dot GRAPH      print the graph as Graphviz DOT
+  freeze GRAPH   write the graph with every ${var}, --set and default pinned (-o FILE, or stdout),
+                 for deployment (docs/deploy.md)
   nodes [TYPE]   list node types found on the plugin path, or describe one
   eval           compare an estimated trajectory with ground truth (furrow eval --help)
   sim            simulate a scenario into a dataset (furrow sim --help)
   calibrate      chessboard camera / stereo calibration (furrow calibrate --help)
   ab             run an A/B experiment: variants x datasets -> report (furrow ab --help)
 
-Graph options (run, check, dot):
+Graph options (run, check, dot, freeze):
   --var NAME=VALUE        set ${NAME} in the graph file (repeatable)
   --set NODE.PARAM=VALUE  override a node parameter (repeatable)
   --plugin-path DIR       also load plugins from DIR (before FURROW_PLUGIN_PATH)
@@ -72,6 +77,8 @@ struct Args {
   furrow::GraphOptions graph;
   furrow::RunOptions run;
   std::vector<std::string> plugin_dirs;
+  std::string output;  // freeze -o
+  std::vector<std::string> graph_args;  // the --var/--set given, as typed (freeze header)
   bool help = false;
 };
 
@@ -109,10 +116,16 @@ std::optional<Args> parse_args(int argc, char** argv, int& status) {
         return std::nullopt;
       }
       a.graph.vars[x->substr(0, eq)] = x->substr(eq + 1);
+      a.graph_args.push_back("--var " + *x);
     } else if (s == "--set") {
       auto x = value("--set");
       if (!x) return std::nullopt;
       a.graph.sets.push_back(*x);
+      a.graph_args.push_back("--set " + *x);
+    } else if (s == "-o" || s == "--output") {
+      auto x = value("-o");
+      if (!x) return std::nullopt;
+      a.output = *x;
     } else if (s == "--plugin-path") {
       auto x = value("--plugin-path");
       if (!x) return std::nullopt;
@@ -232,6 +245,34 @@ int cmd_graph(const Args& a) {
     std::cout << furrow::to_dot(*graph);
     return 0;
   }
+  if (a.verb == "freeze") {
+    const std::string text =
+        furrow::cli::freeze_graph(*graph, furrow::cli::FreezeInfo{a.positional[0], a.graph_args});
+    if (a.output.empty()) {
+      std::cout << text;
+      return 0;
+    }
+    // Written whole to a temporary sibling and renamed: a deployed graph is never half written.
+    const std::string tmp = a.output + ".partial";
+    {
+      std::ofstream f(tmp, std::ios::trunc);
+      f << text;
+      f.close();
+      if (!f) {
+        std::cerr << "furrow: cannot write '" << tmp << "'\n";
+        return 1;
+      }
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp, a.output, ec);
+    if (ec) {
+      std::cerr << "furrow: cannot rename '" << tmp << "' to '" << a.output << "': " << ec.message()
+                << "\n";
+      return 1;
+    }
+    std::cerr << "furrow: froze " << a.positional[0] << " into " << a.output << "\n";
+    return 0;
+  }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   furrow::RunOptions options = a.run;
@@ -287,7 +328,9 @@ int main(int argc, char** argv) {
   }
   try {
     if (args->verb == "nodes") return cmd_nodes(*args);
-    if (args->verb == "run" || args->verb == "check" || args->verb == "dot") return cmd_graph(*args);
+    if (args->verb == "run" || args->verb == "check" || args->verb == "dot" || args->verb == "freeze") {
+      return cmd_graph(*args);
+    }
   } catch (const std::exception& e) {
     std::cerr << "furrow: " << e.what() << "\n";
     return 1;

@@ -149,3 +149,61 @@ TEST_F(Cli, SigintStopsAnEndlessRunWith130AndFlushesTheSink) {
 }
 
 }  // namespace
+
+// `furrow freeze`: the frozen file runs to the same packets as the source graph with the same
+// options, holds every parameter explicitly and no ${var}.
+TEST_F(Cli, FreezeGivesAStandaloneGraphThatRunsTheSame) {
+  const fs::path out_a = dir_ / "a";
+  const fs::path out_b = dir_ / "b";
+  const fs::path frozen = dir_ / "frozen.yaml";
+  Child f = spawn({"freeze", "graphs/hello.yaml", "--var", "out=" + out_b.string(), "--set",
+                   "scale.gain=2.25", "-o", frozen.string()},
+                  dir_);
+  ASSERT_EQ(wait_for(f.pid, 60), 0) << slurp(f.err_file);
+  const std::string text = slurp(frozen);
+  EXPECT_EQ(text.find("${"), std::string::npos) << text;
+  EXPECT_NE(text.find("gain: 2.25"), std::string::npos) << text;
+  EXPECT_NE(text.find("step: 1"), std::string::npos) << "defaults are pinned:\n" << text;
+  EXPECT_NE(text.find("# from: graphs/hello.yaml --var out="), std::string::npos) << text;
+  EXPECT_FALSE(fs::exists(frozen.string() + ".partial"));
+
+  Child a = spawn({"run", "graphs/hello.yaml", "--var", "out=" + out_a.string(), "--set",
+                   "scale.gain=2.25"},
+                  dir_);
+  ASSERT_EQ(wait_for(a.pid, 60), 0) << slurp(a.err_file);
+  Child b = spawn({"run", frozen.string()}, dir_);
+  ASSERT_EQ(wait_for(b.pid, 60), 0) << slurp(b.err_file);
+  const std::string csv_a = slurp(out_a / "values.csv");
+  EXPECT_EQ(count_lines(csv_a), 301u);
+  EXPECT_EQ(csv_a, slurp(out_b / "values.csv"));
+}
+
+// A relative path that resolved against the source graph's folder is pinned to an absolute one,
+// so the frozen file can be stored anywhere.
+TEST_F(Cli, FreezePinsPathsRelativeToTheGraphFolder) {
+  const fs::path gdir = dir_ / "graphs";
+  fs::create_directories(gdir / "results");
+  std::ofstream(gdir / "g.yaml") << "nodes:\n  - id: counter\n    type: util.counter\n"
+                                    "    params: {count: 3}\n"
+                                    "  - id: sink\n    type: util.csv_sink\n"
+                                    "    params: {path: results/v.csv}\n"
+                                    "    inputs: {in: counter.out}\n";
+  const fs::path frozen = dir_ / "elsewhere.yaml";
+  Child f = spawn({"freeze", (gdir / "g.yaml").string(), "-o", frozen.string()}, dir_);
+  ASSERT_EQ(wait_for(f.pid, 60), 0) << slurp(f.err_file);
+  const std::string text = slurp(frozen);
+  EXPECT_NE(text.find("path: \"" + (gdir / "results" / "v.csv").string() + "\""), std::string::npos)
+      << text;
+  Child r = spawn({"run", frozen.string()}, dir_);
+  ASSERT_EQ(wait_for(r.pid, 60), 0) << slurp(r.err_file);
+  EXPECT_EQ(count_lines(slurp(gdir / "results" / "v.csv")), 4u);
+}
+
+TEST_F(Cli, FreezeOfAnInvalidGraphExits2AndWritesNothing) {
+  const fs::path frozen = dir_ / "never.yaml";
+  Child f = spawn({"freeze", "graphs/hello.yaml", "--set", "scale.gian=2", "-o", frozen.string()},
+                  dir_);
+  EXPECT_EQ(wait_for(f.pid, 60), 2);
+  EXPECT_NE(slurp(f.err_file).find("gian"), std::string::npos) << slurp(f.err_file);
+  EXPECT_FALSE(fs::exists(frozen));
+}
