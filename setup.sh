@@ -2,7 +2,8 @@
 # Furrow: one script, two jobs (see README.md).
 #   ./setup.sh run    install Debian packages, build, make the default dataset, run the main job
 #   ./setup.sh test   install Debian packages, build, run every test (incl. ASan/UBSan, fuzzing,
-#                     and an out-of-tree plugin against the installed package)
+#                     an out-of-tree plugin against the installed package, the .deb)
+#   ./setup.sh package  install Debian packages, build, make build/furrow_<version>_<arch>.deb
 # Environment: JOBS (default 2), BUILD_DIR (default build), FURROW_SKIP_APT=1 to skip apt-get.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -13,9 +14,10 @@ BUILD_DIR=${BUILD_DIR:-build}
 # reuses what an earlier build compiled.
 export CCACHE_BASEDIR="$ROOT" CCACHE_NOHASHDIR=1
 
-PACKAGES=(build-essential cmake ccache pkg-config git
+PACKAGES=(build-essential cmake ccache pkg-config git dpkg-dev file
   libopencv-dev libeigen3-dev libtbb-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libzmq3-dev cppzmq-dev
   python3 python3-matplotlib python3-numpy
   clang libclang-rt-14-dev)
 
@@ -105,10 +107,43 @@ test_install() {
   local lines
   lines=$(wc -l < "$work/out/above.csv")
   [ "$lines" -eq 41 ] || { echo "out-of-tree example wrote $lines lines, expected 41"; return 1; }
-  # The installed binary finds its own plugins without any environment variable.
+  # The installed binary finds its own plugins without any environment variable, and runs the
+  # installed graphs, also once frozen (docs/deploy.md).
   env -u FURROW_PLUGIN_PATH "$prefix/bin/furrow" nodes util.counter > /dev/null
+  env -u FURROW_PLUGIN_PATH "$prefix/bin/furrow" freeze "$prefix/share/furrow/graphs/hello.yaml" \
+    --var out="$work/installed" -o "$work/frozen.yaml"
+  (cd "$work" && env -u FURROW_PLUGIN_PATH "$prefix/bin/furrow" run frozen.yaml)
+  lines=$(wc -l < "$work/installed/values.csv")
+  [ "$lines" -eq 301 ] || { echo "installed hello.yaml wrote $lines lines, expected 301"; return 1; }
+  [ -f "$prefix/lib/systemd/system/furrow@.service" ] || { echo "systemd unit not installed"; return 1; }
   rm -rf "$prefix" "$work"
-  echo "out-of-tree plugin: ok"
+  echo "install: ok"
+}
+
+# The Debian package: built with cpack, unpacked (not installed: that needs root and changes the
+# machine) and its binary run from the unpacked tree.
+build_package() {
+  log "building the Debian package (cpack)"
+  (cd "$BUILD_DIR" && cpack -G DEB > cpack.log 2>&1) || { cat "$BUILD_DIR/cpack.log"; return 1; }
+  local deb
+  deb=$(ls -t "$BUILD_DIR"/furrow_*.deb | head -1)
+  echo "package: $deb"
+  dpkg-deb --info "$deb" | grep -E "Package|Version|Depends"
+}
+
+test_package() {
+  build_package
+  local deb root
+  deb=$(ls -t "$BUILD_DIR"/furrow_*.deb | head -1)
+  root=$(mktemp -d)
+  dpkg-deb -x "$deb" "$root"
+  for f in usr/bin/furrow usr/lib/systemd/system/furrow@.service usr/share/furrow/graphs/field_test.yaml \
+      usr/share/doc/furrow/deploy.md; do
+    [ -e "$root/$f" ] || { echo "package lacks /$f"; return 1; }
+  done
+  env -u FURROW_PLUGIN_PATH "$root/usr/bin/furrow" check "$root/usr/share/furrow/graphs/field_test.yaml" > /dev/null
+  rm -rf "$root"
+  echo "package: ok"
 }
 
 case "${1:-}" in
@@ -123,12 +158,18 @@ case "${1:-}" in
     log "unit, plugin and integration tests (ctest)"
     (cd "$BUILD_DIR" && ctest --output-on-failure -j"$JOBS" --timeout 600)
     test_install
+    test_package
     test_sanitized
     test_fuzz
     log "all tests passed"
     ;;
+  package)
+    install_packages
+    build_main
+    build_package
+    ;;
   *)
-    echo "usage: ./setup.sh run|test" >&2
+    echo "usage: ./setup.sh run|test|package" >&2
     exit 2
     ;;
 esac
