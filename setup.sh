@@ -82,14 +82,19 @@ test_sanitized() {
 }
 
 test_fuzz() {
-  log "fuzzing the graph loader for 30 s (build-fuzz, clang + libFuzzer)"
+  log "fuzzing the graph loader and the actuator frame decoder, 30 s each (build-fuzz, clang + libFuzzer)"
   CXX=clang++ CC=clang configure_build build-fuzz -DFURROW_FUZZ=ON -DFURROW_BUILD_TESTS=ON \
     -DFURROW_BUILD_BENCHMARKS=OFF -DFURROW_PLUGINS=util
-  cmake --build build-fuzz -j"$JOBS" --target fuzz_graph_loader
+  cmake --build build-fuzz -j"$JOBS" --target fuzz_graph_loader fuzz_frame_decoder
   local corpus
+  # On copies of the seeds: libFuzzer adds what it finds to the first corpus folder.
   corpus=$(mktemp -d)
   cp tests/framework/fuzz_corpus/* "$corpus"/
   ./build-fuzz/tests/fuzz_graph_loader -max_total_time=30 -print_final_stats=1 "$corpus"
+  rm -rf "$corpus"
+  corpus=$(mktemp -d)
+  cp tests/plugins/actuation/fuzz_corpus/* "$corpus"/
+  ./build-fuzz/tests/fuzz_frame_decoder -max_total_time=30 -print_final_stats=1 "$corpus"
   rm -rf "$corpus"
 }
 

@@ -1,6 +1,7 @@
 # Stereo station (thesis chapter 5): tag detection, scan-line matching, range and bearing, pan
 # servo tracking. The math is plain C++ in furrow_stereo_core (no framework types), so the nodes,
-# the tests and the benchmark share exactly the same code; the nodes are thin wrappers.
+# the tests and the benchmark share exactly the same code; the nodes are thin wrappers. The serial
+# port / dry-run file is furrow_serial (plugins/common), shared with the actuation plugin.
 add_library(furrow_stereo_core STATIC
   tag_detector.cpp
   scanline_matcher.cpp
@@ -18,4 +19,4 @@ furrow_add_plugin(stereo SOURCES
   range_bearing_node.cpp
   servo_tracker_node.cpp
   plugin.cpp
-  LIBS furrow_stereo_core)
+  LIBS furrow_stereo_core furrow_serial)

@@ -1,14 +1,7 @@
 #include "stereo/servo.hpp"
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
-#include <cstring>
-#include <fstream>
-
-#include <fcntl.h>
-#include <termios.h>
-#include <unistd.h>
 
 namespace furrow::stereo {
 
@@ -73,121 +66,6 @@ double ServoModel::step(double target, double dt) {
   const double max_step = params_.max_rate_rad_s * dt;
   angle_ += std::clamp(lag, -max_step, max_step);
   return angle_;
-}
-
-namespace {
-
-speed_t baud_constant(int baud) {
-  switch (baud) {
-    case 1200: return B1200;
-    case 2400: return B2400;
-    case 4800: return B4800;
-    case 9600: return B9600;
-    case 19200: return B19200;
-    case 38400: return B38400;
-    case 57600: return B57600;
-    case 115200: return B115200;
-    case 230400: return B230400;
-    default: return B0;
-  }
-}
-
-class PosixSerial : public SerialLink {
- public:
-  explicit PosixSerial(int fd, std::string device) : fd_(fd), device_(std::move(device)) {}
-  ~PosixSerial() override {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  bool write(const std::vector<std::uint8_t>& bytes) override {
-    std::size_t done = 0;
-    int stalls = 0;
-    while (done < bytes.size()) {
-      const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
-      if (n > 0) {
-        done += static_cast<std::size_t>(n);
-      } else if (n < 0 && errno == EINTR) {
-        continue;
-      } else if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK) && ++stalls < 50) {
-        ::usleep(1000);  // non-blocking port with a full buffer: wait at most ~50 ms per frame
-      } else {
-        error_ = "write to '" + device_ + "' failed: " + (n < 0 ? std::strerror(errno) : "stalled");
-        return false;
-      }
-    }
-    return true;
-  }
-  const std::string& last_error() const override { return error_; }
-
- private:
-  int fd_;
-  std::string device_;
-  std::string error_;
-};
-
-class FileSink : public SerialLink {
- public:
-  explicit FileSink(std::string path) : path_(std::move(path)), out_(path_, std::ios::binary) {}
-  bool ok() const { return static_cast<bool>(out_); }
-  bool write(const std::vector<std::uint8_t>& bytes) override {
-    out_.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-    out_.flush();
-    if (!out_) {
-      error_ = "write to '" + path_ + "' failed";
-      return false;
-    }
-    return true;
-  }
-  const std::string& last_error() const override { return error_; }
-
- private:
-  std::string path_;
-  std::ofstream out_;
-  std::string error_;
-};
-
-}  // namespace
-
-bool is_supported_baud(int baud) { return baud_constant(baud) != B0; }
-
-std::unique_ptr<SerialLink> open_serial_port(const std::string& device, int baud, std::string* error) {
-  const speed_t speed = baud_constant(baud);
-  if (speed == B0) {
-    if (error) *error = "unsupported baud rate " + std::to_string(baud);
-    return nullptr;
-  }
-  const int fd = ::open(device.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-  if (fd < 0) {
-    if (error) *error = "cannot open serial port '" + device + "': " + std::strerror(errno);
-    return nullptr;
-  }
-  termios tio{};
-  if (::tcgetattr(fd, &tio) != 0) {
-    if (error) *error = "'" + device + "' is not a serial port: " + std::strerror(errno);
-    ::close(fd);
-    return nullptr;
-  }
-  ::cfmakeraw(&tio);
-  tio.c_cflag |= CLOCAL | CREAD;
-  tio.c_cflag &= ~static_cast<tcflag_t>(CSTOPB | CRTSCTS);
-  tio.c_cc[VMIN] = 0;
-  tio.c_cc[VTIME] = 0;
-  ::cfsetispeed(&tio, speed);
-  ::cfsetospeed(&tio, speed);
-  if (::tcsetattr(fd, TCSANOW, &tio) != 0) {
-    if (error) *error = "cannot configure serial port '" + device + "': " + std::strerror(errno);
-    ::close(fd);
-    return nullptr;
-  }
-  return std::make_unique<PosixSerial>(fd, device);
-}
-
-std::unique_ptr<SerialLink> open_dry_run_file(const std::string& path, std::string* error) {
-  auto sink = std::make_unique<FileSink>(path);
-  if (!sink->ok()) {
-    if (error) *error = "cannot write dry-run file '" + path + "'";
-    return nullptr;
-  }
-  return sink;
 }
 
 }  // namespace furrow::stereo

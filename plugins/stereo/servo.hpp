@@ -1,6 +1,7 @@
 #pragma once
 // Pan servo of the stereo station (thesis 5.2): the tracking control law, a model of the servo's
-// motion, the Pololu Maestro "compact protocol" frame, and a raw POSIX serial port.
+// motion and the Pololu Maestro "compact protocol" frame. The serial port / dry-run file the
+// frames go to is furrow::serial::SerialLink (plugins/common/serial_link.hpp).
 //
 // Sign convention: pan is counter-clockwise about the world vertical (eq. 5.13). A tag right of
 // the image centre lies clockwise of the optical axis, so the tracker decreases the pan angle.
@@ -8,9 +9,7 @@
 // No framework types. Thread safety: one instance per station; all methods mutate state.
 #include <cstdint>
 #include <cmath>
-#include <memory>
 #include <optional>
-#include <string>
 #include <vector>
 
 namespace furrow::stereo {
@@ -84,20 +83,5 @@ class ServoModel {
   ServoModelParams params_;
   double angle_;
 };
-
-// A byte sink for servo frames: a raw serial port (termios, 8N1, no flow control) or a plain file
-// (dry run). write() never throws; on failure it returns false and last_error() says why.
-class SerialLink {
- public:
-  virtual ~SerialLink() = default;
-  virtual bool write(const std::vector<std::uint8_t>& bytes) = 0;
-  virtual const std::string& last_error() const = 0;
-};
-// Opens `device` raw at `baud` (one of the standard rates 1200..230400). nullptr and `error` on
-// failure.
-std::unique_ptr<SerialLink> open_serial_port(const std::string& device, int baud, std::string* error);
-// Appends every frame to `path` (created/truncated).
-std::unique_ptr<SerialLink> open_dry_run_file(const std::string& path, std::string* error);
-bool is_supported_baud(int baud);
 
 }  // namespace furrow::stereo

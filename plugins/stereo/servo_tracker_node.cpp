@@ -85,7 +85,7 @@ ServoTrackerNode::ServoTrackerNode(const Params& p)
 void ServoTrackerNode::try_open() {
   since_open_attempt_ = 0;
   std::string error;
-  port_ = open_serial_port(p_.device, p_.baud, &error);
+  port_ = serial::open_serial_port(p_.device, p_.baud, &error);
   if (!port_) {
     ++errors_;
     ctx_->count("serial_errors");
@@ -109,13 +109,13 @@ Status ServoTrackerNode::open(Context& ctx) {
                   std::to_string(hi) + "] rad; commands are clamped to the pulse range");
     }
   }
-  if (!is_supported_baud(p_.baud)) {
-    return Status::error("parameter baud: " + std::to_string(p_.baud) +
-                         " is not a standard rate (1200, 2400, 4800, 9600, 19200, 38400, 57600, 115200, 230400)");
+  if (!serial::is_supported_baud(p_.baud)) {
+    return Status::error("parameter baud: " + std::to_string(p_.baud) + " is not a standard rate (" +
+                         serial::supported_bauds() + ")");
   }
   if (!p_.dry_run.empty()) {
     std::string error;
-    dry_ = open_dry_run_file(p_.dry_run, &error);
+    dry_ = serial::open_dry_run_file(p_.dry_run, &error);
     if (!dry_) {
       ++errors_;
       ctx.count("serial_errors");

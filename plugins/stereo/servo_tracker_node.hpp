@@ -28,6 +28,7 @@
 #include <memory>
 #include <string>
 
+#include "common/serial_link.hpp"
 #include "furrow/messages.hpp"
 #include "furrow/node.hpp"
 #include "stereo/servo.hpp"
@@ -86,8 +87,8 @@ class ServoTrackerNode : public Node {
   PanTracker tracker_;
   ServoModel servo_;
   PulseMapping mapping_;
-  std::unique_ptr<SerialLink> port_;
-  std::unique_ptr<SerialLink> dry_;
+  std::unique_ptr<serial::SerialLink> port_;
+  std::unique_ptr<serial::SerialLink> dry_;
   Context* ctx_ = nullptr;
   bool link_ok_ = true;
   bool reported_ok_ = true;

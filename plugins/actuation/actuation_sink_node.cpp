@@ -1,0 +1,377 @@
+#include "actuation/actuation_sink_node.hpp"
+
+#include <algorithm>
+#include <filesystem>
+
+#include "furrow/plugin.hpp"
+
+namespace furrow::actuation {
+
+Command from_message(const msg::ActuatorCommand& m) {
+  return common::copy_actuator_fields<Command>(m);
+}
+msg::ActuatorCommand to_message(const Command& c) {
+  return common::copy_actuator_fields<msg::ActuatorCommand>(c);
+}
+
+namespace {
+constexpr std::int64_t kMs = 1'000'000;
+// Replay: at most this many frames for one gap between packets; beyond, the (identical, latched)
+// frames in the middle of the gap are skipped and counted.
+constexpr std::int64_t kMaxGapFrames = 10000;
+}  // namespace
+
+void ActuationSinkNode::declare(Contract<Params>& c) {
+  c.summary(
+       "Sends actuator commands as CRC-checked frames every period; fail-safe on timeout, "
+       "degraded pose, link loss and stop")
+      .description(
+          "Frames (docs/actuation.md): 0xA5, version/type, length, seq, five engagements x 10000, "
+          "gear, flags (SAFE, LATCHED, CLOSING), reason, CRC-16/CCITT-FALSE; 22 bytes. Written to "
+          "`device` (termios raw 8N1) and/or the `dry_run` file every `period_ms`, independently "
+          "of the input rate. The safe state (main clutch out, brake on, idle, steering clutches "
+          "out) is sent and latched on watchdog timeout, degraded pose, invalid command, write "
+          "failure (reopened every reopen_ms) and graph stop; close() sends it for close_ms. A "
+          "latch clears after clear_commands consecutive fresh valid commands. Live mode ticks "
+          "on steady_clock in its own thread; replay ticks on packet stamps (deterministic).")
+      .thesis("3.1, 3.2")
+      .example(
+          "- id: actuators\n  type: actuation.sink\n  params: {device: /dev/ttyUSB0, baud: 9600, "
+          "period_ms: 50, watchdog_ms: 250}\n  inputs: {command: controller.command, pose: "
+          "ekf.pose}");
+  c.input(kCommand);
+  c.input(kPose);
+  c.output(kSent);
+  c.param(&Params::device, "device",
+          "serial port of the XBee link, e.g. /dev/ttyUSB0; empty = none (then dry_run is needed)");
+  c.param(&Params::baud, "baud",
+          "serial baud rate (standard rates 1200..230400; XBee default 9600)")
+      .unit("Bd")
+      .range(1200, 230400);
+  c.param(&Params::dry_run, "dry_run", "also write every frame to this file; empty = none");
+  c.param(&Params::period_ms, "period_ms", "one frame every period, whatever the input rate")
+      .unit("ms")
+      .range(5, 1000);
+  c.param(&Params::watchdog_ms, "watchdog_ms",
+          "safe state when no valid command arrived for this long; must exceed period_ms")
+      .unit("ms")
+      .range(10, 60000);
+  c.param(&Params::clear_commands, "clear_commands",
+          "consecutive fresh valid commands that clear a latched safe state")
+      .range(1, 1000);
+  c.param(&Params::require_neutral, "require_neutral",
+          "the first command clearing a latch must have main_clutch = 0 and throttle = 0");
+  c.param(&Params::close_ms, "close_ms",
+          "close() sends the safe state for this long (at least one frame)")
+      .unit("ms")
+      .range(0, 10000);
+  c.param(&Params::reopen_ms, "reopen_ms", "retry a failed port this often")
+      .unit("ms")
+      .range(10, 600000);
+  c.param(&Params::clock, "clock",
+          "frame timing: auto = wall in live mode, stamps in replay; wall = sender thread on "
+          "steady_clock; stamps = packet stamps (deterministic)")
+      .choices({"auto", "wall", "stamps"});
+  c.param(&Params::min_gear, "min_gear", "lowest valid gear (reverse gears are negative)")
+      .range(-127, 0);
+  c.param(&Params::max_gear, "max_gear", "highest valid gear").range(0, 127);
+}
+
+ActuationSinkNode::ActuationSinkNode(const Params& p)
+    : p_(p),
+      period_ns_(static_cast<std::int64_t>(p.period_ms) * kMs),
+      supervisor_(SupervisorParams{static_cast<std::int64_t>(p.watchdog_ms) * kMs, p.clear_commands,
+                                   p.require_neutral, p.min_gear, p.max_gear}) {}
+
+ActuationSinkNode::~ActuationSinkNode() {
+  if (sender_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(wake_mu_);
+      stopping_ = true;
+    }
+    wake_.notify_all();
+    sender_.join();
+  }
+}
+
+int ActuationSinkNode::close_frames() const {
+  return std::max(1, (p_.close_ms + p_.period_ms - 1) / p_.period_ms);
+}
+
+std::int64_t ActuationSinkNode::wall_ns() const {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() -
+                                                              t0_)
+      .count();
+}
+
+void ActuationSinkNode::count(const char* counter, std::int64_t delta) {
+  std::lock_guard<std::mutex> lock(ctx_mu_);
+  ctx_->count(counter, delta);
+}
+void ActuationSinkNode::warn(const std::string& message) {
+  std::lock_guard<std::mutex> lock(ctx_mu_);
+  ctx_->warning(message);
+}
+void ActuationSinkNode::info(const std::string& message) {
+  std::lock_guard<std::mutex> lock(ctx_mu_);
+  ctx_->info(message);
+}
+
+Status ActuationSinkNode::open(Context& ctx) {
+  ctx_ = &ctx;
+  if (!serial::is_supported_baud(p_.baud)) {
+    return Status::error("parameter baud: " + std::to_string(p_.baud) +
+                         " is not a standard rate (" + serial::supported_bauds() + ")");
+  }
+  if (p_.device.empty() && p_.dry_run.empty()) {
+    return Status::error(
+        "parameters device and dry_run are both empty: set device (the XBee serial port, e.g. "
+        "/dev/ttyUSB0) or dry_run (a file the frames are written to)");
+  }
+  if (p_.watchdog_ms <= p_.period_ms) {
+    return Status::error("parameter watchdog_ms (" + std::to_string(p_.watchdog_ms) +
+                         " ms) must be longer than period_ms (" + std::to_string(p_.period_ms) +
+                         " ms): the watchdog is checked once per frame");
+  }
+  // 8N1: 10 bits per byte on the line. A period shorter than a frame would queue frames without
+  // bound in the port's buffer, and the newest command would arrive later and later.
+  const double frame_ms = 1000.0 * 10.0 * static_cast<double>(kFrameSize) / p_.baud;
+  if (!p_.device.empty() && p_.period_ms < frame_ms) {
+    return Status::error("parameter period_ms: " + std::to_string(p_.period_ms) +
+                         " ms is shorter than one frame takes at baud " + std::to_string(p_.baud) +
+                         " (" + std::to_string(frame_ms) + " ms); raise period_ms or baud");
+  }
+  wall_clock_ = p_.clock == "wall" || (p_.clock == "auto" && ctx.mode() == RunMode::kLive);
+  if (!p_.dry_run.empty()) {
+    const std::filesystem::path path = ctx.resolve_path(p_.dry_run);
+    std::error_code ec;
+    if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
+    std::string error;
+    dry_ = serial::open_dry_run_file(path.string(), &error);
+    if (!dry_) return Status::error("parameter dry_run: " + error);
+  }
+  if (!p_.device.empty()) {
+    std::string error;
+    port_ = serial::open_serial_port(p_.device, p_.baud, &error);
+    if (!port_) return Status::error("parameter device: " + error);
+    if (!wall_clock_) {
+      ctx.warning(
+          "frames go to " + p_.device +
+          " on packet stamps (clock: stamps / replay), as fast as the replay runs, not every "
+          "period_ms; run the graph with --mode live to drive the vehicle");
+    }
+  }
+  t0_ = std::chrono::steady_clock::now();
+  if (wall_clock_) {
+    // The first frame, the safe state (no_command), goes out before open() returns, so the
+    // receiver hears from the node at once however late its thread gets a core.
+    send_tick(wall_ns(), 0, nullptr);
+    sender_ = std::thread([this] { sender_loop(); });
+  }
+  opened_ = true;
+  return Status::ok();
+}
+
+void ActuationSinkNode::try_reopen(std::int64_t t) {
+  if (port_ || p_.device.empty() || t < next_reopen_) return;
+  next_reopen_ = t + static_cast<std::int64_t>(p_.reopen_ms) * kMs;
+  std::string error;
+  port_ = serial::open_serial_port(p_.device, p_.baud, &error);
+  if (port_) {
+    count("reopens");
+    info("serial port " + p_.device + " is back; sending the safe state until fresh commands");
+    // Commands taken while the port was down do not count towards clearing the latch.
+    std::lock_guard<std::mutex> lock(mu_);
+    supervisor_.link_lost();
+  }
+}
+
+bool ActuationSinkNode::deliver(const std::vector<std::uint8_t>& bytes, std::int64_t t) {
+  bool port_ok = false;
+  if (!p_.device.empty()) {
+    if (port_) {
+      port_ok = port_->write(bytes);
+      if (!port_ok) {
+        ++write_errors_;
+        count("write_errors");
+        if (write_errors_ == 1 || write_errors_ % 100 == 0) {
+          warn(port_->last_error() + "; retrying every " + std::to_string(p_.reopen_ms) +
+               " ms, the safe state is latched");
+        }
+        port_.reset();
+        next_reopen_ = t + static_cast<std::int64_t>(p_.reopen_ms) * kMs;
+        std::lock_guard<std::mutex> lock(mu_);
+        supervisor_.link_lost();
+      }
+    }
+  }
+  bool file_ok = false;
+  if (dry_) {
+    file_ok = dry_->write(bytes);
+    if (!file_ok) {
+      ++write_errors_;
+      count("write_errors");
+      if (write_errors_ == 1 || write_errors_ % 100 == 0) warn(dry_->last_error());
+    }
+  }
+  return p_.device.empty() ? file_ok : port_ok;
+}
+
+void ActuationSinkNode::send_tick(std::int64_t t, std::uint8_t extra_flags,
+                                  std::vector<Sent>* sent) {
+  try_reopen(t);  // before deciding: a port that is back gets the safe state first
+  Decision d;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    d = supervisor_.tick(t);
+  }
+  if (d.watchdog_tripped) {
+    ++watchdog_trips_;
+    count("watchdog_trips");
+    if (watchdog_trips_ == 1 || watchdog_trips_ % 100 == 0) {
+      warn("no valid command for " + std::to_string(p_.watchdog_ms) + " ms: safe state latched");
+    }
+  }
+  const bool latched = (d.flags & flag::kLatched) != 0;
+  if (was_latched_ && !latched) count("latch_clears");
+  was_latched_ = latched;
+  Frame f;
+  f.seq = seq_++;
+  f.command = d.command;
+  f.flags = static_cast<std::uint8_t>(d.flags | extra_flags);
+  f.reason = d.reason;
+  if (deliver(encode_frame(f), t)) {
+    count("frames_sent");
+    if (f.flags & flag::kSafe) count("safe_frames");
+    if (sent) sent->push_back(Sent{t, f.command});
+  }
+}
+
+void ActuationSinkNode::sender_loop() {
+  constexpr std::size_t kMaxPending = 1000;
+  std::int64_t next = period_ns_;  // open() sent the frame at 0
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(wake_mu_);
+      wake_.wait_until(lock, t0_ + std::chrono::nanoseconds(next), [this] { return stopping_; });
+      if (stopping_) return;
+    }
+    std::int64_t now = wall_ns();
+    if (now - next > period_ns_) {
+      count("overruns");
+      next = now;  // skip what was missed, keep the period from here
+    }
+    if (ctx_->stop_requested()) {
+      std::lock_guard<std::mutex> lock(mu_);
+      supervisor_.shutdown();
+    }
+    std::vector<Sent> sent;
+    send_tick(now, 0, &sent);
+    if (!sent.empty()) {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (pending_sent_.size() >= kMaxPending) pending_sent_.erase(pending_sent_.begin());
+      pending_sent_.push_back(sent.front());
+    }
+    next += period_ns_;
+  }
+}
+
+void ActuationSinkNode::flush_ticks_before(std::int64_t stamp, OutputSet& out) {
+  if (!started_) {
+    started_ = true;
+    next_tick_ = stamp;
+  }
+  std::int64_t frames = 0;
+  std::vector<Sent> sent;
+  while (next_tick_ < stamp) {
+    if (frames == kMaxGapFrames) {
+      const std::int64_t skip = (stamp - 1 - next_tick_) / period_ns_;
+      next_tick_ += skip * period_ns_;
+      count("replay_frames_skipped", skip);
+      if (next_tick_ >= stamp) break;
+    }
+    send_tick(next_tick_, 0, &sent);
+    next_tick_ += period_ns_;
+    ++frames;
+  }
+  for (const Sent& s : sent) out.emit(kSent, s.t, to_message(s.command));
+}
+
+Status ActuationSinkNode::process(const InputSet& in, OutputSet& out) {
+  const Timestamp stamp = in.stamp();
+  std::int64_t t = stamp;
+  std::vector<Sent> sent;
+  if (wall_clock_) {
+    t = wall_ns();
+    std::lock_guard<std::mutex> lock(mu_);
+    sent.swap(pending_sent_);
+  } else {
+    flush_ticks_before(stamp, out);
+  }
+  if (const msg::ActuatorCommand* m = in.get(kCommand)) {
+    const Command c = from_message(*m);
+    std::string why;
+    if (!is_valid_command(c, p_.min_gear, p_.max_gear, &why)) {
+      const std::int64_t n = ++invalid_commands_;
+      count("invalid_commands");
+      if (n == 1 || n % 100 == 0)
+        warn("invalid command at stamp " + std::to_string(stamp) + ": " + why +
+             "; safe state latched");
+    }
+    std::lock_guard<std::mutex> lock(mu_);
+    supervisor_.on_command(t, c);
+  }
+  if (const msg::Pose2D* pose = in.get(kPose)) {
+    if (pose->degraded) {
+      count("degraded_poses");
+      if (!pose_degraded_)
+        info("degraded pose at stamp " + std::to_string(stamp) + ": safe state latched");
+    }
+    pose_degraded_ = pose->degraded;
+    std::lock_guard<std::mutex> lock(mu_);
+    supervisor_.on_pose(t, pose->degraded);
+  }
+  if (wall_clock_) {
+    const std::int64_t now = wall_ns();
+    for (const Sent& s : sent) {
+      const std::int64_t at = stamp - std::max<std::int64_t>(0, now - s.t);
+      out.emit(kSent, std::max<std::int64_t>(0, at), to_message(s.command));
+    }
+  }
+  return Status::ok();
+}
+
+Status ActuationSinkNode::close(Context&) {
+  if (!opened_ || closed_) return Status::ok();  // open() failed or never ran, or closed already
+  closed_ = true;
+  if (sender_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(wake_mu_);
+      stopping_ = true;
+    }
+    wake_.notify_all();
+    sender_.join();
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    supervisor_.shutdown();
+  }
+  next_reopen_ = 0;  // one more try at a failed port: the safe state matters most now
+  std::int64_t t = wall_clock_ ? wall_ns() : (started_ ? next_tick_ : 0);
+  const int n = close_frames();
+  for (int i = 0; i < n; ++i) {
+    if (wall_clock_ && i > 0) {
+      std::this_thread::sleep_for(std::chrono::nanoseconds(period_ns_));
+      t = wall_ns();
+    }
+    send_tick(t, flag::kClosing, nullptr);
+    if (!wall_clock_) t += period_ns_;
+  }
+  port_.reset();
+  dry_.reset();
+  return Status::ok();
+}
+
+}  // namespace furrow::actuation
+
+FURROW_REGISTER_NODE(furrow::actuation::ActuationSinkNode, "actuation.sink")

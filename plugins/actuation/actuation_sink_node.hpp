@@ -1,0 +1,139 @@
+#pragma once
+// actuation.sink (thesis 3.1-3.2): sends the power tiller's actuator commands (left, right and
+// main clutch, disc brake, throttle, gear) as binary frames (actuation/frame.hpp,
+// docs/actuation.md) to the serial port of the XBee link and/or a dry-run file, every
+// `period_ms`, whether commands arrive or not. It is the fail-safe of the vehicle: it sends
+// ActuatorCommand::safe() (main clutch out, brake on, idle, steering clutches out), flagged SAFE
+// with a reason code, and keeps sending it,
+//   - at start until commands arrive (no_command),
+//   - when no valid command has arrived for `watchdog_ms` (watchdog),
+//   - after a pose flagged degraded on the optional `pose` input (degraded_pose),
+//   - after a command with NaN / out-of-range values or an unknown gear (invalid_command),
+//   - after a failed write, once the port is reopened (every `reopen_ms`) (link_lost),
+//   - once the graph stops for any reason, and `close_ms` of frames flagged CLOSING in close()
+//     before the port is closed (shutdown).
+// A latched safe state clears only after `clear_commands` consecutive fresh valid commands
+// (actuation/supervisor.hpp). It never leaves the vehicle with the last driving command.
+//
+// Timing (`clock`): in live mode a sender thread ticks on steady_clock and commands count by their
+// arrival time; in replay mode there is no wall clock: frames are due at packet stamps t0 + k
+// period and are written when a packet with a later stamp arrives, so the frames (and the `sent`
+// output) are the same on every run.
+//
+// Output `sent`: the command of every frame delivered (replay: stamped with the frame's due time;
+// live: emitted at the next input, stamped with the input stamp minus the wall time since the
+// frame was sent). Counters: frames_sent, safe_frames, watchdog_trips, write_errors, reopens,
+// invalid_commands, degraded_poses, latch_clears, overruns (live ticks more than a period late).
+//
+//   - id: actuators
+//     type: actuation.sink
+//     params: {device: /dev/ttyUSB0, baud: 9600, period_ms: 50, watchdog_ms: 250}
+//     inputs: {command: controller.command, pose: ekf.pose}
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "actuation/frame.hpp"
+#include "actuation/supervisor.hpp"
+#include "common/serial_link.hpp"
+#include "furrow/messages.hpp"
+#include "furrow/node.hpp"
+
+namespace furrow::actuation {
+
+Command from_message(const msg::ActuatorCommand& m);
+msg::ActuatorCommand to_message(const Command& c);
+
+class ActuationSinkNode : public Node {
+ public:
+  struct Params {
+    std::string device;
+    int baud = 9600;
+    std::string dry_run;
+    int period_ms = 50;
+    int watchdog_ms = 250;
+    int clear_commands = 3;
+    bool require_neutral = false;
+    int close_ms = 500;
+    int reopen_ms = 1000;
+    std::string clock = "auto";
+    int min_gear = -2;
+    int max_gear = 6;
+  };
+  static constexpr Input<msg::ActuatorCommand> kCommand{"command", "actuator command to send"};
+  static constexpr Input<msg::Pose2D> kPose{
+      "pose", "pose of the vehicle; one flagged degraded latches the safe state", true};
+  static constexpr Output<msg::ActuatorCommand> kSent{"sent",
+                                                      "the command of every frame delivered"};
+
+  static void declare(Contract<Params>& c);
+  explicit ActuationSinkNode(const Params& p);
+  ~ActuationSinkNode() override;
+  Status open(Context& ctx) override;
+  Status process(const InputSet& in, OutputSet& out) override;
+  Status close(Context& ctx) override;
+
+  // Frames needed in close(): close_ms of frames, at least one.
+  int close_frames() const;
+
+ private:
+  struct Sent {
+    std::int64_t t;
+    Command command;
+  };
+  std::int64_t wall_ns() const;
+  // Decides the frame due at `t` (on this node's clock), encodes and delivers it. Live: called by
+  // the sender thread (and close()); stamps: by process() and close().
+  void send_tick(std::int64_t t, std::uint8_t extra_flags, std::vector<Sent>* sent);
+  bool deliver(const std::vector<std::uint8_t>& bytes, std::int64_t t);
+  void try_reopen(std::int64_t t);
+  void sender_loop();
+  void flush_ticks_before(std::int64_t stamp, OutputSet& out);
+  void count(const char* counter, std::int64_t delta = 1);
+  void warn(const std::string& message);
+  void info(const std::string& message);
+
+  Params p_;
+  std::int64_t period_ns_;
+  bool wall_clock_ = false;
+  Context* ctx_ = nullptr;
+  std::mutex ctx_mu_;  // Context calls come from two threads; the harness's Context is not locked
+
+  // Owned by the thread that ticks (sender thread in live mode, the caller of process() with
+  // stamps; close() after joining the sender).
+  std::unique_ptr<serial::SerialLink> port_;
+  std::unique_ptr<serial::SerialLink> dry_;
+  std::int64_t next_reopen_ = 0;
+  std::uint16_t seq_ = 0;
+  std::int64_t write_errors_ = 0;
+  std::int64_t watchdog_trips_ = 0;
+  bool was_latched_ = true;
+  bool opened_ = false;
+  bool closed_ = false;
+
+  // Shared between process() and the sender thread.
+  std::mutex mu_;
+  Supervisor supervisor_;
+  std::vector<Sent> pending_sent_;  // live: frames sent since the last process()
+  std::int64_t invalid_commands_ = 0;
+  bool pose_degraded_ = false;
+
+  // Sender thread (live).
+  std::thread sender_;
+  std::mutex wake_mu_;
+  std::condition_variable wake_;
+  bool stopping_ = false;
+  std::chrono::steady_clock::time_point t0_;
+
+  // Stamp clock (replay).
+  bool started_ = false;
+  std::int64_t next_tick_ = 0;
+};
+
+}  // namespace furrow::actuation

@@ -1,0 +1,2 @@
+#include "furrow/plugin.hpp"
+FURROW_PLUGIN("actuation")

@@ -1,0 +1,58 @@
+// furrow-actuation-decode: actuator frames (a dry-run file of actuation.sink, or a capture of the
+// serial line) -> CSV on stdout, one line per valid frame; the decoder's counts on stderr.
+//
+//   furrow-actuation-decode out/actuation/frames.bin > frames.csv
+//   furrow-actuation-decode - < /dev/ttyUSB1        (reads stdin until end of file)
+//
+// Columns: seq,left_clutch,right_clutch,main_clutch,brake,throttle,gear,safe,latched,closing,
+// reason. Exit status 0 when every byte belonged to a valid frame, 1 when something was skipped or
+// rejected, 2 when the file cannot be read.
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <vector>
+
+#include "actuation/frame.hpp"
+
+int main(int argc, char** argv) {
+  using namespace furrow::actuation;
+  if (argc != 2 || std::strcmp(argv[1], "-h") == 0 || std::strcmp(argv[1], "--help") == 0) {
+    std::cerr << "usage: furrow-actuation-decode FILE|-   (actuator frames -> CSV on stdout)\n";
+    return 2;
+  }
+  std::ifstream file;
+  std::istream* in = &std::cin;
+  if (std::strcmp(argv[1], "-") != 0) {
+    file.open(argv[1], std::ios::binary);
+    if (!file) {
+      std::cerr << "furrow-actuation-decode: cannot read '" << argv[1] << "'\n";
+      return 2;
+    }
+    in = &file;
+  }
+  FrameDecoder decoder;
+  std::printf(
+      "seq,left_clutch,right_clutch,main_clutch,brake,throttle,gear,safe,latched,closing,reason\n");
+  std::vector<char> chunk(4096);
+  while (*in) {
+    in->read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
+    const auto n = static_cast<std::size_t>(in->gcount());
+    if (n == 0) break;
+    for (const Frame& f : decoder.push(reinterpret_cast<const std::uint8_t*>(chunk.data()), n)) {
+      const Command& c = f.command;
+      std::printf("%u,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%d,%d,%d,%s\n", static_cast<unsigned>(f.seq),
+                  c.left_clutch, c.right_clutch, c.main_clutch, c.brake, c.throttle, c.gear,
+                  (f.flags & flag::kSafe) ? 1 : 0, (f.flags & flag::kLatched) ? 1 : 0,
+                  (f.flags & flag::kClosing) ? 1 : 0, to_string(f.reason));
+    }
+  }
+  const DecoderStats& s = decoder.stats();
+  const auto trailing = static_cast<long long>(decoder.buffered());
+  std::fprintf(
+      stderr,
+      "frames %lld, crc_errors %lld, bad_frames %lld, skipped_bytes %lld, trailing_bytes %lld\n",
+      static_cast<long long>(s.frames), static_cast<long long>(s.crc_errors),
+      static_cast<long long>(s.bad_frames), static_cast<long long>(s.skipped_bytes), trailing);
+  return (s.crc_errors || s.bad_frames || s.skipped_bytes || trailing) ? 1 : 0;
+}
