@@ -7,11 +7,20 @@ function(furrow_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
   file(RELATIVE_PATH _rel ${PROJECT_SOURCE_DIR}/tests ${CMAKE_CURRENT_SOURCE_DIR})
   string(REPLACE "/" ";" _labels "${_rel}")
-  list(APPEND _labels ${ARG_LABELS})
+  # The folder labels go on the directory (CTest gives them to every test defined there): passed
+  # through gtest_discover_tests' PROPERTIES, a list of labels is split into separate arguments
+  # and only the first survives (`ctest -L vo` used to match nothing).
+  set_property(DIRECTORY APPEND PROPERTY LABELS ${_labels})
+  set(_props ENVIRONMENT "FURROW_PLUGIN_PATH=${FURROW_PLUGIN_OUTPUT_DIR}")
+  if(ARG_LABELS)
+    list(LENGTH ARG_LABELS _n)
+    if(_n GREATER 1)
+      message(FATAL_ERROR "furrow_add_test(${name}): give at most one extra label (same reason)")
+    endif()
+    list(APPEND _props LABELS ${ARG_LABELS})
+  endif()
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} furrow_test_support GTest::gtest GTest::gtest_main furrow_warnings)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "FURROW_PLUGIN_PATH=${FURROW_PLUGIN_OUTPUT_DIR}"
-                                  LABELS "${_labels}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${_props})
 endfunction()
