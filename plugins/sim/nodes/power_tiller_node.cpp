@@ -41,7 +41,7 @@ void PowerTillerNode::declare(Contract<Params>& c) {
       .example(
           "- id: tiller\n  type: sim.power_tiller\n  params: {manoeuvre: my_manoeuvre.yaml, "
           "rate_hz: 30}");
-  c.input(kCommand);
+  c.input(kCommand).input(kEnd);
   c.output(kGroundtruth).output(kState).output(kActuators);
   c.param(&Params::manoeuvre, "manoeuvre",
           "manoeuvre YAML file (docs/simulator.md); empty = parked until a command arrives");
@@ -54,6 +54,10 @@ void PowerTillerNode::declare(Contract<Params>& c) {
   c.param(&Params::theta, "theta", "initial heading, CCW from world x").unit("rad");
   c.param(&Params::integration_step_s, "integration_step_s", "fixed RK4 step")
       .range(1e-5, 0.01)
+      .unit("s");
+  c.param(&Params::end_delay_s, "end_delay_s",
+          "with `end` wired: the run ends this long after the end packet's stamp")
+      .range(0, 1e5)
       .unit("s");
 }
 
@@ -86,6 +90,7 @@ Status PowerTillerNode::open(Context& ctx) {
   k_ = 0;
   t_ns_ = 0;
   graph_command_.reset();
+  end_requested_ns_.reset();
   wall0_ = std::chrono::steady_clock::now();
   return Status::ok();
 }
@@ -99,6 +104,9 @@ Status PowerTillerNode::process(const InputSet& in, OutputSet&) {
                            " ns: " + problems.front());
     }
     graph_command_ = cmd;
+  }
+  if (const auto* e = in.get(kEnd)) {
+    if (e->value > 0 && !end_requested_ns_) end_requested_ns_ = in.stamp();
   }
   return Status::ok();
 }
@@ -127,6 +135,8 @@ Status PowerTillerNode::produce(OutputSet& out) {
   if (ctx_->stop_requested()) return Status::end_of_stream();
   const std::int64_t t = from_seconds(static_cast<double>(k_) / p_.rate_hz);
   if (t > end_ns_) return Status::end_of_stream();
+  if (end_requested_ns_ && t > *end_requested_ns_ + from_seconds(p_.end_delay_s))
+    return Status::end_of_stream();
   try {
     advance_to(t);
   } catch (const std::exception& e) {

@@ -5,8 +5,11 @@
 // 1 / rate_hz seconds of stamp time, the ground-truth pose (world_T_body, axle centre), the full
 // state and the actuator command in force. Commands come from a manoeuvre file (`manoeuvre`,
 // format in docs/simulator.md) or, when the optional `command` input is wired as a feedback edge
-// from a controller, from the graph (the newest command received holds until the next). Live mode
-// paces itself at the stamps scaled by --realtime.
+// from a controller, from the graph (the newest command received holds until the next). The
+// optional `end` input (feedback edge, e.g. control.path_follower's `done`) ends the run
+// `end_delay_s` after a packet with a value > 0, so a closed loop stops when its controller is
+// done (`duration_s` then only bounds a run that never gets there). Live mode paces itself at the
+// stamps scaled by --realtime.
 //
 //   - id: tiller
 //     type: sim.power_tiller
@@ -34,9 +37,13 @@ class PowerTillerNode : public Node {
     double duration_s = 0.0;
     double x = 0.0, y = 0.0, theta = 0.0;
     double integration_step_s = 1e-3;
+    double end_delay_s = 1.0;
   };
   static constexpr Input<msg::ActuatorCommand> kCommand{
       "command", "actuator command from a controller (feedback edge); overrides the manoeuvre",
+      true};
+  static constexpr Input<msg::Scalar> kEnd{
+      "end", "value > 0 ends the run end_delay_s later (feedback edge, e.g. a controller's done)",
       true};
   static constexpr Output<msg::Pose2D> kGroundtruth{"groundtruth",
                                                     "world_T_body at the axle centre"};
@@ -61,6 +68,7 @@ class PowerTillerNode : public Node {
   std::optional<Manoeuvre> manoeuvre_;
   std::optional<ActuatorCommand> graph_command_;
   std::int64_t end_ns_ = 0;
+  std::optional<std::int64_t> end_requested_ns_;
   std::int64_t k_ = 0;
   std::int64_t t_ns_ = 0;
   std::chrono::steady_clock::time_point wall0_;

@@ -83,6 +83,20 @@ TEST(SimPowerTiller, FollowsCommandsFromTheGraph) {
   EXPECT_EQ(h.values(PowerTillerNode::kActuators).back().gear, 2);
 }
 
+TEST(SimPowerTiller, EndInputStopsTheRunAfterTheDelay) {
+  // A controller's `done` (feedback edge) ends the run end_delay_s after its stamp; duration_s
+  // only bounds it.
+  NodeHarness<PowerTillerNode> h("duration_s: 60\nrate_hz: 10\nend_delay_s: 0.5");
+  ASSERT_TRUE(h.open());
+  h.push(PowerTillerNode::kEnd, furrow::from_seconds(0.0), msg::Scalar{0.0});  // not an end
+  h.push(PowerTillerNode::kEnd, furrow::from_seconds(1.0), msg::Scalar{1.0});
+  ASSERT_TRUE(h.run());
+  ASSERT_TRUE(h.produce());
+  const auto gt = h.outputs(PowerTillerNode::kGroundtruth);
+  ASSERT_EQ(gt.size(), 16u);  // 0 .. 1.5 s at 10 Hz
+  EXPECT_EQ(gt.back().stamp(), furrow::from_seconds(1.5));
+}
+
 TEST(SimPowerTiller, BadManoeuvreFileNamesTheFile) {
   const fs::path m = write_manoeuvre("bad.yaml", "segments:\n  - {duration: -1, gear: 3}\n");
   NodeHarness<PowerTillerNode> h("manoeuvre: '" + m.string() + "'");
