@@ -75,6 +75,14 @@ void ActuationSinkNode::declare(Contract<Params>& c) {
   c.param(&Params::min_gear, "min_gear", "lowest valid gear (reverse gears are negative)")
       .range(-127, 0);
   c.param(&Params::max_gear, "max_gear", "highest valid gear").range(0, 127);
+  c.param(&Params::send_on_command, "send_on_command",
+          "live: send a fresh valid command at once (at most one frame time after the previous "
+          "frame) instead of at the next period tick");
+  c.param(&Params::stamp_clock, "stamp_clock",
+          "clock of the packet stamps: none, or monotonic (CLOCK_MONOTONIC ns: capture.camera, "
+          "capture.dataset restamp: monotonic); monotonic measures stamp-to-wire latency "
+          "(counters latency_p50_us, latency_p99_us, latency_max_us)")
+      .choices({"none", "monotonic"});
 }
 
 ActuationSinkNode::ActuationSinkNode(const Params& p)
@@ -161,6 +169,10 @@ Status ActuationSinkNode::open(Context& ctx) {
           "period_ms; run the graph with --mode live to drive the vehicle");
     }
   }
+  frame_ns_ = static_cast<std::int64_t>(1e9 * 10.0 * static_cast<double>(kFrameSize) / p_.baud);
+  if (p_.stamp_clock == "monotonic" && !wall_clock_) {
+    ctx.warning("stamp_clock: monotonic measures latency only with the wall clock (live mode)");
+  }
   t0_ = std::chrono::steady_clock::now();
   if (wall_clock_) {
     // The first frame, the safe state (no_command), goes out before open() returns, so the
@@ -244,20 +256,67 @@ void ActuationSinkNode::send_tick(std::int64_t t, std::uint8_t extra_flags,
     count("frames_sent");
     if (f.flags & flag::kSafe) count("safe_frames");
     if (sent) sent->push_back(Sent{t, f.command});
+    if (wall_clock_ && p_.stamp_clock == "monotonic" && !(f.flags & flag::kSafe)) {
+      const std::int64_t wire = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                    std::chrono::steady_clock::now().time_since_epoch())
+                                    .count();
+      std::lock_guard<std::mutex> lock(mu_);
+      if (unsent_stamp_ >= 0) {
+        constexpr std::size_t kMaxSamples = 1u << 20;
+        if (latency_ns_.size() < kMaxSamples) latency_ns_.push_back(wire - unsent_stamp_);
+        unsent_stamp_ = -1;
+      }
+    }
   }
+}
+
+void ActuationSinkNode::report_latency() {
+  std::vector<std::int64_t> v;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    v.swap(latency_ns_);
+  }
+  if (v.empty()) return;
+  std::sort(v.begin(), v.end());
+  auto at = [&](double q) {
+    const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5));
+    return v[i] / 1000;
+  };
+  count("latency_frames", static_cast<std::int64_t>(v.size()));
+  count("latency_p50_us", at(0.50));
+  count("latency_p99_us", at(0.99));
+  count("latency_max_us", v.back() / 1000);
+  info("stamp-to-wire latency over " + std::to_string(v.size()) + " frames: p50 " +
+       std::to_string(at(0.50)) + " us, p99 " + std::to_string(at(0.99)) + " us, max " +
+       std::to_string(v.back() / 1000) + " us");
 }
 
 void ActuationSinkNode::sender_loop() {
   constexpr std::size_t kMaxPending = 1000;
   std::int64_t next = period_ns_;  // open() sent the frame at 0
+  last_send_ns_ = 0;
   for (;;) {
+    bool early = false;
     {
       std::unique_lock<std::mutex> lock(wake_mu_);
-      wake_.wait_until(lock, t0_ + std::chrono::nanoseconds(next), [this] { return stopping_; });
+      wake_.wait_until(lock, t0_ + std::chrono::nanoseconds(next),
+                       [this] { return stopping_ || urgent_; });
       if (stopping_) return;
+      if (urgent_) {
+        // A fresh command: out now, but not closer than one frame to the previous one (the
+        // port's buffer must never fill, or every later command would queue behind it).
+        const std::int64_t earliest = last_send_ns_ + frame_ns_;
+        if (wall_ns() < earliest) {
+          wake_.wait_until(lock, t0_ + std::chrono::nanoseconds(earliest),
+                           [this] { return stopping_; });
+          if (stopping_) return;
+        }
+        urgent_ = false;
+        early = true;
+      }
     }
     std::int64_t now = wall_ns();
-    if (now - next > period_ns_) {
+    if (!early && now - next > period_ns_) {
       count("overruns");
       next = now;  // skip what was missed, keep the period from here
     }
@@ -267,12 +326,14 @@ void ActuationSinkNode::sender_loop() {
     }
     std::vector<Sent> sent;
     send_tick(now, 0, &sent);
+    last_send_ns_ = now;
     if (!sent.empty()) {
       std::lock_guard<std::mutex> lock(mu_);
       if (pending_sent_.size() >= kMaxPending) pending_sent_.erase(pending_sent_.begin());
       pending_sent_.push_back(sent.front());
     }
-    next += period_ns_;
+    // The period counts from the last frame: an early frame also resets it.
+    next = early ? now + period_ns_ : next + period_ns_;
   }
 }
 
@@ -311,15 +372,26 @@ Status ActuationSinkNode::process(const InputSet& in, OutputSet& out) {
   if (const msg::ActuatorCommand* m = in.get(kCommand)) {
     const Command c = from_message(*m);
     std::string why;
-    if (!is_valid_command(c, p_.min_gear, p_.max_gear, &why)) {
+    const bool valid = is_valid_command(c, p_.min_gear, p_.max_gear, &why);
+    if (!valid) {
       const std::int64_t n = ++invalid_commands_;
       count("invalid_commands");
       if (n == 1 || n % 100 == 0)
         warn("invalid command at stamp " + std::to_string(stamp) + ": " + why +
              "; safe state latched");
     }
-    std::lock_guard<std::mutex> lock(mu_);
-    supervisor_.on_command(t, c);
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      supervisor_.on_command(t, c);
+      if (valid) unsent_stamp_ = stamp;  // the newest command is the one the next frame carries
+    }
+    if (wall_clock_ && valid && p_.send_on_command) {
+      {
+        std::lock_guard<std::mutex> lock(wake_mu_);
+        urgent_ = true;
+      }
+      wake_.notify_all();
+    }
   }
   if (const msg::Pose2D* pose = in.get(kPose)) {
     if (pose->degraded) {
@@ -352,6 +424,7 @@ Status ActuationSinkNode::close(Context&) {
     wake_.notify_all();
     sender_.join();
   }
+  report_latency();
   {
     std::lock_guard<std::mutex> lock(mu_);
     supervisor_.shutdown();

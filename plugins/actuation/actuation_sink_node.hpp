@@ -20,6 +20,15 @@
 // period and are written when a packet with a later stamp arrives, so the frames (and the `sent`
 // output) are the same on every run.
 //
+// Latency (live): with send_on_command (default) a fresh valid command wakes the sender thread
+// and goes out at once, no sooner than one frame time after the previous frame, so a command
+// waits for the wire at most a frame time instead of up to a period; the period stays the
+// longest gap between frames. With stamp_clock: monotonic (the stamps are CLOCK_MONOTONIC, as
+// capture.camera and capture.dataset `restamp: monotonic` make them) the node measures, for
+// every frame carrying a fresh command, wire time minus the command's stamp: the latency from
+// the camera frame entering the graph to the actuator frame leaving it. close() reports it as
+// counters latency_p50_us, latency_p99_us, latency_max_us and latency_frames (--stats).
+//
 // Output `sent`: the command of every frame delivered (replay: stamped with the frame's due time;
 // live: emitted at the next input, stamped with the input stamp minus the wall time since the
 // frame was sent). Counters: frames_sent, safe_frames, watchdog_trips, write_errors, reopens,
@@ -65,6 +74,8 @@ class ActuationSinkNode : public Node {
     std::string clock = "auto";
     int min_gear = -2;
     int max_gear = 6;
+    bool send_on_command = true;
+    std::string stamp_clock = "none";
   };
   static constexpr Input<msg::ActuatorCommand> kCommand{"command", "actuator command to send"};
   static constexpr Input<msg::Pose2D> kPose{
@@ -96,6 +107,7 @@ class ActuationSinkNode : public Node {
   void sender_loop();
   void flush_ticks_before(std::int64_t stamp, OutputSet& out);
   void count(const char* counter, std::int64_t delta = 1);
+  void report_latency();
   void warn(const std::string& message);
   void info(const std::string& message);
 
@@ -123,6 +135,12 @@ class ActuationSinkNode : public Node {
   std::vector<Sent> pending_sent_;  // live: frames sent since the last process()
   std::int64_t invalid_commands_ = 0;
   bool pose_degraded_ = false;
+  // Live, send_on_command: a fresh valid command is waiting for the sender thread.
+  bool urgent_ = false;
+  // stamp_clock monotonic: stamp of the newest valid command not yet on the wire (-1: none), and
+  // the stamp-to-wire latency of every frame that carried a fresh command (bounded sample).
+  std::int64_t unsent_stamp_ = -1;
+  std::vector<std::int64_t> latency_ns_;
 
   // Sender thread (live).
   std::thread sender_;
@@ -130,6 +148,8 @@ class ActuationSinkNode : public Node {
   std::condition_variable wake_;
   bool stopping_ = false;
   std::chrono::steady_clock::time_point t0_;
+  std::int64_t frame_ns_ = 0;       // time one frame takes on the line at `baud`
+  std::int64_t last_send_ns_ = -1;  // wall_ns() of the last tick (sender thread)
 
   // Stamp clock (replay).
   bool started_ = false;

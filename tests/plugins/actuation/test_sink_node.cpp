@@ -372,3 +372,56 @@ TEST(ActuationSinkLive, PortDisappearsThenComesBackWithTheSafeState) {
 
 }  // namespace
 }  // namespace furrow::actuation
+
+namespace furrow::actuation {
+namespace {
+
+std::int64_t monotonic_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// send_on_command: a fresh command goes out at once, not at the next tick of a long period; with
+// stamp_clock monotonic the stamp-to-wire latency of those frames is measured and reported.
+TEST(ActuationSinkLive, FreshCommandsGoOutAtOnceAndTheirLatencyIsMeasured) {
+  PtyPeer pty;
+  Harness h("device: " + pty.slave_name() +
+            "\nbaud: 115200\nclock: wall\nperiod_ms: 500\nwatchdog_ms: 2000\n"
+            "clear_commands: 1\nclose_ms: 0\nstamp_clock: monotonic");
+  ASSERT_TRUE(h.open());
+  ASSERT_TRUE(pty.wait_for(1, 5.0));  // the no_command frame of open()
+  std::vector<Clock::time_point> pushed;
+  for (int i = 0; i < 5; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(120));
+    pushed.push_back(Clock::now());
+    h.push(ActuationSinkNode::kCommand, monotonic_ns(), drive_msg());
+    ASSERT_TRUE(h.run());
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(h.close());
+  ASSERT_TRUE(pty.wait_for(6, 5.0));
+  const auto got = pty.frames();
+  // Every command went out before the next one was pushed (120 ms apart; the period is 500 ms).
+  for (std::size_t k = 0; k < pushed.size(); ++k) {
+    bool out = false;
+    for (const auto& r : got) {
+      if (r.at >= pushed[k] && r.frame.reason == Reason::kNone &&
+          (k + 1 == pushed.size() || r.at < pushed[k + 1])) {
+        out = true;
+        EXPECT_LT(since(pushed[k], r.at), 0.1 + kSlack);
+      }
+    }
+    EXPECT_TRUE(out) << "command " << k << " waited for the period tick";
+  }
+  const auto& c = h.counters();
+  ASSERT_EQ(c.count("latency_frames"), 1u);
+  EXPECT_EQ(c.at("latency_frames"), 5);
+  EXPECT_GE(c.at("latency_p50_us"), 0);
+  EXPECT_LT(c.at("latency_p50_us"), 100000 + kSlack * 1e6);
+  EXPECT_LE(c.at("latency_p50_us"), c.at("latency_p99_us"));
+  EXPECT_LE(c.at("latency_p99_us"), c.at("latency_max_us"));
+}
+
+}  // namespace
+}  // namespace furrow::actuation
