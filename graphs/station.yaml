@@ -8,6 +8,14 @@
 # Writes ${out}/range_bearing.csv (one line per pair) and ${out}/servo_frames.bin (the Maestro
 # frames the tracker would have sent). For live use set tracker.device (e.g. /dev/ttyACM0) and
 # feed range.servo from tracker.servo instead of the recording.
+#
+# The fixes also go out on the network (io.publish, docs/network.md) to graphs/tractor.yaml:
+# ${fix_endpoint} (default tcp://*:5560, every interface) and the clock-sync socket
+# ${fix_time_endpoint} (tcp://*:5561). Nobody listening is fine: the graph runs standalone. For a
+# split replay that must give graphs/field_test.yaml's estimate exactly, make the publisher wait
+# for the tractor and use the dataset's calibration, as field_test.yaml does:
+#   furrow run graphs/station.yaml --var dataset=D --var out=O --var fix_subscribers=1 \
+#       --var calibration=D/calib/stereo.yaml
 name: station
 description: Stereo station - red-ball detection, scan-line matching, range/bearing (thesis 5.1-5.5)
 vars:
@@ -16,6 +24,11 @@ vars:
   # OpenCV FileStorage stereo calibration (P1/P2 or camera_matrix + baseline); empty = the
   # station defaults below (f 700 px, B 0.40 m, rectified 640x480).
   calibration: ""
+  # Where the range-bearing fixes are published (ZeroMQ bind addresses; ipc:///tmp/f works too).
+  fix_endpoint: tcp://*:5560
+  fix_time_endpoint: tcp://*:5561
+  # Subscribers the publisher waits for before its first fix (replay of a split graph: 1).
+  fix_subscribers: "0"
 nodes:
   - id: capture
     type: capture.dataset
@@ -56,5 +69,14 @@ nodes:
     type: util.csv_sink
     params:
       path: ${out}/range_bearing.csv
+    inputs:
+      in: range.range
+  - id: publish
+    type: io.publish
+    doc: the fixes for the tractor's EKF (graphs/tractor.yaml), docs/network.md
+    params:
+      endpoint: ${fix_endpoint}
+      time_endpoint: ${fix_time_endpoint}
+      wait_subscribers: ${fix_subscribers}
     inputs:
       in: range.range

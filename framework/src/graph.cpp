@@ -544,6 +544,48 @@ std::shared_ptr<void> fill_params(const NodeTypeInfo& type, const std::string& n
   return params;
 }
 
+// The message type of each output of a node: the contract's, or for a port declared with
+// Contract::output_typed_by the value of its string parameter. Appends a diagnostic when that
+// value cannot be a type; an already reported bad or missing value yields "" silently.
+std::vector<std::string> resolve_output_types(const ContractInfo& c, const NodeSpec& n,
+                                              const std::map<std::string, ParamValue>& values,
+                                              std::vector<Diagnostic>& diags) {
+  std::vector<std::string> types;
+  for (const PortInfo& port : c.outputs) {
+    if (port.type_param.empty()) {
+      types.push_back(port.type);
+      continue;
+    }
+    types.emplace_back();
+    const std::string who = "output '" + port.name + "' of node '" + n.id + "' (" + c.type_name + ")";
+    const ParamInfo* info = c.param(port.type_param);
+    if (!info || info->type != ParamType::kString) {
+      diags.push_back({n.type_where, who + " takes its message type from parameter '" +
+                                         port.type_param + "', which is not a string parameter "
+                                         "of the type (a bug in the node's contract)"});
+      continue;
+    }
+    const auto given = n.params.find(port.type_param);
+    const SourceLocation where = given != n.params.end() ? given->second.where : n.where;
+    const auto v = values.find(port.type_param);
+    if (v == values.end()) continue;  // an invalid value, already reported
+    const std::string& name = std::get<std::string>(v->second);
+    if (name.empty()) {
+      if (!(info->required && given == n.params.end())) {  // a missing required one is reported
+        diags.push_back({where, "parameter '" + port.type_param + "' must name the message type of " + who});
+      }
+      continue;
+    }
+    if (name == message_type_name<AnyMessage>()) {
+      diags.push_back({where, "parameter '" + port.type_param + "' of node '" + n.id +
+                                  "' must name a concrete message type, not 'Any'"});
+      continue;
+    }
+    types.back() = name;
+  }
+  return types;
+}
+
 }  // namespace
 
 GraphSpec parse_graph_file(const std::filesystem::path& file, const GraphOptions& options) {
@@ -629,6 +671,7 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
       vn.type = t;
       vn.input_policy = n.input_policy.value_or(t->info->contract.input_policy);
       vn.params = fill_params(*t->info, n.id, n.params, n.where, diags, vn.values);
+      vn.output_types = resolve_output_types(t->info->contract, n, vn.values, diags);
     }
     vg.nodes.push_back(std::move(vn));
   }
@@ -675,9 +718,10 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
                                     e.from_port + "'; outputs: " + (names.empty() ? "(none)" : names)});
       continue;
     }
-    const std::string& out_type = sc.outputs[from_port].type;
+    const std::string& out_type = src.output_types[from_port];
     const std::string& in_type = dc.inputs[to_port].type;
-    if (in_type != "Any" && out_type != in_type) {
+    // out_type "" is a parameter-typed output whose parameter was already reported as invalid.
+    if (in_type != "Any" && !out_type.empty() && out_type != in_type) {
       diags.push_back({e.where, "port type mismatch: " + e.from_node + "." + e.from_port + " is " +
                                     out_type + " but " + e.to_node + "." + e.to_port + " expects " +
                                     in_type});
@@ -815,7 +859,7 @@ std::string to_dot(const ValidatedGraph& g) {
     const ContractInfo& dc = g.nodes[e.to].type->info->contract;
     os << "  \"" << esc(g.nodes[e.from].id) << "\" -> \"" << esc(g.nodes[e.to].id) << "\" [label=\""
        << esc(sc.outputs[e.from_port].name) << " -> " << esc(dc.inputs[e.to_port].name) << "\\n"
-       << esc(sc.outputs[e.from_port].type) << "\"";
+       << esc(g.nodes[e.from].output_types[e.from_port]) << "\"";
     if (e.feedback) os << ", style=dashed, constraint=false";
     if (e.queue == QueuePolicy::kLatest) os << ", arrowhead=onormal";
     os << "];\n";

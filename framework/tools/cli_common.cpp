@@ -81,13 +81,15 @@ std::string describe_type(const RegisteredType& t) {
   auto ports = [&](const char* title, const std::vector<PortInfo>& list) {
     os << "\n" << title << ":\n";
     if (list.empty()) os << "  (none)\n";
+    // A port typed by a parameter (Contract::output_typed_by) shows it as <param>.
+    auto type_of = [](const PortInfo& p) { return p.type_param.empty() ? p.type : "<" + p.type_param + ">"; };
     std::size_t wn = 4, wt = 4;
     for (const auto& p : list) {
       wn = std::max(wn, p.name.size());
-      wt = std::max(wt, p.type.size());
+      wt = std::max(wt, type_of(p).size());
     }
     for (const auto& p : list) {
-      os << "  " << pad(p.name, wn + 2) << pad(p.type, wt + 2) << p.doc
+      os << "  " << pad(p.name, wn + 2) << pad(type_of(p), wt + 2) << p.doc
          << (p.optional ? " (optional)" : "") << "\n";
     }
   };

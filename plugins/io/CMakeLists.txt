@@ -1,6 +1,7 @@
-# io: dataset folders (docs/dataset.md). `furrow_dataset` is the streaming reader/writer library
-# that the nodes, the `furrow sim` verb and the tests share; the plugin holds capture.dataset,
-# io.tum_sink and io.record.
+# io: dataset folders (docs/dataset.md) and the network bridge (docs/network.md).
+# `furrow_dataset` is the streaming reader/writer library that the nodes, the `furrow sim` verb
+# and the tests share; the plugin holds capture.dataset, io.tum_sink, io.record, and
+# io.publish / io.subscribe (ZeroMQ; `furrow_wire` is their wire codec).
 add_library(furrow_dataset STATIC dataset.cpp)
 add_library(Furrow::dataset ALIAS furrow_dataset)
 set_target_properties(furrow_dataset PROPERTIES
@@ -13,9 +14,21 @@ target_link_libraries(furrow_dataset
   PUBLIC Furrow::furrow opencv_core opencv_imgcodecs
   PRIVATE yaml-cpp furrow_warnings)
 
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
+add_library(furrow_wire STATIC wire.cpp)
+set_target_properties(furrow_wire PROPERTIES
+  POSITION_INDEPENDENT_CODE ON
+  CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON)
+target_include_directories(furrow_wire PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
+target_link_libraries(furrow_wire PUBLIC Furrow::furrow opencv_core PRIVATE furrow_warnings)
+
 furrow_add_plugin(io SOURCES
   capture_dataset.cpp
   tum_sink.cpp
   record.cpp
+  publish.cpp
+  subscribe.cpp
   plugin.cpp
-  LIBS furrow_dataset)
+  LIBS furrow_dataset furrow_wire PkgConfig::ZMQ)

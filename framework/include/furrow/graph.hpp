@@ -99,6 +99,9 @@ struct ValidatedNode {
   std::map<std::string, ParamValue> values;  // every parameter's value actually used
   InputPolicy input_policy = InputPolicy::kMerge;
   SourceLocation where;
+  // Message type of each output port: the contract's, or for a port declared with
+  // Contract::output_typed_by the value of its parameter ("" if that value was invalid).
+  std::vector<std::string> output_types;
 };
 
 struct ValidatedEdge {

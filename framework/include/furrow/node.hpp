@@ -37,6 +37,7 @@
 #include <memory>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "furrow/packet.hpp"
@@ -83,6 +84,10 @@ struct PortInfo {
   std::string doc;
   bool optional = false;
   const void* key = nullptr;  // address of the port constant
+  // Outputs only: the name of the string parameter whose value is this port's message type
+  // (declared with Contract::output_typed_by; `type` is then "Any" here and resolved per node by
+  // the validator into ValidatedNode::output_types).
+  std::string type_param;
 };
 
 // The type-erased contract, as the framework sees it.
@@ -142,13 +147,22 @@ class Contract {
   template <class T>
   Contract& input(const Input<T>& port) {
     info_->inputs.push_back(
-        PortInfo{port.name, std::string(message_type_name<T>()), port.doc, port.optional, &port});
+        PortInfo{port.name, std::string(message_type_name<T>()), port.doc, port.optional, &port, {}});
     return *this;
   }
   template <class T>
   Contract& output(const Output<T>& port) {
     info_->outputs.push_back(
-        PortInfo{port.name, std::string(message_type_name<T>()), port.doc, false, &port});
+        PortInfo{port.name, std::string(message_type_name<T>()), port.doc, false, &port, {}});
+    return *this;
+  }
+  // An output whose message type a graph chooses with the string parameter `param` (a network
+  // subscriber, a generic reader): `c.output_typed_by(kOut, "type")` and `params: {type: Pose2D}`.
+  // The validator type-checks the port's edges with that value as if it were declared; give the
+  // parameter `.choices()` (the types the node can produce) so that an unknown name is reported at
+  // its file:line:col. Emit with `out.emit(kOut, packet)`; the node must emit that type only.
+  Contract& output_typed_by(const Output<AnyMessage>& port, const char* param) {
+    info_->outputs.push_back(PortInfo{port.name, "Any", port.doc, false, &port, param});
     return *this;
   }
   template <class M>
@@ -227,10 +241,11 @@ class OutputSet {
   void emit(const Output<T>& port, Timestamp stamp, T value) {
     sink_->push_back(Emission{find_index(&port, port.name), Packet::make<T>(stamp, std::move(value))});
   }
-  // Forwards an existing packet (no copy). Precondition: it holds T.
+  // Forwards an existing packet (no copy). Precondition: it holds T (any type for an
+  // Output<AnyMessage>, e.g. a port declared with Contract::output_typed_by).
   template <class T>
   void emit(const Output<T>& port, Packet packet) {
-    if (!packet.holds<T>()) {
+    if (packet.empty() || (!std::is_same_v<T, AnyMessage> && !packet.holds<T>())) {
       throw PacketTypeError("emit on port '" + std::string(port.name) + "': packet holds '" +
                             std::string(packet.type_name()) + "'");
     }

@@ -7,8 +7,9 @@
 //   built against an older or equal minor and refuses a newer one (it may rely on what this
 //   runtime lacks).
 #define FURROW_VERSION_STRING "0.1.0"
+// 2: PortInfo::type_param (Contract::output_typed_by) changed the layout of ContractInfo.
 #ifndef FURROW_PLUGIN_ABI_MAJOR
-#define FURROW_PLUGIN_ABI_MAJOR 1
+#define FURROW_PLUGIN_ABI_MAJOR 2
 #endif
 #ifndef FURROW_PLUGIN_ABI_MINOR
 #define FURROW_PLUGIN_ABI_MINOR 0

@@ -50,14 +50,9 @@ TEST(ClosedLoopSim, ThreePassesOnTheEstimatedPose) {
   if (!plugins_available()) GTEST_SKIP() << "furrow binary or sim/vo/stereo/fusion/control plugins not built";
   const fs::path work = fs::path(::furrow::test::binary_dir()) / "test_data" / "control";
   const fs::path calib_data = work / "closed_loop_calib";
-  if (!fs::exists(calib_data / "calib" / "stereo.yaml")) {
-    fs::create_directories(work);
-    const fs::path scenario =
-        fs::path(::furrow::test::source_dir()) / "scenarios" / "closed_loop_calib.yaml";
-    const std::string cmd = "\"" + kFurrow.string() + "\" sim \"" + scenario.string() +
-                            "\" --out \"" + calib_data.string() + "\" --force --quiet";
-    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
-  }
+  const std::string failed = ::furrow::test::simulate_once(
+      fs::path(::furrow::test::source_dir()) / "scenarios" / "closed_loop_calib.yaml", calib_data);
+  ASSERT_TRUE(failed.empty()) << failed;
   const fs::path out = work / "closed_loop_out";
   fs::remove_all(out);
 

@@ -56,12 +56,11 @@ fs::path dataset(const std::string& name, const std::string& scenario) {
   const fs::path dir = root / name;
   if (fs::exists(dir / "groundtruth.tum") && fs::exists(dir / "dataset.yaml")) return dir;
   fs::create_directories(root);
-  const fs::path yaml = root / (name + ".yaml");
+  const fs::path yaml = root / (name + "." + std::to_string(::getpid()) + ".yaml");
   std::ofstream(yaml) << scenario;
-  const std::string cmd = "\"" + kFurrow.string() + "\" sim \"" + yaml.string() + "\" --out \"" +
-                          dir.string() + "\" --force --quiet";
-  if (std::system(cmd.c_str()) != 0) return {};
-  return dir;
+  const bool ok = ::furrow::test::simulate_once(yaml, dir).empty();
+  fs::remove(yaml);
+  return ok ? dir : fs::path();
 }
 
 struct Result {

@@ -1,0 +1,94 @@
+#pragma once
+// io.subscribe: a source that receives the packets an io.publish node of another graph (another
+// machine) sends, as a concretely typed output: `type` names the message type, so the graph
+// validator checks what `out` feeds (Contract::output_typed_by). docs/network.md.
+//
+// Stamps: replay mode passes them unchanged (the split graphs then give the single-process
+// result); live mode converts them to this machine's clock, stamp - offset, where offset is the
+// publisher's clock minus ours: `clock_offset` (fixed), or estimated (`offset_mode: ntp`, the
+// default: request/reply on the publisher's time socket, best of the last 8 by round trip; until
+// the first reply, the one-way bound from the heartbeats).
+//
+// Link: any frame (data or heartbeat) keeps it up; none for `link_timeout` declares it lost
+// (counter link_lost, a warning, a Diagnostics packet), the next frame recovers it
+// (link_recovered). Sequence holes are counted in `gaps`, undecodable frames in `decode_errors`
+// (never fatal), a restarted publisher in `publisher_restarts`. The end-of-stream frame of the
+// publisher's close() ends this source (`end_on_eos`; false: it counts as a lost link and the
+// source waits for the publisher to come back). In replay mode produce() waits for the
+// next packet, so the replay scheduler merges it by stamp exactly as if the station ran in this
+// process; nothing at all for `replay_timeout` is an error.
+//
+//   - id: fixes
+//     type: io.subscribe
+//     params: {endpoint: "tcp://station:5560", time_endpoint: "tcp://station:5561", type: RangeBearing}
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <optional>
+#include <string>
+
+#include <zmq.hpp>
+
+#include "furrow/messages.hpp"
+#include "furrow/node.hpp"
+#include "io/wire.hpp"
+
+namespace furrow::io {
+
+class Subscribe : public Node {
+ public:
+  struct Params {
+    std::string endpoint = "tcp://localhost:5560";
+    std::string time_endpoint = "tcp://localhost:5561";
+    std::string type;
+    double link_timeout = 1.0;
+    std::string offset_mode = "ntp";
+    double clock_offset = 0.0;
+    double sync_period = 1.0;
+    double replay_timeout = 60.0;
+    bool end_on_eos = true;
+    std::int64_t high_water_mark = 100;
+    double diagnostics_period = 1.0;
+  };
+  static constexpr Output<AnyMessage> kOut{"out", "the received packets, of the message type `type`"};
+  static constexpr Output<msg::Diagnostics> kDiagnostics{
+      "diagnostics", "link state and counters: at link loss/recovery, and every diagnostics_period (live)"};
+
+  static void declare(Contract<Params>& c);
+  explicit Subscribe(const Params& p) : p_(p) {}
+
+  Status open(Context& ctx) override;
+  Status produce(OutputSet& out) override;
+  Status close(Context& ctx) override;
+
+  // The offset applied in live mode (publisher clock - ours, ns) and the NTP estimate's state.
+  std::int64_t applied_offset_ns() const;
+  const wire::ClockSync& clock_sync() const { return sync_; }
+  bool link_up() const { return link_up_; }
+
+ private:
+  enum class Event { kNone, kPacket, kEnd };
+  Event on_frame(const zmq::message_t& m, std::int64_t now, OutputSet& out);
+  void poll_time_socket(std::int64_t now);
+  void emit_diagnostics(OutputSet& out, std::int64_t now, const std::string& message);
+  void count(const std::string& what, std::int64_t n = 1);
+
+  Params p_;
+  Context* ctx_ = nullptr;
+  bool live_ = false;
+  std::optional<zmq::context_t> zmq_;
+  std::optional<zmq::socket_t> data_;  // SUB
+  std::optional<zmq::socket_t> time_;  // DEALER
+  wire::ClockSync sync_;
+  std::deque<std::int64_t> one_way_;  // recent receive - send times (ns)
+  std::int64_t next_sync_ = 0, next_diag_ = 0;
+  std::int64_t opened_at_ = 0, last_rx_ = 0;
+  bool link_up_ = false, ever_up_ = false;
+  bool ended_ = false;
+  Packet held_;  // a packet for the next produce() call  // the publisher's end-of-stream arrived (end_on_eos)
+  std::uint64_t session_ = 0, next_seq_ = 0;
+  Timestamp last_stamp_ = 0;
+  std::map<std::string, std::int64_t> totals_;  // the counters, also for the diagnostics packet
+};
+
+}  // namespace furrow::io

@@ -1,0 +1,590 @@
+#include "io/wire.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <functional>
+
+#include "furrow/messages.hpp"
+
+namespace furrow::io::wire {
+namespace {
+
+constexpr char kFrameMagic[4] = {'F', 'R', 'W', 'F'};
+constexpr char kSyncMagic[4] = {'F', 'R', 'W', 'T'};
+constexpr std::uint32_t kMaxString = 1u << 20;  // camera ids, diagnostics text
+constexpr std::int32_t kMaxImageSide = 1 << 15;
+
+// Appends little-endian fields to a byte string, whatever the host's byte order.
+class Writer {
+ public:
+  explicit Writer(std::string& out) : out_(out) {}
+  void u8(std::uint8_t v) { out_.push_back(static_cast<char>(v)); }
+  void u16(std::uint16_t v) { le(v, 2); }
+  void u32(std::uint32_t v) { le(v, 4); }
+  void u64(std::uint64_t v) { le(v, 8); }
+  void i32(std::int32_t v) { u32(static_cast<std::uint32_t>(v)); }
+  void i64(std::int64_t v) { u64(static_cast<std::uint64_t>(v)); }
+  void f64(double v) {
+    std::uint64_t b;
+    std::memcpy(&b, &v, 8);
+    u64(b);
+  }
+  void f32(float v) {
+    std::uint32_t b;
+    std::memcpy(&b, &v, 4);
+    u32(b);
+  }
+  void boolean(bool v) { u8(v ? 1 : 0); }
+  void str(const std::string& s) {
+    u32(static_cast<std::uint32_t>(s.size()));
+    out_.append(s);
+  }
+  void bytes(const void* p, std::size_t n) { out_.append(static_cast<const char*>(p), n); }
+  std::size_t size() const { return out_.size(); }
+  std::string& buffer() { return out_; }
+
+ private:
+  void le(std::uint64_t v, int n) {
+    for (int i = 0; i < n; ++i) out_.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+  }
+  std::string& out_;
+};
+
+// Reads little-endian fields with bounds checks: once anything is short or invalid, ok() is false
+// and every further read returns zeros.
+class Reader {
+ public:
+  Reader(const void* data, std::size_t size)
+      : p_(static_cast<const unsigned char*>(data)), n_(size) {}
+  bool ok() const { return error_.empty(); }
+  const std::string& error() const { return error_; }
+  std::size_t left() const { return ok() ? n_ - pos_ : 0; }
+  void fail(std::string why) {
+    if (error_.empty()) error_ = std::move(why) + " at byte " + std::to_string(pos_);
+  }
+  std::uint8_t u8() { return static_cast<std::uint8_t>(le(1)); }
+  std::uint16_t u16() { return static_cast<std::uint16_t>(le(2)); }
+  std::uint32_t u32() { return static_cast<std::uint32_t>(le(4)); }
+  std::uint64_t u64() { return le(8); }
+  std::int32_t i32() { return static_cast<std::int32_t>(u32()); }
+  std::int64_t i64() { return static_cast<std::int64_t>(u64()); }
+  double f64() {
+    const std::uint64_t b = u64();
+    double v;
+    std::memcpy(&v, &b, 8);
+    return v;
+  }
+  float f32() {
+    const std::uint32_t b = u32();
+    float v;
+    std::memcpy(&v, &b, 4);
+    return v;
+  }
+  bool boolean() {
+    const std::uint8_t v = u8();
+    if (v > 1) fail("boolean byte " + std::to_string(v));
+    return v == 1;
+  }
+  std::string str(std::uint32_t max = kMaxString) {
+    const std::uint32_t len = u32();
+    if (len > max) fail("string of " + std::to_string(len) + " bytes");
+    if (!take(len)) return {};
+    return std::string(reinterpret_cast<const char*>(p_ + pos_ - len), len);
+  }
+  const unsigned char* bytes(std::size_t n) { return take(n) ? p_ + pos_ - n : nullptr; }
+
+ private:
+  bool take(std::size_t n) {
+    if (!ok()) return false;
+    if (n > n_ - pos_) {
+      fail("truncated: " + std::to_string(n) + " bytes wanted, " + std::to_string(n_ - pos_) +
+           " left");
+      return false;
+    }
+    pos_ += n;
+    return true;
+  }
+  std::uint64_t le(int n) {
+    if (!take(static_cast<std::size_t>(n))) return 0;
+    std::uint64_t v = 0;
+    for (int i = 0; i < n; ++i) v |= static_cast<std::uint64_t>(p_[pos_ - n + i]) << (8 * i);
+    return v;
+  }
+  const unsigned char* p_;
+  std::size_t n_;
+  std::size_t pos_ = 0;
+  std::string error_;
+};
+
+// ---- field codecs -----------------------------------------------------------------------------
+
+template <int N>
+void put(Writer& w, const Eigen::Matrix<double, N, N>& m) {
+  for (int r = 0; r < N; ++r)
+    for (int c = 0; c < N; ++c) w.f64(m(r, c));  // row-major
+}
+template <int N>
+void get(Reader& r, Eigen::Matrix<double, N, N>& m) {
+  for (int i = 0; i < N; ++i)
+    for (int c = 0; c < N; ++c) m(i, c) = r.f64();
+}
+
+void put(Writer& w, const cv::Mat& m) {
+  if (m.empty()) {
+    w.i32(m.type());
+    w.i32(0);
+    w.i32(0);
+    return;
+  }
+  w.i32(m.type());
+  w.i32(m.rows);
+  w.i32(m.cols);
+  const std::size_t row = static_cast<std::size_t>(m.cols) * m.elemSize();
+  if (m.isContinuous()) {
+    w.bytes(m.data, row * static_cast<std::size_t>(m.rows));
+  } else {
+    for (int y = 0; y < m.rows; ++y) w.bytes(m.ptr(y), row);
+  }
+}
+void get(Reader& r, cv::Mat& m) {
+  const std::int32_t type = r.i32(), rows = r.i32(), cols = r.i32();
+  if (!r.ok()) return;
+  const int depth = CV_MAT_DEPTH(type), channels = CV_MAT_CN(type);
+  if (type < 0 || type >= (CV_CN_MAX << CV_CN_SHIFT) || depth > CV_64F || channels > 4) {
+    r.fail("image type " + std::to_string(type));
+    return;
+  }
+  if (rows < 0 || cols < 0 || rows > kMaxImageSide || cols > kMaxImageSide) {
+    r.fail("image size " + std::to_string(cols) + "x" + std::to_string(rows));
+    return;
+  }
+  if (rows == 0 || cols == 0) {
+    m = cv::Mat();
+    return;
+  }
+  const std::size_t elem = CV_ELEM_SIZE(type);
+  const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols) * elem;
+  const unsigned char* p = r.bytes(n);
+  if (!p) return;
+  m.create(rows, cols, type);
+  std::memcpy(m.data, p, n);
+}
+
+void put(Writer& w, const msg::ImageFrame& f) {
+  w.str(f.camera);
+  w.i64(f.index);
+  put(w, f.image);
+}
+void get(Reader& r, msg::ImageFrame& f) {
+  f.camera = r.str();
+  f.index = r.i64();
+  get(r, f.image);
+}
+
+void put(Writer& w, const msg::ImagePair& p) {
+  put(w, p.left);
+  put(w, p.right);
+}
+void get(Reader& r, msg::ImagePair& p) {
+  get(r, p.left);
+  get(r, p.right);
+}
+
+constexpr std::size_t kTrackBytes = 5 * 4 + 8 + 4;
+void put(Writer& w, const msg::FlowField& f) {
+  w.str(f.camera);
+  w.i32(f.image_size.width);
+  w.i32(f.image_size.height);
+  w.f64(f.dt);
+  w.u32(static_cast<std::uint32_t>(f.tracks.size()));
+  for (const auto& t : f.tracks) {
+    w.f32(t.prev.x);
+    w.f32(t.prev.y);
+    w.f32(t.cur.x);
+    w.f32(t.cur.y);
+    w.f32(t.quality);
+    w.i64(t.id);
+    w.i32(t.age);
+  }
+  w.f64(f.confidence);
+}
+void get(Reader& r, msg::FlowField& f) {
+  f.camera = r.str();
+  f.image_size.width = r.i32();
+  f.image_size.height = r.i32();
+  f.dt = r.f64();
+  const std::uint32_t n = r.u32();
+  if (static_cast<std::uint64_t>(n) * kTrackBytes > r.left()) {
+    r.fail(std::to_string(n) + " tracks do not fit");
+    return;
+  }
+  f.tracks.resize(n);
+  for (auto& t : f.tracks) {
+    t.prev.x = r.f32();
+    t.prev.y = r.f32();
+    t.cur.x = r.f32();
+    t.cur.y = r.f32();
+    t.quality = r.f32();
+    t.id = r.i64();
+    t.age = r.i32();
+  }
+  f.confidence = r.f64();
+}
+
+void put(Writer& w, const msg::GroundDisplacement& d) {
+  w.str(d.camera);
+  for (double v : {d.dx, d.dy, d.dtheta, d.var_dx, d.var_dy, d.var_dtheta, d.confidence}) w.f64(v);
+}
+void get(Reader& r, msg::GroundDisplacement& d) {
+  d.camera = r.str();
+  for (double* v : {&d.dx, &d.dy, &d.dtheta, &d.var_dx, &d.var_dy, &d.var_dtheta, &d.confidence})
+    *v = r.f64();
+}
+
+void put(Writer& w, const msg::MotionIncrement& m) {
+  w.f64(m.d_distance);
+  w.f64(m.d_theta);
+  put(w, m.covariance);
+  w.f64(m.dt);
+  w.f64(m.confidence);
+}
+void get(Reader& r, msg::MotionIncrement& m) {
+  m.d_distance = r.f64();
+  m.d_theta = r.f64();
+  get(r, m.covariance);
+  m.dt = r.f64();
+  m.confidence = r.f64();
+}
+
+void put(Writer& w, const msg::TagObservation& t) {
+  w.boolean(t.found);
+  w.f64(t.confidence);
+  for (double v : {t.left_px.x, t.left_px.y, t.right_px.x, t.right_px.y, t.disparity,
+                   t.match_score, t.pan_angle})
+    w.f64(v);
+}
+void get(Reader& r, msg::TagObservation& t) {
+  t.found = r.boolean();
+  t.confidence = r.f64();
+  for (double* v : {&t.left_px.x, &t.left_px.y, &t.right_px.x, &t.right_px.y, &t.disparity,
+                    &t.match_score, &t.pan_angle})
+    *v = r.f64();
+}
+
+void put(Writer& w, const msg::RangeBearing& b) {
+  w.boolean(b.valid);
+  w.f64(b.range);
+  w.f64(b.bearing);
+  put(w, b.covariance);
+  for (double v : {b.station_x, b.station_y, b.station_theta, b.world_x, b.world_y}) w.f64(v);
+}
+void get(Reader& r, msg::RangeBearing& b) {
+  b.valid = r.boolean();
+  b.range = r.f64();
+  b.bearing = r.f64();
+  get(r, b.covariance);
+  for (double* v : {&b.station_x, &b.station_y, &b.station_theta, &b.world_x, &b.world_y})
+    *v = r.f64();
+}
+
+void put(Writer& w, const msg::Pose2D& p) {
+  w.f64(p.x);
+  w.f64(p.y);
+  w.f64(p.theta);
+  put(w, p.covariance);
+  w.boolean(p.degraded);
+}
+void get(Reader& r, msg::Pose2D& p) {
+  p.x = r.f64();
+  p.y = r.f64();
+  p.theta = r.f64();
+  get(r, p.covariance);
+  p.degraded = r.boolean();
+}
+
+void put(Writer& w, const msg::VehicleState& s) {
+  for (double v : {s.x, s.y, s.theta, s.v_forward, s.v_lateral, s.yaw_rate, s.wheel_speed_left,
+                   s.wheel_speed_right, s.engine_speed})
+    w.f64(v);
+}
+void get(Reader& r, msg::VehicleState& s) {
+  for (double* v : {&s.x, &s.y, &s.theta, &s.v_forward, &s.v_lateral, &s.yaw_rate,
+                    &s.wheel_speed_left, &s.wheel_speed_right, &s.engine_speed})
+    *v = r.f64();
+}
+
+void put(Writer& w, const msg::ServoCommand& s) {
+  w.f64(s.pan_angle);
+  w.f64(s.applied_pan_angle);
+}
+void get(Reader& r, msg::ServoCommand& s) {
+  s.pan_angle = r.f64();
+  s.applied_pan_angle = r.f64();
+}
+
+void put(Writer& w, const msg::ActuatorCommand& a) {
+  for (double v : {a.left_clutch, a.right_clutch, a.main_clutch, a.brake, a.throttle}) w.f64(v);
+  w.i32(a.gear);
+}
+void get(Reader& r, msg::ActuatorCommand& a) {
+  for (double* v : {&a.left_clutch, &a.right_clutch, &a.main_clutch, &a.brake, &a.throttle})
+    *v = r.f64();
+  a.gear = r.i32();
+}
+
+void put(Writer& w, const msg::Diagnostics& d) {
+  w.str(d.source);
+  w.u8(static_cast<std::uint8_t>(d.level));
+  w.str(d.message);
+  w.u32(static_cast<std::uint32_t>(d.values.size()));
+  for (const auto& [k, v] : d.values) {
+    w.str(k);
+    w.f64(v);
+  }
+}
+void get(Reader& r, msg::Diagnostics& d) {
+  d.source = r.str();
+  const std::uint8_t level = r.u8();
+  if (level > static_cast<std::uint8_t>(msg::Diagnostics::Level::kError)) r.fail("diagnostics level");
+  d.level = static_cast<msg::Diagnostics::Level>(level);
+  d.message = r.str();
+  const std::uint32_t n = r.u32();
+  if (static_cast<std::uint64_t>(n) * 12 > r.left()) r.fail(std::to_string(n) + " values do not fit");
+  for (std::uint32_t i = 0; i < n && r.ok(); ++i) {
+    std::string k = r.str();
+    d.values[std::move(k)] = r.f64();
+  }
+}
+
+void put(Writer& w, const msg::Scalar& s) { w.f64(s.value); }
+void get(Reader& r, msg::Scalar& s) { s.value = r.f64(); }
+
+// ---- the codec table --------------------------------------------------------------------------
+
+struct Codec {
+  std::string name;
+  std::function<void(const Packet&, Writer&)> encode;
+  std::function<bool(Reader&, Timestamp, Packet&)> decode;
+};
+
+template <class T>
+Codec codec() {
+  Codec c;
+  c.name = std::string(message_type_name<T>());
+  c.encode = [](const Packet& p, Writer& w) { put(w, p.get<T>()); };
+  c.decode = [](Reader& r, Timestamp stamp, Packet& out) {
+    T value;
+    get(r, value);
+    if (!r.ok()) return false;
+    if (r.left() != 0) {
+      r.fail(std::to_string(r.left()) + " trailing bytes");
+      return false;
+    }
+    out = Packet::make<T>(stamp, std::move(value));
+    return true;
+  };
+  return c;
+}
+
+const std::vector<Codec>& codecs() {
+  static const std::vector<Codec> table = [] {
+    std::vector<Codec> t = {codec<msg::ImageFrame>(),         codec<msg::ImagePair>(),
+                            codec<msg::FlowField>(),          codec<msg::GroundDisplacement>(),
+                            codec<msg::MotionIncrement>(),    codec<msg::TagObservation>(),
+                            codec<msg::RangeBearing>(),       codec<msg::Pose2D>(),
+                            codec<msg::VehicleState>(),       codec<msg::ServoCommand>(),
+                            codec<msg::ActuatorCommand>(),    codec<msg::Diagnostics>(),
+                            codec<msg::Scalar>()};
+    std::sort(t.begin(), t.end(), [](const Codec& a, const Codec& b) { return a.name < b.name; });
+    return t;
+  }();
+  return table;
+}
+
+const Codec* find(std::string_view type) {
+  for (const auto& c : codecs()) {
+    if (c.name == type) return &c;
+  }
+  return nullptr;
+}
+
+void put_header(Writer& w, const FrameHeader& h) {
+  w.bytes(kFrameMagic, 4);
+  w.u8(kWireVersion);
+  w.u8(static_cast<std::uint8_t>(h.kind));
+  w.u16(0);
+  w.u64(h.session);
+  w.u64(h.seq);
+  w.i64(h.send_ns);
+  w.i64(h.stamp);
+}
+
+bool check_magic(Reader& r, const char* magic, std::string& error) {
+  const unsigned char* m = r.bytes(4);
+  if (!m || std::memcmp(m, magic, 4) != 0) {
+    error = m ? "bad magic (not a Furrow frame)" : r.error();
+    return false;
+  }
+  const std::uint8_t version = r.u8();
+  if (r.ok() && version != kWireVersion) {
+    error = "wire version " + std::to_string(version) + ", this build reads " +
+            std::to_string(kWireVersion);
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+bool has_codec(std::string_view type) { return find(type) != nullptr; }
+
+const std::vector<std::string>& codec_types() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const auto& c : codecs()) n.push_back(c.name);
+    return n;
+  }();
+  return names;
+}
+
+bool encode_data(const Packet& packet, const FrameHeader& header, std::string& frame,
+                 std::string& error) {
+  const Codec* c = find(packet.type_name());
+  if (!c) {
+    std::string known;
+    for (const auto& n : codec_types()) known += (known.empty() ? "" : ", ") + n;
+    error = "message type '" + std::string(packet.type_name()) +
+            "' has no wire codec (types with one: " + known + ")";
+    return false;
+  }
+  frame.clear();
+  Writer w(frame);
+  FrameHeader h = header;
+  h.kind = FrameKind::kData;
+  h.stamp = packet.stamp();
+  put_header(w, h);
+  w.u16(static_cast<std::uint16_t>(c->name.size()));
+  w.bytes(c->name.data(), c->name.size());
+  const std::size_t len_at = w.size();
+  w.u32(0);  // payload length, patched below
+  c->encode(packet, w);
+  const std::uint32_t len = static_cast<std::uint32_t>(w.size() - len_at - 4);
+  for (int i = 0; i < 4; ++i) frame[len_at + i] = static_cast<char>((len >> (8 * i)) & 0xff);
+  return true;
+}
+
+std::string encode_control(const FrameHeader& header) {
+  std::string frame;
+  Writer w(frame);
+  FrameHeader h = header;
+  h.stamp = 0;
+  put_header(w, h);
+  w.u16(0);
+  w.u32(0);
+  return frame;
+}
+
+bool decode_frame(const void* data, std::size_t size, FrameHeader& header, Packet& packet,
+                  std::string& error) {
+  packet = Packet();
+  Reader r(data, size);
+  if (!check_magic(r, kFrameMagic, error)) return false;
+  const std::uint8_t kind = r.u8();
+  r.u16();
+  header.session = r.u64();
+  header.seq = r.u64();
+  header.send_ns = r.i64();
+  header.stamp = r.i64();
+  const std::uint16_t name_len = r.u16();
+  if (r.ok() && name_len > kMaxTypeName) r.fail("type name of " + std::to_string(name_len) + " bytes");
+  const unsigned char* name = r.bytes(name_len);
+  const std::uint32_t payload_len = r.u32();
+  if (!r.ok()) {
+    error = r.error();
+    return false;
+  }
+  if (kind < 1 || kind > 3) {
+    error = "unknown frame kind " + std::to_string(kind);
+    return false;
+  }
+  header.kind = static_cast<FrameKind>(kind);
+  header.type.assign(reinterpret_cast<const char*>(name), name_len);
+  if (payload_len != r.left()) {
+    error = "payload length " + std::to_string(payload_len) + " but " + std::to_string(r.left()) +
+            " bytes follow";
+    return false;
+  }
+  if (header.kind != FrameKind::kData) return true;
+  const Codec* c = find(header.type);
+  if (!c) {
+    error = "unknown message type '" + header.type + "'";
+    return false;
+  }
+  if (!c->decode(r, header.stamp, packet)) {
+    error = header.type + " payload: " + r.error();
+    return false;
+  }
+  return true;
+}
+
+std::string encode_sync_request(std::int64_t t1) {
+  std::string s;
+  Writer w(s);
+  w.bytes(kSyncMagic, 4);
+  w.u8(kWireVersion);
+  w.i64(t1);
+  return s;
+}
+
+std::string encode_sync_reply(std::int64_t t1, std::int64_t t2, std::int64_t t3) {
+  std::string s = encode_sync_request(t1);
+  Writer w(s);
+  w.i64(t2);
+  w.i64(t3);
+  return s;
+}
+
+bool decode_sync_request(const void* data, std::size_t size, std::int64_t& t1) {
+  Reader r(data, size);
+  std::string error;
+  if (!check_magic(r, kSyncMagic, error)) return false;
+  t1 = r.i64();
+  return r.ok() && r.left() == 0;
+}
+
+bool decode_sync_reply(const void* data, std::size_t size, std::int64_t& t1, std::int64_t& t2,
+                       std::int64_t& t3) {
+  Reader r(data, size);
+  std::string error;
+  if (!check_magic(r, kSyncMagic, error)) return false;
+  t1 = r.i64();
+  t2 = r.i64();
+  t3 = r.i64();
+  return r.ok() && r.left() == 0;
+}
+
+void ClockSync::add(std::int64_t t1, std::int64_t t2, std::int64_t t3, std::int64_t t4) {
+  Sample s;
+  s.offset = ((t2 - t1) + (t3 - t4)) / 2;
+  s.delay = (t4 - t1) - (t3 - t2);
+  if (s.delay < 0) return;  // impossible unless a clock jumped: ignore
+  samples_.push_back(s);
+  if (samples_.size() > window_) samples_.erase(samples_.begin());
+  ++total_;
+}
+
+std::int64_t ClockSync::offset_ns() const {
+  if (samples_.empty()) return 0;
+  return std::min_element(samples_.begin(), samples_.end(),
+                          [](const Sample& a, const Sample& b) { return a.delay < b.delay; })
+      ->offset;
+}
+
+std::int64_t ClockSync::delay_ns() const {
+  if (samples_.empty()) return 0;
+  return std::min_element(samples_.begin(), samples_.end(),
+                          [](const Sample& a, const Sample& b) { return a.delay < b.delay; })
+      ->delay;
+}
+
+}  // namespace furrow::io::wire

@@ -1,0 +1,102 @@
+#pragma once
+// The wire format of io.publish / io.subscribe (docs/network.md): one ZeroMQ message per frame,
+// little-endian, versioned, with the message type name spelled out in every data frame.
+//
+//   offset size  field
+//   0      4     magic "FRWF"
+//   4      1     version (kWireVersion)
+//   5      1     kind: 1 data, 2 heartbeat, 3 end of stream
+//   6      2     reserved (0)
+//   8      8     session: random per publisher open(), so a restarted publisher is recognised
+//   16     8     seq: data frames 1, 2, 3, ...; heartbeat and end carry the last data seq sent
+//   24     8     send time, publisher CLOCK_MONOTONIC ns (one-way clock offset bound)
+//   32     8     packet stamp, int64 ns, exactly as in the graph (0 in heartbeat / end)
+//   40     2     type name length n, then n bytes (data frames; 0 otherwise)
+//   ..     4     payload length m, then m bytes: the message's fields, see wire.cpp
+//
+// Images travel as raw cv::Mat bytes (type, rows, cols, then rows*cols*elemSize bytes): lossless
+// for every depth and no encoding cost on the station (docs/network.md).
+// Decoding never throws or crashes: every length is checked against what is left, sizes are
+// bounded, and anything wrong returns false with a reason (the subscriber counts decode_errors).
+//
+// The clock-sync request/reply (second socket) is "FRWT", version, then i64 t1 (request) or
+// i64 t1, t2, t3 (reply): NTP's four timestamps, see ClockSync.
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "furrow/packet.hpp"
+
+namespace furrow::io::wire {
+
+constexpr std::uint8_t kWireVersion = 1;
+constexpr std::size_t kHeaderSize = 40;
+constexpr std::size_t kMaxTypeName = 256;
+
+enum class FrameKind : std::uint8_t { kData = 1, kHeartbeat = 2, kEnd = 3 };
+
+struct FrameHeader {
+  FrameKind kind = FrameKind::kData;
+  std::uint64_t session = 0;
+  std::uint64_t seq = 0;
+  std::int64_t send_ns = 0;
+  Timestamp stamp = 0;
+  std::string type;  // data frames: the message type name
+};
+
+// CLOCK_MONOTONIC in ns: what live cameras stamp with, and the clock of heartbeats and clock sync.
+inline std::int64_t monotonic_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// True if `type` has a codec.
+bool has_codec(std::string_view type);
+// The message types with a codec (every type of furrow/messages.hpp), sorted.
+const std::vector<std::string>& codec_types();
+
+// A data frame for `packet`. Returns false (and says why in `error`) if its type has no codec.
+bool encode_data(const Packet& packet, const FrameHeader& header, std::string& frame,
+                 std::string& error);
+// A heartbeat or end-of-stream frame (header.kind says which).
+std::string encode_control(const FrameHeader& header);
+// Parses a frame. Data frames also decode the payload into `packet` (stamped header.stamp).
+// Never throws; returns false with a reason on any malformed input.
+bool decode_frame(const void* data, std::size_t size, FrameHeader& header, Packet& packet,
+                  std::string& error);
+
+// Clock-sync messages.
+std::string encode_sync_request(std::int64_t t1);
+std::string encode_sync_reply(std::int64_t t1, std::int64_t t2, std::int64_t t3);
+bool decode_sync_request(const void* data, std::size_t size, std::int64_t& t1);
+bool decode_sync_reply(const void* data, std::size_t size, std::int64_t& t1, std::int64_t& t2,
+                       std::int64_t& t3);
+
+// Offset of the publisher's clock relative to the subscriber's (publisher - subscriber, ns),
+// NTP-style: a request leaves at t1 (subscriber clock), is answered at t2 = t3 (publisher clock)
+// and comes back at t4. offset = ((t2 - t1) + (t3 - t4)) / 2, round-trip delay
+// d = (t4 - t1) - (t3 - t2). The error of one sample is at most d / 2 (exact when both legs take
+// equally long); the estimate is the sample with the smallest delay among the last `window`.
+class ClockSync {
+ public:
+  explicit ClockSync(std::size_t window = 8) : window_(window) {}
+  void add(std::int64_t t1, std::int64_t t2, std::int64_t t3, std::int64_t t4);
+  bool valid() const { return !samples_.empty(); }
+  std::int64_t offset_ns() const;  // of the best sample; 0 if none
+  std::int64_t delay_ns() const;   // its round-trip delay (error bound = delay / 2)
+  std::size_t samples() const { return total_; }
+
+ private:
+  struct Sample {
+    std::int64_t offset, delay;
+  };
+  std::size_t window_;
+  std::vector<Sample> samples_;
+  std::size_t total_ = 0;
+};
+
+}  // namespace furrow::io::wire

@@ -1,0 +1,511 @@
+// io.publish -> io.subscribe on loopback (tcp://127.0.0.1 with ports the OS picks, or ipc:// in
+// a per-process folder, so parallel test runs never collide):
+//  - order, content and stamps preserved (1000 RangeBearing, lossless in replay mode);
+//  - latency p50/p99 for a RangeBearing and a 640x480 BGR image (printed, recorded as properties);
+//  - a publisher that dies (no end-of-stream) is a lost link after link_timeout, its restart is a
+//    recovery; a graceful close ends the subscriber;
+//  - live mode: fusion.ekf fed by 30 Hz odometry and by fixes over the link keeps producing a pose
+//    for every increment while the link is lost (merge does not wait for the silent input), with
+//    a growing covariance, and takes fixes again after the recovery; stamps are moved to the
+//    subscriber's clock by the estimated offset (0 on one machine).
+// Timeouts are generous: the assertions are about counts and order, never about speed.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "furrow/executor.hpp"
+#include "furrow/graph.hpp"
+#include "furrow/messages.hpp"
+#include "furrow/registry.hpp"
+#include "furrow/testing.hpp"
+#include "io/publish.hpp"
+#include "io/subscribe.hpp"
+#include "test_data.hpp"
+
+namespace furrow::io {
+namespace {
+
+namespace fs = std::filesystem;
+using furrow::testing::NodeHarness;
+
+// CLOCK_MONOTONIC, the clock of live stamps and of the publisher's heartbeats.
+std::int64_t now_ns() { return wire::monotonic_ns(); }
+
+// A folder for ipc:// sockets private to this process.
+fs::path ipc_dir() {
+  static const fs::path d = [] {
+    fs::path p = fs::temp_directory_path() / ("furrow-net-" + std::to_string(::getpid()));
+    fs::create_directories(p);
+    return p;
+  }();
+  return d;
+}
+std::string ipc(const std::string& name) { return "ipc://" + (ipc_dir() / name).string(); }
+class RemoveIpcDir : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(ipc_dir(), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kRemoveIpcDir =
+    ::testing::AddGlobalTestEnvironment(new RemoveIpcDir);
+
+// A Context for driving a node by hand (so a test can drop a publisher without close()).
+class ManualContext final : public Context {
+ public:
+  std::string id = "manual", type = "io.publish";
+  fs::path dir = fs::current_path();
+  const std::string& node_id() const override { return id; }
+  const std::string& node_type() const override { return type; }
+  RunMode mode() const override { return RunMode::kReplay; }
+  double realtime_factor() const override { return 0; }
+  bool stop_requested() const override { return false; }
+  const fs::path& graph_dir() const override { return dir; }
+  void info(const std::string&) override {}
+  void warning(const std::string&) override {}
+  void count(const std::string& c, std::int64_t d) override {
+    std::lock_guard<std::mutex> lock(mu);
+    counters[c] += d;
+  }
+  std::mutex mu;
+  std::map<std::string, std::int64_t> counters;
+};
+
+// A publisher driven by hand: open(), send(), and either close() or just destruction (a crash:
+// no end-of-stream frame).
+class ManualPublisher {
+ public:
+  explicit ManualPublisher(const std::string& params)
+      : info_(make_node_type<Publish>("io.publish")),
+        params_(make_params_from_yaml(info_, params)),
+        node_(info_.create(params_.get())) {}
+  bool open() { return node_->open(ctx_).is_ok(); }
+  Status send(const Packet& p) {
+    std::vector<Packet> slots{p};
+    std::vector<OutputSet::Emission> sink;
+    InputSet in(info_.contract, slots.data(), p.stamp());
+    OutputSet out(info_.contract, sink);
+    return node_->process(in, out);
+  }
+  Status close() { return node_->close(ctx_); }
+  Publish& get() { return static_cast<Publish&>(*node_); }
+
+ private:
+  NodeTypeInfo info_;
+  std::shared_ptr<void> params_;
+  std::unique_ptr<Node> node_;
+  ManualContext ctx_;
+};
+
+msg::RangeBearing fix(double range, double bearing) {
+  msg::RangeBearing rb;
+  rb.valid = true;
+  rb.range = range;
+  rb.bearing = bearing;
+  rb.covariance << 0.05 * 0.05, 0, 0, 0.01 * 0.01;
+  return rb;
+}
+
+TEST(Network, LoopbackPreservesOrderContentAndStamps) {
+  NodeHarness<Publish> pub(
+      "endpoint: \"tcp://127.0.0.1:*\"\ntime_endpoint: \"\"\nwait_subscribers: 1\n"
+      "wait_timeout: 60\nhigh_water_mark: 10\n");
+  ASSERT_TRUE(pub.open());
+  const std::string ep = pub.get().bound_endpoint();
+  ASSERT_EQ(ep.rfind("tcp://127.0.0.1:", 0), 0u) << ep;
+  NodeHarness<Subscribe> sub("endpoint: \"" + ep +
+                             "\"\ntime_endpoint: \"\"\ntype: RangeBearing\nreplay_timeout: 60\n"
+                             "high_water_mark: 10\n");
+  ASSERT_TRUE(sub.open());
+  constexpr int kN = 1000;
+  std::thread sender([&] {
+    for (int i = 0; i < kN; ++i) {
+      pub.push(Publish::kIn, Packet::make<msg::RangeBearing>(1'000'000'007LL * i - 5,
+                                                             fix(1.0 + i * 1e-3, -0.5 + i * 1e-4)));
+    }
+    EXPECT_TRUE(pub.run());   // waits for the subscriber; then lossless with a 10-frame queue
+    EXPECT_TRUE(pub.close()); // the end-of-stream frame ends the subscriber
+  });
+  const Status st = sub.produce();
+  sender.join();
+  ASSERT_TRUE(st.is_ok()) << st.message();
+  const auto got = sub.outputs(Subscribe::kOut);
+  ASSERT_EQ(got.size(), static_cast<std::size_t>(kN));
+  for (int i = 0; i < kN; ++i) {
+    const auto& rb = got[i].get<msg::RangeBearing>();
+    ASSERT_EQ(got[i].stamp(), 1'000'000'007LL * i - 5) << i;
+    ASSERT_EQ(rb.range, 1.0 + i * 1e-3) << i;
+    ASSERT_EQ(rb.bearing, -0.5 + i * 1e-4) << i;
+    ASSERT_EQ(rb.covariance, fix(0, 0).covariance);
+  }
+  EXPECT_EQ(sub.counters().at("messages"), kN);
+  EXPECT_EQ(sub.counters().count("gaps"), 0u);
+  EXPECT_EQ(sub.counters().count("decode_errors"), 0u);
+  EXPECT_EQ(sub.counters().at("end_of_stream"), 1);
+  EXPECT_EQ(pub.counters().at("messages"), kN);
+}
+
+TEST(Network, TypeMismatchAndMissingCodecAreReported) {
+  NodeHarness<Publish> pub("endpoint: \"tcp://127.0.0.1:*\"\ntime_endpoint: \"\"\n");
+  ASSERT_TRUE(pub.open());
+  pub.push(Publish::kIn, Packet::make(1, AnyMessage{}));
+  const Status st = pub.run();
+  ASSERT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("message type 'Any' has no wire codec"), std::string::npos)
+      << st.message();
+  // A subscriber whose `type` is not one with a codec fails validation of its parameters.
+  EXPECT_THROW(NodeHarness<Subscribe>("type: Bogus\n"), GraphError);
+}
+
+double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * (v.size() - 1) + 0.5))];
+}
+
+// Latency = receive time - send time (one clock): encode, send, receive, decode.
+void measure_latency(const std::string& type, const std::function<Packet(Timestamp)>& make,
+                     int n, int spacing_ms) {
+  NodeHarness<Publish> pub(
+      "endpoint: \"tcp://127.0.0.1:*\"\ntime_endpoint: \"\"\nwait_subscribers: 1\n");
+  ASSERT_TRUE(pub.open());
+  NodeHarness<Subscribe> sub("endpoint: \"" + pub.get().bound_endpoint() +
+                             "\"\ntime_endpoint: \"\"\ntype: " + type + "\nreplay_timeout: 60\n");
+  ASSERT_TRUE(sub.open());
+  // Ping-pong: packet i + 1 leaves after packet i arrived (plus `spacing_ms`), so no packet waits
+  // behind another and what is measured is latency, not throughput.
+  std::atomic<int> received{0};
+  std::thread sender([&] {
+    for (int i = 0; i < n; ++i) {
+      while (received.load() < i) std::this_thread::sleep_for(std::chrono::microseconds(50));
+      std::this_thread::sleep_for(std::chrono::milliseconds(spacing_ms));
+      pub.push(Publish::kIn, make(now_ns()));
+      EXPECT_TRUE(pub.run());
+    }
+    EXPECT_TRUE(pub.close());
+  });
+  std::vector<double> lat_us;
+  for (int i = 0; i < n; ++i) {
+    const Status st = sub.produce(1);
+    const auto out = sub.outputs(Subscribe::kOut);
+    if (!st.is_ok() || out.size() != static_cast<std::size_t>(i + 1)) {
+      ADD_FAILURE() << "packet " << i << ": " << st.message();
+      received = n;
+      break;
+    }
+    lat_us.push_back((now_ns() - out.back().stamp()) * 1e-3);
+    received = i + 1;
+  }
+  sender.join();
+  ASSERT_EQ(lat_us.size(), static_cast<std::size_t>(n));
+  const double p50 = percentile(lat_us, 0.5), p99 = percentile(lat_us, 0.99);
+  std::printf("loopback tcp latency %s: n=%d p50=%.1f us p99=%.1f us max=%.1f us\n", type.c_str(),
+              n, p50, p99, *std::max_element(lat_us.begin(), lat_us.end()));
+  ::testing::Test::RecordProperty(type + "_p50_us", static_cast<int>(p50));
+  ::testing::Test::RecordProperty(type + "_p99_us", static_cast<int>(p99));
+  EXPECT_GT(p50, 0.0);
+}
+
+TEST(Network, LoopbackLatency) {
+  measure_latency("RangeBearing",
+                  [](Timestamp t) { return Packet::make<msg::RangeBearing>(t, fix(5, 0.1)); }, 500, 2);
+  cv::Mat img(480, 640, CV_8UC3, cv::Scalar(10, 200, 30));
+  measure_latency("ImageFrame",
+                  [&](Timestamp t) {
+                    msg::ImageFrame f;
+                    f.camera = "left";
+                    f.image = img;
+                    return Packet::make<msg::ImageFrame>(t, f);
+                  },
+                  200, 2);
+}
+
+TEST(Network, LostLinkAndRestartAreDetectedAndCounted) {
+  const std::string ep = ipc("link_loss");
+  const std::string pub_params = "endpoint: \"" + ep +
+                                 "\"\ntime_endpoint: \"\"\nheartbeat_period: 0.05\n"
+                                 "wait_subscribers: 1\nlinger: 1\n";
+  NodeHarness<Subscribe> sub("endpoint: \"" + ep +
+                             "\"\ntime_endpoint: \"\"\ntype: Scalar\nlink_timeout: 0.6\n"
+                             "replay_timeout: 60\n");
+  ASSERT_TRUE(sub.open());
+  std::thread publisher([&] {
+    {
+      ManualPublisher first(pub_params);
+      ASSERT_TRUE(first.open());
+      for (int i = 0; i < 5; ++i) EXPECT_TRUE(first.send(Packet::make(i, msg::Scalar{1.0 * i})));
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }  // destroyed without close(): no end-of-stream, heartbeats stop, as if it crashed
+    std::this_thread::sleep_for(std::chrono::milliseconds(2000));  // > link_timeout 0.6 s
+    ManualPublisher second(pub_params);  // restarted on the same address
+    ASSERT_TRUE(second.open());
+    for (int i = 5; i < 10; ++i) EXPECT_TRUE(second.send(Packet::make(i, msg::Scalar{1.0 * i})));
+    EXPECT_TRUE(second.close());  // graceful: the subscriber ends
+  });
+  const Status st = sub.produce();
+  publisher.join();
+  ASSERT_TRUE(st.is_ok()) << st.message();
+  const auto got = sub.outputs(Subscribe::kOut);
+  ASSERT_EQ(got.size(), 10u);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(got[i].get<msg::Scalar>().value, i);
+  const auto& c = sub.counters();
+  EXPECT_EQ(c.at("link_lost"), 1);
+  EXPECT_EQ(c.at("link_recovered"), 1);
+  EXPECT_EQ(c.at("publisher_restarts"), 1);
+  EXPECT_EQ(c.count("gaps"), 0u);
+  const auto diag = sub.outputs(Subscribe::kDiagnostics);
+  ASSERT_EQ(diag.size(), 2u);
+  EXPECT_EQ(diag[0].get<msg::Diagnostics>().message, "link lost");
+  EXPECT_EQ(diag[0].get<msg::Diagnostics>().values.at("link_up"), 0.0);
+  EXPECT_EQ(diag[1].get<msg::Diagnostics>().message, "link recovered");
+  EXPECT_EQ(diag[1].get<msg::Diagnostics>().values.at("link_lost"), 1.0);
+}
+
+TEST(Network, GapsAndGarbageAreCountedNotFatal) {
+  const std::string ep = ipc("garbage");
+  NodeHarness<Subscribe> sub("endpoint: \"" + ep +
+                             "\"\ntime_endpoint: \"\"\ntype: Scalar\nreplay_timeout: 60\n");
+  ASSERT_TRUE(sub.open());
+  std::thread sender([&] {
+    zmq::context_t zctx(1);
+    zmq::socket_t s(zctx, zmq::socket_type::xpub);
+    s.bind(ep);
+    zmq::message_t m;
+    ASSERT_TRUE(s.recv(m));  // the subscription
+    auto data = [](std::uint64_t seq, double v) {
+      wire::FrameHeader h;
+      h.session = 7;
+      h.seq = seq;
+      std::string f, e;
+      wire::encode_data(Packet::make(static_cast<Timestamp>(seq), msg::Scalar{v}), h, f, e);
+      return f;
+    };
+    s.send(zmq::buffer(data(1, 1)));
+    s.send(zmq::buffer(std::string("garbage that is no frame")));
+    std::string truncated = data(2, 2);
+    truncated.pop_back();
+    s.send(zmq::buffer(truncated));   // seq 2 lost this way: a gap of 1 when 3 comes
+    s.send(zmq::buffer(data(3, 3)));
+    s.send(zmq::buffer(data(6, 6)));  // 4, 5 missing
+    wire::FrameHeader end;
+    end.kind = wire::FrameKind::kEnd;
+    end.session = 7;
+    end.seq = 6;
+    s.send(zmq::buffer(wire::encode_control(end)));
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  });
+  const Status st = sub.produce();
+  sender.join();
+  ASSERT_TRUE(st.is_ok()) << st.message();
+  EXPECT_EQ(sub.outputs(Subscribe::kOut).size(), 3u);
+  EXPECT_EQ(sub.counters().at("decode_errors"), 2);
+  EXPECT_EQ(sub.counters().at("gaps"), 3);
+  EXPECT_EQ(sub.counters().at("messages"), 3);
+}
+
+// ---- live: the EKF keeps running on odometry while the fix link is down ------------------------
+
+constexpr double kSpeed = 1.2;          // m/s along +x
+constexpr double kStartX = 3.0, kStartY = 1.0;
+std::atomic<std::int64_t> g_start_ns{0};  // CLOCK_MONOTONIC of the odometry source's open()
+
+// 30 Hz odometry stamped with CLOCK_MONOTONIC as a live camera would be: straight at kSpeed.
+class OdometrySource : public Node {
+ public:
+  struct Params {
+    std::int64_t count = 120;
+  };
+  static constexpr Output<msg::MotionIncrement> kOut{"increment", "straight-line increments"};
+  static void declare(Contract<Params>& c) {
+    c.summary("live straight-line odometry").source();
+    c.output(kOut);
+    c.param(&Params::count, "count", "increments").min(1);
+  }
+  explicit OdometrySource(const Params& p) : p_(p) {}
+  Status open(Context& ctx) override {
+    ctx_ = &ctx;
+    prev_ = now_ns();
+    g_start_ns = prev_;
+    return Status::ok();
+  }
+  Status produce(OutputSet& out) override {
+    if (i_ >= p_.count || ctx_->stop_requested()) return Status::end_of_stream();
+    std::this_thread::sleep_until(std::chrono::steady_clock::time_point(
+        std::chrono::nanoseconds(g_start_ns.load() + (i_ + 1) * 33'333'333)));
+    const std::int64_t t = now_ns();
+    msg::MotionIncrement m;
+    m.dt = (t - prev_) * 1e-9;
+    m.d_distance = kSpeed * m.dt;
+    m.covariance << 1e-6, 0, 0, 1e-7;
+    m.confidence = 1;
+    out.emit(kOut, t, m);
+    prev_ = t;
+    ++i_;
+    return Status::ok();
+  }
+
+ private:
+  Params p_;
+  Context* ctx_ = nullptr;
+  std::int64_t i_ = 0, prev_ = 0;
+};
+
+// A sink keeping every (stamp, value) of type T it gets, in a process-wide log.
+template <class T>
+class Collector : public Node {
+ public:
+  struct Params {};
+  static constexpr Input<T> kIn{"in", "packets to keep"};
+  static void declare(Contract<Params>& c) {
+    c.summary("collects packets");
+    c.input(kIn);
+  }
+  explicit Collector(const Params&) {}
+  Status process(const InputSet& in, OutputSet&) override {
+    std::lock_guard<std::mutex> lock(mu());
+    log().emplace_back(in.stamp(), *in.get(kIn));
+    return Status::ok();
+  }
+  static std::mutex& mu() {
+    static std::mutex m;
+    return m;
+  }
+  static std::vector<std::pair<Timestamp, T>>& log() {
+    static std::vector<std::pair<Timestamp, T>> l;
+    return l;
+  }
+};
+using PoseCollector = Collector<msg::Pose2D>;
+using DiagnosticsCollector = Collector<msg::Diagnostics>;
+
+fs::path plugin_dir() {
+  if (const char* p = std::getenv("FURROW_PLUGIN_PATH")) return fs::path(p);
+  return fs::path(::furrow::test::binary_dir()) / "lib" / "furrow" / "plugins";
+}
+
+TEST(Network, LiveEkfRunsOnOdometryWhileTheLinkIsLost) {
+  NodeRegistry reg;
+  if (!reg.load_library(plugin_dir() / "libfurrow_fusion.so")) {
+    GTEST_SKIP() << "fusion plugin not built in " << plugin_dir();
+  }
+  reg.add(make_node_type<Subscribe>("io.subscribe"));
+  reg.add(make_node_type<OdometrySource>("test.odometry"));
+  reg.add(make_node_type<PoseCollector>("test.poses"));
+  reg.add(make_node_type<DiagnosticsCollector>("test.diagnostics"));
+  const std::string ep = ipc("live_fix"), tep = ipc("live_time");
+  const std::string yaml =
+      "nodes:\n"
+      "  - id: odo\n"
+      "    type: test.odometry\n"
+      "    params: {count: 120}\n"
+      "  - id: fixes\n"
+      "    type: io.subscribe\n"
+      "    params: {endpoint: \"" + ep + "\", time_endpoint: \"" + tep + "\", type: RangeBearing,"
+      " link_timeout: 0.6, sync_period: 0.1, diagnostics_period: 0.5}\n"
+      "  - id: ekf\n"
+      "    type: fusion.ekf\n"
+      "    params: {init: params, initial_pose: [3.0, 1.0, 0.0], initial_sigma: [0.05, 0.05, 0.02],"
+      " max_future: 2.0}\n"
+      "    inputs: {increment: odo.increment, fix: fixes.out}\n"
+      "  - id: poses\n"
+      "    type: test.poses\n"
+      "    inputs: {in: ekf.pose}\n"
+      "  - id: link\n"
+      "    type: test.diagnostics\n"
+      "    inputs: {in: fixes.diagnostics}\n";
+  const ValidatedGraph g = validate_graph(parse_graph_string(yaml, "live.yaml"), reg);
+  PoseCollector::log().clear();
+  DiagnosticsCollector::log().clear();
+  g_start_ns = 0;
+  constexpr double kGapFrom = 1.0, kGapTo = 2.6;  // s after the start: no publisher at all
+  std::thread station([&] {
+    while (g_start_ns.load() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    const std::int64_t t0 = g_start_ns.load();
+    auto send_fixes = [&](ManualPublisher& pub, double from, double to) {
+      for (double t = from; t < to; t += 0.2) {
+        std::this_thread::sleep_until(std::chrono::steady_clock::time_point(
+            std::chrono::nanoseconds(t0 + static_cast<std::int64_t>(t * 1e9))));
+        const Timestamp stamp = now_ns();
+        const double x = kStartX + kSpeed * (stamp - t0) * 1e-9, y = kStartY;
+        EXPECT_TRUE(pub.send(Packet::make(stamp, fix(std::hypot(x, y), std::atan2(y, x)))));
+      }
+    };
+    const std::string params = "endpoint: \"" + ep + "\"\ntime_endpoint: \"" + tep +
+                               "\"\nheartbeat_period: 0.05\nlinger: 1\n";
+    {
+      ManualPublisher first(params);
+      ASSERT_TRUE(first.open());
+      send_fixes(first, 0.1, kGapFrom);
+    }  // crash: no end-of-stream
+    std::this_thread::sleep_until(std::chrono::steady_clock::time_point(
+        std::chrono::nanoseconds(t0 + static_cast<std::int64_t>(kGapTo * 1e9))));
+    ManualPublisher second(params);
+    ASSERT_TRUE(second.open());
+    send_fixes(second, kGapTo + 0.1, 3.7);
+    EXPECT_TRUE(second.close());  // ends the subscriber; the odometry runs to 4 s
+  });
+  std::atomic<bool> stop{false};
+  RunOptions o;
+  o.mode = RunMode::kLive;
+  o.stop_flag = &stop;
+  std::atomic<bool> done{false};
+  std::thread watchdog([&] {  // a hang must fail, not block the test run
+    for (int i = 0; i < 1200 && !done; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    stop = true;
+  });
+  const RunResult r = run_graph(g, o);
+  done = true;
+  watchdog.join();
+  station.join();
+  ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+  ASSERT_FALSE(r.stopped_by_signal) << "the live graph did not end by itself";
+  std::map<std::string, std::int64_t> sub, ekf;
+  for (const auto& n : r.nodes) {
+    if (n.id == "fixes") sub = n.counters;
+    if (n.id == "ekf") ekf = n.counters;
+  }
+  EXPECT_GE(sub["link_lost"], 1);
+  EXPECT_EQ(sub["link_recovered"], sub["link_lost"]);
+  EXPECT_GE(sub["clock_sync_replies"], 1);
+  EXPECT_GE(ekf["accepted_fixes"], 6);
+  // A pose for every increment: the EKF never waited for the silent fix input.
+  const auto& poses = PoseCollector::log();
+  ASSERT_EQ(poses.size(), 120u);
+  auto trace_at = [&](double s) {
+    const Timestamp t = g_start_ns.load() + static_cast<Timestamp>(s * 1e9);
+    for (const auto& [stamp, p] : poses) {
+      if (stamp >= t) return p.covariance(0, 0) + p.covariance(1, 1);
+    }
+    return poses.back().second.covariance(0, 0) + poses.back().second.covariance(1, 1);
+  };
+  const double before = trace_at(kGapFrom - 0.05), late_in_gap = trace_at(kGapTo + 0.05);
+  const double after = trace_at(3.8);
+  std::printf("position variance trace: before the gap %.3g m^2, end of gap %.3g, after %.3g\n",
+              before, late_in_gap, after);
+  EXPECT_GT(late_in_gap, 1.5 * before) << "covariance did not grow on odometry alone";
+  EXPECT_LT(after, late_in_gap) << "fixes after the recovery did not shrink it";
+  EXPECT_NEAR(poses.back().second.x, kStartX + kSpeed * 4.0, 0.3);
+  // One clock: the estimated offset is 0 within its own error bound (half the round trip).
+  const msg::Diagnostics* last = nullptr;
+  for (const auto& [stamp, d] : DiagnosticsCollector::log()) {
+    const auto delay = d.values.find("clock_sync_delay_s");
+    if (delay == d.values.end()) continue;
+    last = &d;
+    EXPECT_LE(std::abs(d.values.at("clock_offset_s")), delay->second / 2 + 1e-6);
+  }
+  ASSERT_NE(last, nullptr) << "no diagnostics packet with a clock-sync estimate";
+  std::printf("clock offset estimate (true 0) %.1f us, round trip of the best sample %.1f us\n",
+              last->values.at("clock_offset_s") * 1e6, last->values.at("clock_sync_delay_s") * 1e6);
+}
+
+}  // namespace
+}  // namespace furrow::io
