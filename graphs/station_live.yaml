@@ -6,6 +6,7 @@
 #   furrow run graphs/station_live.yaml --mode live --var calibration=calib/stereo.yaml \
 #       --var servo=/dev/ttyACM0 --var out=out/station_live
 #
+# The fixes go to the tractor over the network (io.publish on ${fix_endpoint}, docs/network.md).
 # Edges from the cameras are `latest`: a slow frame never queues up stale pairs (drops are
 # counted in --stats). Ctrl-C stops the cameras, flushes the CSV and closes the servo port.
 name: station_live
@@ -15,6 +16,9 @@ vars:
   left: "0"
   right: "1"
   servo: /dev/ttyACM0
+  # The tractor's io.subscribe connects here (graphs/tractor_live.yaml, docs/network.md).
+  fix_endpoint: tcp://*:5560
+  fix_time_endpoint: tcp://*:5561
   out: out/station_live
 nodes:
   - id: cameras
@@ -50,5 +54,11 @@ nodes:
   - id: range_csv
     type: util.csv_sink
     params: {path: "${out}/range_bearing.csv"}
+    inputs:
+      in: range.range
+  - id: publish
+    type: io.publish
+    doc: the fixes for the tractor's EKF (graphs/tractor_live.yaml); live mode drops, never blocks
+    params: {endpoint: "${fix_endpoint}", time_endpoint: "${fix_time_endpoint}"}
     inputs:
       in: range.range
