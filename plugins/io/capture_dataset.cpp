@@ -1,5 +1,7 @@
 #include "io/capture_dataset.hpp"
 
+#include <ctime>
+
 #include <algorithm>
 #include <thread>
 
@@ -32,6 +34,11 @@ void CaptureDataset::declare(Contract<Params>& c) {
           "streams that must be present (down, front, stereo, groundtruth, servo, actuators); "
           "a missing one fails at open()");
   c.param(&Params::streams, "streams", "streams to replay; empty = every stream present");
+  c.param(&Params::restamp, "restamp",
+          "live mode: none keeps the recorded stamps; monotonic stamps every packet with "
+          "CLOCK_MONOTONIC when it is emitted, as capture.camera does, so a recording rehearses "
+          "an onboard graph (latency measured from the stamp, e.g. actuation.sink stamp_clock)")
+      .choices({"none", "monotonic"});
   c.param(&Params::skip_corrupt, "skip_corrupt",
           "count and skip missing or undecodable images instead of failing");
 }
@@ -116,6 +123,10 @@ Status CaptureDataset::open(Context& ctx) {
     ctx.warning("dataset '" + dir.string() + "' has none of the selected streams");
   first_stamp_.reset();
   emitted_ = 0;
+  restamp_monotonic_ = p_.restamp == "monotonic" && ctx.mode() == RunMode::kLive;
+  if (p_.restamp == "monotonic" && !restamp_monotonic_) {
+    ctx.warning("restamp: monotonic applies in live mode only; replay keeps the recorded stamps");
+  }
   return Status::ok();
 }
 
@@ -127,7 +138,7 @@ Status CaptureDataset::emit_one(Source& s, OutputSet& out) {
     Status st = s.image->next(stamp, index, f.image);
     if (!st) return st.is_end_of_stream() ? Status::ok() : st;
     f.index = index;
-    out.emit(s.name == io::kDown ? kDown : kFront, stamp, std::move(f));
+    out.emit(s.name == io::kDown ? kDown : kFront, restamp_.value_or(stamp), std::move(f));
   } else if (s.name == io::kStereo) {
     msg::ImagePair pair;
     std::int64_t rstamp = 0, rindex = 0;
@@ -155,22 +166,22 @@ Status CaptureDataset::emit_one(Source& s, OutputSet& out) {
     pair.right.camera = "stereo/right";
     pair.left.index = index;
     pair.right.index = rindex;
-    out.emit(kStereo, stamp, std::move(pair));
+    out.emit(kStereo, restamp_.value_or(stamp), std::move(pair));
   } else if (s.name == io::kGroundtruth) {
     msg::Pose2D pose;
     Status st = s.record->next(stamp, &pose, nullptr, nullptr);
     if (!st) return st.is_end_of_stream() ? Status::ok() : st;
-    out.emit(kGroundtruth, stamp, pose);
+    out.emit(kGroundtruth, restamp_.value_or(stamp), pose);
   } else if (s.name == io::kServo) {
     msg::ServoCommand servo;
     Status st = s.record->next(stamp, nullptr, &servo, nullptr);
     if (!st) return st.is_end_of_stream() ? Status::ok() : st;
-    out.emit(kServo, stamp, servo);
+    out.emit(kServo, restamp_.value_or(stamp), servo);
   } else {
     msg::ActuatorCommand cmd;
     Status st = s.record->next(stamp, nullptr, nullptr, &cmd);
     if (!st) return st.is_end_of_stream() ? Status::ok() : st;
-    out.emit(kActuators, stamp, cmd);
+    out.emit(kActuators, restamp_.value_or(stamp), cmd);
   }
   return Status::ok();
 }
@@ -192,6 +203,13 @@ Status CaptureDataset::produce(OutputSet& out) {
     std::this_thread::sleep_until(wall0_ +
                                   std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                       std::chrono::duration<double>(dt)));
+  }
+  restamp_.reset();
+  if (restamp_monotonic_) {
+    // One stamp for everything recorded at this instant: streams that were in sync stay in sync.
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    restamp_ = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
   }
   for (auto& s : sources_) {
     const auto t = s.peek();

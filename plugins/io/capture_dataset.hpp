@@ -4,7 +4,8 @@
 // Every stream the dataset holds is read lazily (one CSV line and one PNG at a time) and the
 // streams are merged by their recorded stamps: each produce() emits all packets of the next stamp.
 // Replay mode: as fast as the graph consumes. Live mode: paced at the recorded stamps scaled by
-// ctx.realtime_factor() (0 = as fast as possible).
+// ctx.realtime_factor() (0 = as fast as possible); with `restamp: monotonic` live mode stamps the
+// packets with CLOCK_MONOTONIC at emission instead, as a live camera would.
 //
 // Outputs: down, front (ImageFrame, camera = stream name), stereo (ImagePair, as recorded),
 // groundtruth (Pose2D world_T_body, axle centre), servo (ServoCommand with the applied pan angle
@@ -31,6 +32,7 @@ class CaptureDataset : public Node {
     std::vector<std::string> require;
     std::vector<std::string> streams;  // empty = every stream present
     bool skip_corrupt = false;
+    std::string restamp = "none";
   };
   static constexpr Output<msg::ImageFrame> kDown{"down", "downward camera frames"};
   static constexpr Output<msg::ImageFrame> kFront{"front", "forward tilted camera frames"};
@@ -67,6 +69,8 @@ class CaptureDataset : public Node {
   std::optional<std::int64_t> first_stamp_;
   std::chrono::steady_clock::time_point wall0_;
   std::int64_t emitted_ = 0;
+  bool restamp_monotonic_ = false;
+  std::optional<std::int64_t> restamp_;  // the stamp of this produce() call's packets
 };
 
 }  // namespace furrow::io
