@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -12,6 +13,9 @@
 #include <random>
 #include <sstream>
 
+#include "furrow/executor.hpp"
+#include "furrow/graph.hpp"
+#include "furrow/registry.hpp"
 #include "furrow/testing.hpp"
 #include "io/capture_dataset.hpp"
 #include "io/dataset.hpp"
@@ -384,5 +388,62 @@ TEST(IoDataset, ReplayMemoryStaysFlat) {
   // Preloading would add ~45 MB; streaming stays within a few frames.
   EXPECT_LT(peak - after_warmup, 8 * 1024)
       << "RSS grew from " << after_warmup << " kB to " << peak << " kB";
+  fs::remove_all(root);
+}
+
+// restamp: monotonic (live mode): every packet carries CLOCK_MONOTONIC at its emission, in order,
+// and packets recorded at one instant keep one stamp; replay ignores it (recorded stamps).
+TEST(IoDataset, RestampMonotonicStampsWithTheClockInLiveModeOnly) {
+  const fs::path root = temp_dir("restamp");
+  const fs::path dir = root / "ds";
+  const Recorded r = record_dataset(dir, 8);
+  auto mono = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+  };
+  furrow::NodeRegistry registry;
+  registry.load_default_path();
+  for (const furrow::RunMode mode : {furrow::RunMode::kLive, furrow::RunMode::kReplay}) {
+    const fs::path out = root / (mode == furrow::RunMode::kLive ? "live" : "replay");
+    const std::string yaml =
+        "nodes:\n"
+        "  - {id: data, type: capture.dataset, params: {path: '" + dir.string() +
+        "', streams: [groundtruth, servo], restamp: monotonic}}\n"
+        "  - {id: gt, type: util.csv_sink, params: {path: '" + (out / "gt.csv").string() +
+        "'}, inputs: {in: data.groundtruth}}\n"
+        "  - {id: servo, type: util.csv_sink, params: {path: '" + (out / "servo.csv").string() +
+        "'}, inputs: {in: data.servo}}\n";
+    const auto graph = furrow::validate_graph(furrow::parse_graph_string(yaml, "restamp"), registry);
+    furrow::RunOptions o;
+    o.mode = mode;
+    o.realtime_factor = 0;  // as fast as possible: the stamps still come from the clock
+    const std::int64_t before = mono();
+    const auto result = furrow::run_graph(graph, o);
+    const std::int64_t after = mono();
+    ASSERT_TRUE(result.status) << result.status.message();
+    auto stamps = [](const fs::path& csv) {
+      std::vector<std::int64_t> v;
+      std::ifstream in(csv);
+      std::string line;
+      std::getline(in, line);  // header
+      while (std::getline(in, line)) v.push_back(std::stoll(line.substr(0, line.find(','))));
+      return v;
+    };
+    const auto gt = stamps(out / "gt.csv");
+    const auto servo = stamps(out / "servo.csv");
+    ASSERT_EQ(gt.size(), r.stamps.size());
+    ASSERT_EQ(servo.size(), r.stamps.size());
+    for (std::size_t i = 0; i < gt.size(); ++i) {
+      EXPECT_EQ(gt[i], servo[i]) << "one instant, one stamp";
+      if (mode == furrow::RunMode::kReplay) {
+        EXPECT_EQ(gt[i], r.stamps[i]);
+      } else {
+        EXPECT_GE(gt[i], before);
+        EXPECT_LE(gt[i], after);
+        if (i > 0) EXPECT_GT(gt[i], gt[i - 1]);
+      }
+    }
+  }
   fs::remove_all(root);
 }
