@@ -9,13 +9,15 @@
 # frames the tracker would have sent). For live use set tracker.device (e.g. /dev/ttyACM0) and
 # feed range.servo from tracker.servo instead of the recording.
 #
-# The fixes also go out on the network (io.publish, docs/network.md) to graphs/tractor.yaml:
-# ${fix_endpoint} (default tcp://*:5560, every interface) and the clock-sync socket
-# ${fix_time_endpoint} (tcp://*:5561). Nobody listening is fine: the graph runs standalone. For a
-# split replay that must give graphs/field_test.yaml's estimate exactly, make the publisher wait
-# for the tractor and use the dataset's calibration, as field_test.yaml does:
+# The fixes also go out on the network (io.publish, docs/network.md) to graphs/tractor.yaml on
+# ${fix_endpoint} and the clock-sync socket ${fix_time_endpoint}. By default both bind loopback
+# ports the OS picks (tcp://127.0.0.1:*), so the graph runs standalone and any number of runs
+# (furrow ab --jobs N) never collide; for the tractor give fixed ones. For a split replay that
+# must give graphs/field_test.yaml's estimate exactly, make the publisher wait for the tractor and
+# use the dataset's calibration, as field_test.yaml does:
 #   furrow run graphs/station.yaml --var dataset=D --var out=O --var fix_subscribers=1 \
-#       --var calibration=D/calib/stereo.yaml
+#       --var calibration=D/calib/stereo.yaml --var fix_endpoint=tcp://*:5560 \
+#       --var fix_time_endpoint=tcp://*:5561
 name: station
 description: Stereo station - red-ball detection, scan-line matching, range/bearing (thesis 5.1-5.5)
 vars:
@@ -25,8 +27,9 @@ vars:
   # station defaults below (f 700 px, B 0.40 m, rectified 640x480).
   calibration: ""
   # Where the range-bearing fixes are published (ZeroMQ bind addresses; ipc:///tmp/f works too).
-  fix_endpoint: tcp://*:5560
-  fix_time_endpoint: tcp://*:5561
+  # Default: loopback, port chosen by the OS (standalone and parallel runs); tractor: tcp://*:5560.
+  fix_endpoint: "tcp://127.0.0.1:*"
+  fix_time_endpoint: "tcp://127.0.0.1:*"
   # Subscribers the publisher waits for before its first fix (replay of a split graph: 1).
   fix_subscribers: "0"
 nodes:

@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 
 #include <fcntl.h>
@@ -121,6 +122,10 @@ std::unique_ptr<SerialLink> open_serial_port(const std::string& device, int baud
 }
 
 std::unique_ptr<SerialLink> open_dry_run_file(const std::string& path, std::string* error) {
+  // The file usually goes under a run's ${out}, which may not exist yet.
+  const std::filesystem::path parent = std::filesystem::path(path).parent_path();
+  std::error_code ec;
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
   auto sink = std::make_unique<FileSink>(path);
   if (!sink->ok()) {
     if (error) *error = "cannot write dry-run file '" + path + "'";

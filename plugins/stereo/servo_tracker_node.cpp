@@ -115,7 +115,7 @@ Status ServoTrackerNode::open(Context& ctx) {
   }
   if (!p_.dry_run.empty()) {
     std::string error;
-    dry_ = serial::open_dry_run_file(p_.dry_run, &error);
+    dry_ = serial::open_dry_run_file(ctx.resolve_path(p_.dry_run).string(), &error);
     if (!dry_) {
       ++errors_;
       ctx.count("serial_errors");
