@@ -5,30 +5,17 @@
 #include <thread>
 
 #include "furrow/plugin.hpp"
+#include "common/actuator_command.hpp"
 #include "sim/nodes/scene.hpp"
 
 namespace furrow::sim {
 
 ActuatorCommand from_message(const msg::ActuatorCommand& m) {
-  ActuatorCommand c;
-  c.left_clutch = m.left_clutch;
-  c.right_clutch = m.right_clutch;
-  c.main_clutch = m.main_clutch;
-  c.brake = m.brake;
-  c.throttle = m.throttle;
-  c.gear = m.gear;
-  return c;
+  return common::copy_actuator_fields<ActuatorCommand>(m);
 }
 
 msg::ActuatorCommand to_message(const ActuatorCommand& c) {
-  msg::ActuatorCommand m;
-  m.left_clutch = c.left_clutch;
-  m.right_clutch = c.right_clutch;
-  m.main_clutch = c.main_clutch;
-  m.brake = c.brake;
-  m.throttle = c.throttle;
-  m.gear = c.gear;
-  return m;
+  return common::copy_actuator_fields<msg::ActuatorCommand>(c);
 }
 
 void PowerTillerNode::declare(Contract<Params>& c) {
