@@ -5,7 +5,8 @@
 #
 #   furrow run graphs/station.yaml --var dataset=DATASET --var out=OUT
 #
-# Writes ${out}/range_bearing.csv (one line per pair) and ${out}/servo_frames.bin (the Maestro
+# Writes ${out}/trajectory.tum (the tag position of every valid fix, eq. 5.13),
+# ${out}/range_bearing.csv (one line per pair) and ${out}/servo_frames.bin (the Maestro
 # frames the tracker would have sent). For live use set tracker.device (e.g. /dev/ttyACM0) and
 # feed range.servo from tracker.servo instead of the recording.
 #
@@ -74,6 +75,17 @@ nodes:
       path: ${out}/range_bearing.csv
     inputs:
       in: range.range
+  # The station's own estimate of the tractor position (eq. 5.13), per the graphs' convention a
+  # pose estimate goes to ${out}/trajectory.tum (what furrow eval / furrow ab read).
+  - id: position
+    type: fusion.fix_position
+    inputs:
+      fix: range.range
+  - id: trajectory
+    type: io.tum_sink
+    params: {path: "${out}/trajectory.tum"}
+    inputs:
+      pose: position.pose
   - id: publish
     type: io.publish
     doc: the fixes for the tractor's EKF (graphs/tractor.yaml), docs/network.md
