@@ -45,6 +45,8 @@ std::string_view to_string(Status status) {
       return "ok";
     case Status::kInitialized:
       return "initialized";
+    case Status::kReinitialized:
+      return "reinitialized";
     case Status::kNotInitialized:
       return "not_initialized";
     case Status::kRejectedGate:
@@ -85,6 +87,7 @@ std::string EkfOptions::validate() const {
     errors += "process noise coefficients k_ss, k_stheta, k_thetatheta must be finite and >= 0\n";
   }
   if (!initial_pose.allFinite()) errors += "initial_pose must be finite\n";
+  if (reinit_after_gated < 0) errors += "reinit_after_gated must be >= 0\n";
   const Eigen::Matrix3d& p = initial_covariance;
   if (!p.allFinite() ||
       (p - p.transpose()).cwiseAbs().maxCoeff() > 1e-12 * p.cwiseAbs().maxCoeff() ||
@@ -286,6 +289,11 @@ UpdateResult Ekf::update(const RangeBearingMeasurement& m) {
   query.nis = result.nis;
   query.dof = 2;
   if (!gate_->accept(query)) {
+    ++state_.gated_in_a_row;
+    if (options_.reinit_after_gated > 0 && state_.gated_in_a_row >= options_.reinit_after_gated) {
+      result.status = reinitialize_from_fix(m);  // counts itself
+      return result;
+    }
     result.status = Status::kRejectedGate;
     counters_.add(result.status);
     return result;
@@ -305,9 +313,27 @@ UpdateResult Ekf::update(const RangeBearingMeasurement& m) {
   }
   state_.mean = mean;
   state_.covariance = p_new;
+  state_.gated_in_a_row = 0;
   result.status = Status::kOk;
   counters_.add(result.status);
   return result;
+}
+
+Status Ekf::reinitialize_from_fix(const RangeBearingMeasurement& m) {
+  const double heading = state_.mean(2);
+  const double heading_var = std::max(state_.covariance(2, 2),
+                                      options_.initial_heading_sigma * options_.initial_heading_sigma);
+  const EkfState before = state_;
+  const Status st = initialize_from_fix(m);
+  if (st != Status::kInitialized) {
+    state_ = before;
+    return st;
+  }
+  counters_.move(Status::kInitialized, Status::kReinitialized);
+  state_.mean(2) = heading;
+  state_.covariance(2, 2) = heading_var;
+  state_.gated_in_a_row = 0;
+  return Status::kReinitialized;
 }
 
 Status Ekf::initialize_from_fix(const RangeBearingMeasurement& m) {

@@ -89,6 +89,11 @@ struct EkfOptions {
   double min_range = 1e-3;  // m
   // Added to the fix-derived position covariance so it is never singular.
   double min_position_variance = 1e-8;  // m^2
+  // Gate lock-out recovery: after this many fixes in a row rejected by the gate the filter is
+  // taken to be lost (its prediction, not the station, is wrong: a gate that rejects everything
+  // never recovers by itself) and restarts its position from the fix, keeping its heading with
+  // at least initial_heading_sigma. 0 = never.
+  int reinit_after_gated = 0;
   std::string validate() const;         // empty when valid, else one problem per line
 };
 
@@ -96,9 +101,11 @@ struct EkfState {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
   bool initialized = false;
+  int gated_in_a_row = 0;  // fixes rejected by the gate since the last accepted one
 };
 
-// Outcome of one input. Every value except kOk and kInitialized leaves the state unchanged.
+// Outcome of one input. Every value except kOk, kInitialized and kReinitialized leaves the state
+// unchanged (kRejectedGate only counts itself in EkfState::gated_in_a_row).
 enum class Status : std::uint8_t {
   kOk,                     // increment applied / measurement accepted
   kInitialized,            // measurement used to initialize the state (kFromFirstFix)
@@ -112,12 +119,13 @@ enum class Status : std::uint8_t {
   kRejectedTooOld,         // LaggedEkf: older than the history
   kRejectedOutOfOrder,     // LaggedEkf: increment not newer than the previous one
   kRejectedFuture,         // LaggedEkf: further ahead of the odometry than allowed
+  kReinitialized,          // gate lock-out: position restarted from this fix (reinit_after_gated)
 };
-inline constexpr int kStatusCount = 12;
+inline constexpr int kStatusCount = 13;
 std::string_view to_string(Status status);
 inline bool is_rejection(Status status) {
   return status != Status::kOk && status != Status::kInitialized &&
-         status != Status::kNotInitialized;
+         status != Status::kReinitialized && status != Status::kNotInitialized;
 }
 
 // How many inputs ended with each status.
@@ -193,6 +201,9 @@ class Ekf {
   // Inverts the fix: x = x_s + r cos(bearing + theta_s), y likewise; P_xy = J R J^T with
   // J = d(x, y)/d(r, bearing); heading and its sigma from the options, no cross-covariance.
   Status initialize_from_fix(const RangeBearingMeasurement& measurement);
+  // Gate lock-out: position (and its covariance) from the fix as above, heading kept with its
+  // variance raised to at least initial_heading_sigma^2. kReinitialized, or the failure.
+  Status reinitialize_from_fix(const RangeBearingMeasurement& measurement);
 
   // Every call counted (including LaggedEkf replays; LaggedEkf keeps its own per-input counts).
   const StatusCounters& counters() const { return counters_; }

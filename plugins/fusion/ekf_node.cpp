@@ -96,6 +96,8 @@ const char* fix_counter_name(Status status) {
       return "accepted_fixes";
     case Status::kInitialized:
       return "initialized_from_fix";
+    case Status::kReinitialized:
+      return "reinitialized";
     case Status::kRejectedGate:
       return "gate_rejected";
     case Status::kRejectedNonFinite:
@@ -140,7 +142,7 @@ void EkfNode::declare(Contract<Params>& c) {
       "replayed; older than history_window they are rejected (counter too_old). The gate lives "
       "here, not in a separate node, so it always sees the prediction at the fix's own time, "
       "also in replay (a feedback edge would deliver it one epoch late). Counters: "
-      "accepted_fixes, initialized_from_fix, gate_rejected, bad_measurement, no_fix, "
+      "accepted_fixes, initialized_from_fix, reinitialized, gate_rejected, bad_measurement, no_fix, "
       "small_range, numerical_rejected, too_old, too_far_ahead, delayed_fixes, increments, "
       "not_initialized, bad_increment, out_of_order, blind_increments, degraded_poses, "
       "started_from_input, bad_start. See docs/fusion.md.");
@@ -240,6 +242,11 @@ void EkfNode::declare(Contract<Params>& c) {
   c.param(&Params::max_gate_rejections, "max_gate_rejections",
           "degraded after this many fixes in a row rejected by the gate (0: never)")
       .range(0, 1000000);
+  c.param(&Params::reinit_after_gated, "reinit_after_gated",
+          "gate lock-out recovery: after this many fixes in a row rejected by the gate, restart "
+          "the position from the fix (heading kept, sigma >= initial_heading_sigma); a gate that "
+          "rejects everything never recovers alone (0: never; counter reinitialized)")
+      .range(0, 1000000);
 
   c.param(&Params::gate, "gate",
           "validation gate (6.0.4): none (thesis Figure 7.6), chi_square (NIS <= quantile), "
@@ -285,6 +292,7 @@ furrow::Status EkfNode::open(Context& ctx) {
   o.ekf.initial_heading = p_.initial_pose[2];
   o.ekf.initial_heading_sigma = p_.initial_heading_sigma;
   o.ekf.min_range = p_.min_range;
+  o.ekf.reinit_after_gated = p_.reinit_after_gated;
   o.history_capacity = p_.history_capacity;
   o.history_window_ns = seconds_to_ns(p_.history_window);
   o.max_future_ns = seconds_to_ns(p_.max_future);
@@ -387,7 +395,8 @@ furrow::Status EkfNode::on_fix(Timestamp stamp, const msg::RangeBearing& fix, Ou
   ctx_->count(fix_counter_name(r.status));
   if (delayed && r.status != Status::kRejectedTooOld) ctx_->count("delayed_fixes");
   if (r.replayed > 1) replayed_ += r.replayed - 1;
-  if (r.status == Status::kOk || r.status == Status::kInitialized) {
+  if (r.status == Status::kOk || r.status == Status::kInitialized ||
+      r.status == Status::kReinitialized) {
     ++accepted_;
   } else if (r.status == Status::kRejectedGate) {
     ++gate_rejected_;

@@ -93,6 +93,7 @@ class EkfNode : public Node {
     double nis_band_probability = 0.95;
     bool degrade_on_nis_too_high = true;
     int max_gate_rejections = 10;
+    int reinit_after_gated = 15;
     // Gate.
     std::string gate = "chi_square";
     double gate_probability = 0.95;

@@ -13,7 +13,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 double det2(const Eigen::Matrix2d& m) { return m(0, 0) * m(1, 1) - m(0, 1) * m(1, 0); }
 
 bool is_accepted_fix(Status status) {
-  return status == Status::kOk || status == Status::kInitialized;
+  return status == Status::kOk || status == Status::kInitialized ||
+         status == Status::kReinitialized;
 }
 
 }  // namespace

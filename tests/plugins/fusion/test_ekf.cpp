@@ -428,3 +428,46 @@ TEST(EkfOptions, ValidateReportsEveryProblem) {
 
 }  // namespace
 }  // namespace furrow::fusion
+
+namespace furrow::fusion {
+namespace {
+
+// Gate lock-out: a filter whose prediction is 3 m off with a small covariance rejects every
+// (correct) fix forever without recovery; with reinit_after_gated = 4 the 4th rejected fix
+// restarts the position from the fix, keeps the heading with a raised sigma, and the next fixes
+// are ordinary updates.
+TEST(Ekf, GateLockOutRecoversByReinitializingFromTheFix) {
+  EkfOptions options;
+  options.initial_pose = Eigen::Vector3d(8.0, 0.0, 0.3);  // the truth is (5, 0)
+  options.initial_covariance = Eigen::Vector3d(0.01, 0.01, 0.001).asDiagonal();
+  options.initial_heading_sigma = 0.2;
+  const RangeBearingMeasurement m = fix(5.0, 0.0, 0.05, 0.01);
+  Ekf stuck(options);
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(stuck.update(m).status, Status::kRejectedGate) << i;
+  EXPECT_EQ(stuck.state().gated_in_a_row, 20);
+  EXPECT_NEAR(stuck.state().mean(0), 8.0, 1e-12);
+
+  options.reinit_after_gated = 4;
+  Ekf ekf(options);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(ekf.update(m).status, Status::kRejectedGate) << i;
+  const UpdateResult r = ekf.update(m);
+  ASSERT_EQ(r.status, Status::kReinitialized);
+  const EkfState& s = ekf.state();
+  EXPECT_NEAR(s.mean(0), 5.0, 1e-9);
+  EXPECT_NEAR(s.mean(1), 0.0, 1e-9);
+  EXPECT_DOUBLE_EQ(s.mean(2), 0.3);                 // heading kept
+  EXPECT_DOUBLE_EQ(s.covariance(2, 2), 0.2 * 0.2);  // raised to initial_heading_sigma
+  EXPECT_EQ(s.gated_in_a_row, 0);
+  EXPECT_TRUE(test::is_spd(s.covariance));
+  EXPECT_EQ(ekf.counters().count(Status::kReinitialized), 1u);
+  EXPECT_EQ(ekf.counters().count(Status::kInitialized), 0u);
+  EXPECT_FALSE(is_rejection(Status::kReinitialized));
+  EXPECT_EQ(ekf.update(m).status, Status::kOk);
+  // An isolated outlier after recovery is still gated, and does not reinitialize.
+  EXPECT_EQ(ekf.update(fix(9.0, 0.0, 0.05, 0.01)).status, Status::kRejectedGate);
+  EXPECT_EQ(ekf.update(m).status, Status::kOk);
+  EXPECT_EQ(ekf.state().gated_in_a_row, 0);
+}
+
+}  // namespace
+}  // namespace furrow::fusion
