@@ -9,5 +9,7 @@ vehicle:
   controller: {gear: 3, throttle: 0.8, lookahead_m: 1.0}
 sensors:
   down: {preset: tractor, rate_hz: 30}
+  # The forward-tilted second camera (thesis 4.4) for the two-camera variant of loop_closing.
+  front: {preset: forward, rate_hz: 30}
   groundtruth: {rate_hz: 30}
 texture: procedural
