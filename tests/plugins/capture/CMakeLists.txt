@@ -5,3 +5,8 @@ furrow_add_test(test_capture
     test_video.cpp
     test_camera.cpp
   LIBS furrow_capture_nodes opencv_imgcodecs opencv_videoio)
+# capture.images -> io.record -> capture.dataset through the real plugins (skips without io).
+furrow_add_test(test_capture_roundtrip
+  SOURCES test_images_record_replay.cpp
+  LIBS Furrow::furrow opencv_imgcodecs opencv_imgproc)
+
