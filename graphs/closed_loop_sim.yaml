@@ -6,7 +6,10 @@
 #   sim.power_tiller -> sim.camera (down) -> undistort -> vo.klt -> vo.ground_projection -> vo.icr
 #     -> vo.odometry -> fusion.ekf <- stereo.range_bearing <- stereo.match <- stereo.tag_detect
 #     <- sim.stereo_station <- sim.power_tiller;  fusion.ekf -> control.path_follower
-#     -> sim.power_tiller (command and done: feedback edges; replay runs them in lockstep)
+#     -> sim.power_tiller (command and done: feedback edges; replay runs them in lockstep);
+#   stereo.match -> stereo.servo_tracker -> sim.stereo_station (the pan platform of thesis 5.2 in
+#     its own loop: the station sees the ball only where the tracker has turned it, and the
+#     bearing uses the pan angle the servo model applied)
 #
 # Calibration: the VO and stereo nodes read calibration files, as on the real tractor. `furrow sim`
 # writes them for the simulated sensors; scenarios/closed_loop_calib.yaml has this graph's
@@ -23,7 +26,8 @@
 # cross_track.csv and segment.csv (the controller's own log: cross-track against the current
 # segment on the estimated pose, and the segment index), cross_track_true.csv / .yaml and
 # cross_track_est.csv / .yaml (cross-track on the passes of the true and of the estimated pose,
-# the .yaml with RMS, max and completed), nis.csv. docs/control.md has the measured numbers.
+# the .yaml with RMS, max and completed), nis.csv, servo_frames.bin (the Maestro frames the
+# tracker sent). docs/control.md has the measured numbers.
 name: closed_loop_sim
 description: power-tiller model + rendered sensors + VO/stereo EKF + clutch-and-brake path follower
 vars:
@@ -58,7 +62,9 @@ nodes:
     type: sim.stereo_station
     params: {rate_hz: 5, width: 640, height: 480, focal_px: 700, baseline_m: 0.40,
              mount_height_m: 1.0, lag_s: 0.2, seed: 7}
-    inputs: {groundtruth: tiller.groundtruth}
+    inputs:
+      groundtruth: tiller.groundtruth
+      servo: {from: tracker.servo, feedback: true}
 
   # --- Relative localization: graphs/field_test.yaml's VO chain (thesis 4.2-4.3) ---
   - id: undistort
@@ -98,6 +104,11 @@ nodes:
     inputs: {tag: match.tag, servo: station.servo}
 
   # --- Fusion (thesis chapter 6); the start pose is the planned one, not the ground truth ---
+  - id: tracker
+    type: stereo.servo_tracker
+    params: {dry_run: "${out}/servo_frames.bin", focal_px: 700, cx_px: 319.5}
+    inputs:
+      tag: match.tag
   - id: ekf
     type: fusion.ekf
     params:
