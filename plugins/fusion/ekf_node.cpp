@@ -47,15 +47,7 @@ void put(msg::Diagnostics& d, const char* key, double value) {
 
 std::shared_ptr<const Gate> make_gate_from_params(const GateParams& p, std::string* error) {
   GateOptions o;
-  if (p.gate == "none") {
-    o.kind = GateKind::kNone;
-  } else if (p.gate == "chi_square") {
-    o.kind = GateKind::kChiSquare;
-  } else if (p.gate == "mahalanobis") {
-    o.kind = GateKind::kMahalanobis;
-  } else if (p.gate == "range_residual" || p.gate == "range") {
-    o.kind = GateKind::kRangeResidual;
-  } else {
+  if (!parse_gate_kind(p.gate, &o.kind)) {
     *error = "gate '" + p.gate + "' is not one of: none, chi_square, mahalanobis, range_residual";
     return nullptr;
   }
@@ -248,19 +240,7 @@ void EkfNode::declare(Contract<Params>& c) {
           "rejects everything never recovers alone (0: never; counter reinitialized)")
       .range(0, 1000000);
 
-  c.param(&Params::gate, "gate",
-          "validation gate (6.0.4): none (thesis Figure 7.6), chi_square (NIS <= quantile), "
-          "mahalanobis (sqrt NIS <= sigmas), range_residual (|range innovation| <= metres)")
-      .choices({"none", "chi_square", "mahalanobis", "range_residual"});
-  c.param(&Params::gate_probability, "gate_probability",
-          "chi_square: probability of the quantile (0.95 -> NIS 5.991 for 2 dof)")
-      .range(1e-6, 0.999999999);
-  c.param(&Params::gate_max_mahalanobis, "gate_max_mahalanobis", "mahalanobis: sigmas")
-      .range(1e-3, 1e3);
-  c.param(&Params::gate_max_range_residual, "gate_max_range_residual",
-          "range_residual: largest |range innovation| accepted")
-      .unit("m")
-      .range(1e-6, 1e4);
+  declare_gate_params(c);
   c.param(&Params::blind_speed, "blind_speed",
           "increments without information (confidence 0, zero motion: odometry lost) are applied "
           "as zero motion with speed standard deviation this")
@@ -279,7 +259,7 @@ void EkfNode::declare(Contract<Params>& c) {
 furrow::Status EkfNode::open(Context& ctx) {
   ctx_ = &ctx;
   std::string error;
-  GateParams gp{p_.gate, p_.gate_probability, p_.gate_max_mahalanobis, p_.gate_max_range_residual};
+  const GateParams gp = gate_params_of(p_);
   std::shared_ptr<const Gate> gate = make_gate_from_params(gp, &error);
   if (!gate) return furrow::Status::error(error);
 

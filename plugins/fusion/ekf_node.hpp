@@ -55,6 +55,29 @@ struct GateParams {
 // Builds the gate; on bad values returns null and sets *error.
 std::shared_ptr<const Gate> make_gate_from_params(const GateParams& p, std::string* error);
 
+// The four gate parameters of a node whose Params has the GateParams fields (fusion.ekf,
+// fusion.gate): declared once, so both nodes document and bound them alike.
+template <class P>
+void declare_gate_params(Contract<P>& c) {
+  c.param(&P::gate, "gate",
+          "validation gate (6.0.4): none (thesis Figure 7.6), chi_square (NIS <= quantile), "
+          "mahalanobis (sqrt NIS <= sigmas), range_residual (|range innovation| <= metres)")
+      .choices({"none", "chi_square", "mahalanobis", "range_residual"});
+  c.param(&P::gate_probability, "gate_probability",
+          "chi_square: probability of the quantile (0.95 -> NIS 5.991 for 2 dof)")
+      .range(1e-6, 0.999999999);
+  c.param(&P::gate_max_mahalanobis, "gate_max_mahalanobis", "mahalanobis: sigmas")
+      .range(1e-3, 1e3);
+  c.param(&P::gate_max_range_residual, "gate_max_range_residual",
+          "range_residual: largest |range innovation| accepted")
+      .unit("m")
+      .range(1e-6, 1e4);
+}
+template <class P>
+GateParams gate_params_of(const P& p) {
+  return GateParams{p.gate, p.gate_probability, p.gate_max_mahalanobis, p.gate_max_range_residual};
+}
+
 // Fills fusion types from messages. `station_from_message` takes the station pose carried by the
 // RangeBearing instead of `station`.
 RangeBearingMeasurement to_measurement(const msg::RangeBearing& fix, const StationPose& station,

@@ -84,7 +84,7 @@ bool parse_gate_kind(std::string_view name, GateKind* kind) {
     *kind = GateKind::kChiSquare;
   } else if (name == "mahalanobis") {
     *kind = GateKind::kMahalanobis;
-  } else if (name == "range") {
+  } else if (name == "range_residual" || name == "range") {
     *kind = GateKind::kRangeResidual;
   } else {
     return false;

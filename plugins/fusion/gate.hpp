@@ -98,7 +98,8 @@ struct GateOptions {
 // Precondition: options.validate().empty().
 std::shared_ptr<const Gate> make_gate(const GateOptions& options);
 
-// "none", "chi_square", "mahalanobis", "range"; false if the name is unknown.
+// "none", "chi_square", "mahalanobis", "range_residual" (or "range", the gate's name()); false if
+// the name is unknown.
 bool parse_gate_kind(std::string_view name, GateKind* kind);
 
 }  // namespace furrow::fusion

@@ -74,19 +74,7 @@ void GateNode::declare(Contract<Params>& c) {
   c.output(kFixOut);
   c.output(kRejected);
   c.output(kNis);
-  c.param(&Params::gate, "gate",
-          "none, chi_square (NIS <= quantile), mahalanobis (sqrt NIS <= sigmas), "
-          "range_residual (|range innovation| <= metres)")
-      .choices({"none", "chi_square", "mahalanobis", "range_residual"});
-  c.param(&Params::gate_probability, "gate_probability",
-          "chi_square: probability of the quantile (0.95 -> NIS 5.991 for 2 dof)")
-      .range(1e-6, 0.999999999);
-  c.param(&Params::gate_max_mahalanobis, "gate_max_mahalanobis", "mahalanobis: sigmas")
-      .range(1e-3, 1e3);
-  c.param(&Params::gate_max_range_residual, "gate_max_range_residual",
-          "range_residual: largest |range innovation| accepted")
-      .unit("m")
-      .range(1e-6, 1e4);
+  declare_gate_params(c);
   c.param(&Params::station_x, "station_x", "stereo station x in the world")
       .unit("m")
       .range(-1e4, 1e4);
@@ -116,8 +104,7 @@ void GateNode::declare(Contract<Params>& c) {
 furrow::Status GateNode::open(Context& ctx) {
   ctx_ = &ctx;
   std::string error;
-  gate_ = make_gate_from_params(
-      GateParams{p_.gate, p_.gate_probability, p_.gate_max_mahalanobis, p_.gate_max_range_residual},
+  gate_ = make_gate_from_params(gate_params_of(p_),
       &error);
   if (!gate_) return furrow::Status::error(error);
   station_ = StationPose{p_.station_x, p_.station_y, p_.station_theta};
