@@ -99,29 +99,16 @@ void CameraNode::declare(Contract<Params>& c) {
   c.output(kImage);
   c.param(&Params::device, "device", "V4L2 device: index (\"0\") or path (/dev/video0)");
   c.param(&Params::camera, "camera", "camera id put on every frame (e.g. down, forward)");
-  c.param(&Params::width, "width", "requested width; 0 = driver default").unit("px").range(0, 8192);
-  c.param(&Params::height, "height", "requested height; 0 = driver default")
-      .unit("px")
-      .range(0, 8192);
-  c.param(&Params::fps, "fps", "requested frame rate; 0 = driver default")
-      .unit("Hz")
-      .range(0, 1000);
-  c.param(&Params::exposure, "exposure", "fixed exposure time; 0 = automatic")
-      .unit("s")
-      .range(0, 1);
-  c.param(&Params::fourcc, "fourcc", "pixel format (MJPG, YUYV, ...); empty = driver default");
-  c.param(&Params::grey, "grey", "convert frames to 8-bit grey");
+  declare_camera_settings(c);
   c.param(&Params::max_frames, "max_frames", "stop after this many frames; 0 = until stopped")
       .min(0);
 }
 
 Status CameraNode::open(Context& ctx) {
   ctx_ = &ctx;
-  if (!p_.fourcc.empty() && p_.fourcc.size() != 4) {
-    return Status::error("fourcc must have 4 characters, got '" + p_.fourcc + "'");
-  }
+  if (const std::string e = check_fourcc(p_.fourcc); !e.empty()) return Status::error(e);
   device_path(p_.device, &path_);
-  const CameraSettings s{p_.width, p_.height, p_.fps, p_.exposure, p_.fourcc, p_.grey};
+  const CameraSettings s = camera_settings_of(p_);
   if (std::string e = open_camera(p_.device, s, &cap_, &applied_); !e.empty()) {
     return Status::error(e);
   }

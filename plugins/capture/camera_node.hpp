@@ -46,6 +46,27 @@ struct AppliedSettings {
   std::string describe() const;
 };
 
+// The settings parameters of a camera node whose Params has width, height, fps, exposure, fourcc
+// and grey (capture.camera, capture.stereo_camera): declared once, read once, checked once.
+template <class P>
+void declare_camera_settings(Contract<P>& c) {
+  c.param(&P::width, "width", "requested width; 0 = driver default").unit("px").range(0, 8192);
+  c.param(&P::height, "height", "requested height; 0 = driver default").unit("px").range(0, 8192);
+  c.param(&P::fps, "fps", "requested frame rate; 0 = driver default").unit("Hz").range(0, 1000);
+  c.param(&P::exposure, "exposure", "fixed exposure time; 0 = automatic").unit("s").range(0, 1);
+  c.param(&P::fourcc, "fourcc", "pixel format (MJPG, YUYV, ...); empty = driver default");
+  c.param(&P::grey, "grey", "convert frames to 8-bit grey");
+}
+template <class P>
+CameraSettings camera_settings_of(const P& p) {
+  return CameraSettings{p.width, p.height, p.fps, p.exposure, p.fourcc, p.grey};
+}
+// "" when valid, else the message for the fourcc parameter.
+inline std::string check_fourcc(const std::string& fourcc) {
+  if (fourcc.empty() || fourcc.size() == 4) return "";
+  return "fourcc must have 4 characters, got '" + fourcc + "'";
+}
+
 // "0" or "/dev/video0" -> device path; "" or a message when `device` is neither.
 std::string device_path(const std::string& device, std::string* path);
 // Opens and configures one V4L2 device; on failure a message naming the device.

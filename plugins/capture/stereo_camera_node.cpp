@@ -23,33 +23,20 @@ void StereoCameraNode::declare(Contract<Params>& c) {
   c.param(&Params::left_device, "left_device", "left camera: index (\"0\") or /dev/videoN");
   c.param(&Params::right_device, "right_device", "right camera: index (\"1\") or /dev/videoN");
   c.param(&Params::camera, "camera", "id prefix: frames are <camera>_left and <camera>_right");
-  c.param(&Params::width, "width", "requested width; 0 = driver default").unit("px").range(0, 8192);
-  c.param(&Params::height, "height", "requested height; 0 = driver default")
-      .unit("px")
-      .range(0, 8192);
-  c.param(&Params::fps, "fps", "requested frame rate; 0 = driver default")
-      .unit("Hz")
-      .range(0, 1000);
-  c.param(&Params::exposure, "exposure", "fixed exposure time; 0 = automatic")
-      .unit("s")
-      .range(0, 1);
-  c.param(&Params::fourcc, "fourcc", "pixel format (MJPG, YUYV, ...); empty = driver default");
-  c.param(&Params::grey, "grey", "convert frames to 8-bit grey");
+  declare_camera_settings(c);
   c.param(&Params::max_frames, "max_frames", "stop after this many pairs; 0 = until stopped")
       .min(0);
 }
 
 Status StereoCameraNode::open(Context& ctx) {
   ctx_ = &ctx;
-  if (!p_.fourcc.empty() && p_.fourcc.size() != 4) {
-    return Status::error("fourcc must have 4 characters, got '" + p_.fourcc + "'");
-  }
+  if (const std::string e = check_fourcc(p_.fourcc); !e.empty()) return Status::error(e);
   device_path(p_.left_device, &left_path_);
   device_path(p_.right_device, &right_path_);
   if (left_path_ == right_path_) {
     return Status::error("left_device and right_device are both " + left_path_);
   }
-  const CameraSettings s{p_.width, p_.height, p_.fps, p_.exposure, p_.fourcc, p_.grey};
+  const CameraSettings s = camera_settings_of(p_);
   AppliedSettings al, ar;
   if (std::string e = open_camera(p_.left_device, s, &left_, &al); !e.empty()) {
     return Status::error("left: " + e);
