@@ -9,6 +9,8 @@ variants:
     graph: ../graphs/vo_phase_correlation.yaml
   - name: klt_icr
     graph: ../graphs/vo_klt_icr.yaml
+  - name: klt_rigid
+    graph: ../graphs/vo_klt_rigid.yaml
 datasets:
   # Each repeat is a new simulated run (seed 11, 12, 13): the spread is run to run, as on a field.
   - name: fps30
@@ -22,5 +24,6 @@ datasets:
 repeats: 3
 metrics: [final_error_m, final_percent, ate_unaligned_mean_m, ate_unaligned_max_m, rpe_percent]
 compare: [fft, klt_icr]
+# klt_rigid: the robust rigid fit instead of the ICR bisectors (docs/vo.md), same tracks.
 eval:
   segments: [1, 2, 5]

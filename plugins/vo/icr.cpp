@@ -1,5 +1,7 @@
 #include "vo/icr.hpp"
 
+#include <Eigen/Cholesky>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -130,6 +132,58 @@ IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
     }
     out.dtheta_thesis = median(per_vector);
   }
+  return out;
+}
+
+LateralHeading heading_from_lateral_gradient(const std::vector<Eigen::Vector2d>& from,
+                                             const std::vector<Eigen::Vector2d>& to,
+                                             double min_spread) {
+  LateralHeading out;
+  const std::size_t n = std::min(from.size(), to.size());
+  std::vector<unsigned char> use(n, 0);
+  for (std::size_t i = 0; i < n; ++i) use[i] = (from[i].allFinite() && to[i].allFinite()) ? 1 : 0;
+  Eigen::Vector3d coef = Eigen::Vector3d::Zero();  // to_y = a from_x + b from_y + c
+  std::vector<double> residual, all(n, 0.0);
+  for (int round = 0; round < 3; ++round) {
+    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+    double sx = 0.0, sxx = 0.0;
+    int m = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!use[i]) continue;
+      const Eigen::Vector3d r(from[i].x(), from[i].y(), 1.0);
+      ata += r * r.transpose();
+      atb += r * to[i].y();
+      sx += from[i].x();
+      sxx += from[i].x() * from[i].x();
+      ++m;
+    }
+    if (m < 4) return out;
+    const double var_x = sxx / m - (sx / m) * (sx / m);
+    if (!(var_x > min_spread * min_spread)) return out;
+    const Eigen::LDLT<Eigen::Matrix3d> ldlt(ata);
+    if (ldlt.info() != Eigen::Success) return out;
+    coef = ldlt.solve(atb);
+    if (!coef.allFinite()) return out;
+    out.used = m;
+    if (round == 2) break;
+    // Re-select: within 3 robust sigmas (1.4826 MAD) of the plane.
+    residual.clear();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!(from[i].allFinite() && to[i].allFinite())) continue;
+      all[i] = std::abs(to[i].y() - coef.x() * from[i].x() - coef.y() * from[i].y() - coef.z());
+      if (use[i]) residual.push_back(all[i]);
+    }
+    std::nth_element(residual.begin(), residual.begin() + residual.size() / 2, residual.end());
+    const double sigma = std::max(1.4826 * residual[residual.size() / 2], 1e-12);
+    for (std::size_t i = 0; i < n; ++i) {
+      use[i] = (from[i].allFinite() && to[i].allFinite() && all[i] <= 3.0 * sigma) ? 1 : 0;
+    }
+  }
+  // a = s sin(dtheta), b = s cos(dtheta) with s any common scale (height change): atan2 drops it.
+  out.dtheta = std::atan2(coef.x(), coef.y());
+  out.translation_y = coef.z();
+  out.valid = std::isfinite(out.dtheta) && coef.y() > 0.0;
   return out;
 }
 

@@ -38,6 +38,26 @@ struct IcrEstimate {
   bool valid = false;                  // at least one usable vector
 };
 
+// Heading change from the lateral coordinate alone. Ground points in the body frame (x forward,
+// y left); the motion is to = R(dtheta) from + t, so to_y = sin(dtheta) from_x + cos(dtheta) from_y
+// + t_y: a plane in (from_x, from_y), fitted as to_y = a from_x + b from_y + c, dtheta =
+// atan2(a, b). Why only this half of the rigid model: a camera that rolls (uneven soil) sees the
+// ground nearer on one side, so the forward displacements grow across y (dx * roll / height), which
+// the bisectors and a rigid fit read as rotation; a height change scales both coordinates (a and b
+// alike, cancelled by atan2); pitch bends the forward ones. Least squares on all vectors, then
+// twice on those within 3 robust sigmas (1.4826 MAD) of the plane.
+struct LateralHeading {
+  double dtheta = 0.0;
+  double translation_y = 0.0;
+  int used = 0;           // vectors in the last fit
+  bool valid = false;     // enough vectors with enough spread along x
+};
+// Precondition: from.size() == to.size(). min_spread: the standard deviation of from_x below which
+// the slope is not observable (valid = false).
+LateralHeading heading_from_lateral_gradient(const std::vector<Eigen::Vector2d>& from,
+                                             const std::vector<Eigen::Vector2d>& to,
+                                             double min_spread);
+
 // Precondition: from.size() == to.size(); from[i] -> to[i] is one flow vector (pixels or metres).
 IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
                          const std::vector<Eigen::Vector2d>& to, const IcrParams& params = {});

@@ -20,8 +20,10 @@ void IcrNode::declare(Contract<Params>& c) {
   c.output(kDisplacement);
   c.param(&Params::heading, "heading",
           "bisector: median of per-pair angles (finite through straight driving); thesis: median "
-          "chord / distance to the ICR median (0 when driving straight)")
-      .choices({"bisector", "thesis"});
+          "chord / distance to the ICR median (0 when driving straight); lateral_gradient: slope "
+          "of the lateral displacement along the forward axis (robust fit; first-order blind to "
+          "camera roll, pitch and height changes, which bend the bisectors)")
+      .choices({"bisector", "thesis", "lateral_gradient"});
   c.param(&Params::min_tracks, "min_tracks", "fewer tracks give zero motion with confidence 0")
       .range(2, 100000);
   c.param(&Params::max_pairs, "max_pairs", "vector pairs used; beyond, a seeded random subset")
@@ -77,8 +79,24 @@ Status IcrNode::process(const InputSet& in, OutputSet& out) {
   const IcrEstimate e = estimate_icr(cur, prev, icr_);
   double dtheta = e.dtheta;
   if (p_.heading == "thesis") dtheta = e.centre_valid ? e.dtheta_thesis : 0.0;
+  bool recompute_translation = p_.heading == "thesis";
+  if (p_.heading == "lateral_gradient" && e.valid) {
+    // Spread floor: 2 % of the footprint's extent along x, so a line of points gives no slope.
+    double lo = cur.front().x(), hi = lo;
+    for (const auto& c : cur) {
+      lo = std::min(lo, c.x());
+      hi = std::max(hi, c.x());
+    }
+    const LateralHeading lh = heading_from_lateral_gradient(cur, prev, 0.02 * (hi - lo) + 1e-9);
+    if (lh.valid) {
+      dtheta = lh.dtheta;
+      recompute_translation = true;
+    } else {
+      ctx_->count("lateral_gradient_fallback");
+    }
+  }
   Eigen::Vector2d t = e.translation;
-  if (p_.heading == "thesis") {
+  if (recompute_translation) {
     // Translation consistent with the heading actually used.
     std::vector<Eigen::Vector2d> d;
     const double c = std::cos(dtheta), s = std::sin(dtheta);

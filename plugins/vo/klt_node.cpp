@@ -28,6 +28,12 @@ KltParams KltNode::to_core(const Params& p) {
   k.fb_max_level = p.fb_max_level;
   k.predict_motion = p.predict_motion;
   k.predicted_max_level = p.predicted_max_level;
+  k.motion_prior = p.motion_prior;
+  k.prior_level = p.prior_level;
+  k.prior_normalize_sigma = p.prior_normalize_sigma;
+  k.prior_min_response = p.prior_min_response;
+  k.edge_mask = p.edge_mask;
+  k.edge_mask_threshold = p.edge_mask_threshold;
   k.reset_on_size_change = true;
   return k;
 }
@@ -83,6 +89,25 @@ void KltNode::declare(Contract<Params>& c) {
   c.param(&Params::predicted_max_level, "predicted_max_level",
           "pyramid levels searched from the predicted position")
       .range(0, 8);
+  c.param(&Params::motion_prior, "motion_prior",
+          "start every search from the frame's translation by phase correlation of an "
+          "illumination-normalised pyramid level (robust to large motion and the vehicle's shadow)");
+  c.param(&Params::prior_level, "prior_level", "pyramid level the motion prior correlates")
+      .range(0, 8);
+  c.param(&Params::prior_normalize_sigma, "prior_normalize_sigma",
+          "local-mean (Gaussian sigma) each pixel is divided by before correlating; 0 = off")
+      .range(0, 100)
+      .unit("px");
+  c.param(&Params::prior_min_response, "prior_min_response",
+          "correlation peak below which the prior is not used (constant velocity instead)")
+      .range(0, 1);
+  c.param(&Params::edge_mask, "edge_mask",
+          "no features where an illumination edge fixed in the image (the vehicle's shadow rim) "
+          "would reach into the LK window");
+  c.param(&Params::edge_mask_threshold, "edge_mask_threshold",
+          "relative brightness gradient of the smoothed prior level that marks an illumination "
+          "edge, per pixel of that level")
+      .range(0, 10);
 }
 
 KltNode::KltNode(const Params& p) : p_(p), tracker_(to_core(p)) {}

@@ -41,6 +41,12 @@ class KltNode : public Node {
     int fb_max_level = 0;
     bool predict_motion = true;
     int predicted_max_level = 1;
+    bool motion_prior = true;
+    int prior_level = 1;
+    double prior_normalize_sigma = 4.0;
+    double prior_min_response = 0.05;
+    bool edge_mask = true;
+    double edge_mask_threshold = 0.03;
   };
   static constexpr Input<msg::ImageFrame> kImage{"image", "camera frames in stamp order"};
   static constexpr Output<msg::FlowField> kFlow{

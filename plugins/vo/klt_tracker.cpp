@@ -8,11 +8,74 @@
 
 namespace furrow::vo {
 
-KltTracker::KltTracker(KltParams params) : params_(params) {
+namespace {
+PhaseCorrelatorParams prior_params(const KltParams& p) {
+  PhaseCorrelatorParams c;
+  c.min_response = p.prior_min_response;
+  c.subpixel = SubPixelMethod::kSinc;
+  return c;
+}
+}  // namespace
+
+KltTracker::KltTracker(KltParams params)
+    : params_(params), prior_correlator_(prior_params(params)) {
   if (params_.max_features <= 0 || params_.max_level < 0 || params_.win_size.width < 3 ||
-      params_.win_size.height < 3 || params_.grid_cols <= 0 || params_.grid_rows <= 0) {
+      params_.win_size.height < 3 || params_.grid_cols <= 0 || params_.grid_rows <= 0 ||
+      params_.prior_level < 0 || !(params_.prior_normalize_sigma >= 0.0)) {
     throw std::invalid_argument("KltParams out of range");
   }
+}
+
+void KltTracker::estimate_prior() {
+  prior_shift_ = PhaseShift{};
+  edge_mask_.release();
+  if (!params_.motion_prior && !params_.edge_mask) return;
+  // buildOpticalFlowPyramid with derivatives stores image, derivative per level.
+  const int levels = static_cast<int>(cur_pyr_.size()) / 2;
+  const int level = std::min(params_.prior_level, levels - 1);
+  if (level < 0) return;
+  prior_level_used_ = level;
+  cur_pyr_[2 * level].convertTo(prior_f32_, CV_32F);
+  const double sigma = params_.prior_normalize_sigma > 0.0 ? params_.prior_normalize_sigma : 4.0;
+  cv::GaussianBlur(prior_f32_, prior_mean_, cv::Size(0, 0), sigma);
+  prior_mean_ += 1.0;  // no division by zero in black areas
+  if (params_.edge_mask) build_edge_mask();
+  if (!params_.motion_prior) return;
+  if (params_.prior_normalize_sigma > 0.0) {
+    cv::divide(prior_f32_, prior_mean_, prior_norm_, 128.0);  // grey-level scale for the texture test
+  } else {
+    prior_norm_ = prior_f32_;
+  }
+  PhaseShift s = prior_correlator_.process(prior_norm_);
+  const double scale = static_cast<double>(1 << level);
+  s.shift *= scale;
+  prior_shift_ = s;
+}
+
+void KltTracker::build_edge_mask() {
+  cv::Sobel(prior_mean_, edge_gx_, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(prior_mean_, edge_gy_, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  cv::magnitude(edge_gx_, edge_gy_, edge_mag_);
+  cv::divide(edge_mag_, prior_mean_, edge_mag_);
+  cv::compare(edge_mag_, params_.edge_mask_threshold, edge_mask_, cv::CMP_GT);
+  if (cv::countNonZero(edge_mask_) == 0) {
+    edge_mask_.release();
+    return;
+  }
+  // Grow by the LK half window (in this level's pixels) so no window overlaps the edge.
+  const double half = 0.5 * std::max(params_.win_size.width, params_.win_size.height);
+  const int r = static_cast<int>(std::ceil(half / static_cast<double>(1 << prior_level_used_))) + 1;
+  cv::dilate(edge_mask_, edge_mask_,
+             cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+}
+
+bool KltTracker::in_edge_mask(const cv::Point2f& p) const {
+  if (edge_mask_.empty()) return false;
+  const float s = 1.0f / static_cast<float>(1 << prior_level_used_);
+  const int x = static_cast<int>(p.x * s + 0.5f);
+  const int y = static_cast<int>(p.y * s + 0.5f);
+  if (x < 0 || y < 0 || x >= edge_mask_.cols || y >= edge_mask_.rows) return false;
+  return edge_mask_.at<unsigned char>(y, x) != 0;
 }
 
 void KltTracker::reset() {
@@ -23,6 +86,8 @@ void KltTracker::reset() {
   velocity_.clear();
   median_flow_ = cv::Point2f(0.0f, 0.0f);
   prev_pyr_.clear();
+  prior_correlator_.reset();
+  prior_shift_ = PhaseShift{};
 }
 
 bool KltTracker::needs_replenish() const {
@@ -48,6 +113,11 @@ void KltTracker::replenish(const cv::Mat& grey, FlowField& out) {
   mask(cv::Rect(b, b, grey.cols - 2 * b, grey.rows - 2 * b)).setTo(255);
   const int radius = std::max(1, static_cast<int>(std::lround(params_.min_distance)));
   for (const auto& p : points_) cv::circle(mask, p, radius, cv::Scalar(0), cv::FILLED);
+  if (!edge_mask_.empty()) {
+    cv::Mat band;
+    cv::resize(edge_mask_, band, grey.size(), 0, 0, cv::INTER_NEAREST);
+    mask.setTo(cv::Scalar(0), band);
+  }
   std::vector<cv::Point2f> corners;
   cv::goodFeaturesToTrack(grey, corners, wanted, params_.quality_level, params_.min_distance, mask,
                           params_.block_size);
@@ -84,6 +154,10 @@ FlowField KltTracker::process(const cv::Mat& frame) {
   // tryReuseInputImage = false: the pyramid owns bordered copies, never the caller's pixels.
   cv::buildOpticalFlowPyramid(grey, cur_pyr_, params_.win_size, params_.max_level, true,
                               cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, false);
+  estimate_prior();
+  const bool use_prior = has_prev_ && prior_shift_.valid;
+  const cv::Point2f prior(static_cast<float>(prior_shift_.shift.x),
+                          static_cast<float>(prior_shift_.shift.y));
 
   if (has_prev_ && !points_.empty()) {
     const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
@@ -93,7 +167,9 @@ FlowField KltTracker::process(const cv::Mat& frame) {
     const float hy = static_cast<float>(size_.height - 1 - params_.border);
     if (params_.predict_motion) {
       fwd_.resize(points_.size());
-      for (std::size_t i = 0; i < points_.size(); ++i) fwd_[i] = points_[i] + velocity_[i];
+      for (std::size_t i = 0; i < points_.size(); ++i) {
+        fwd_[i] = points_[i] + (use_prior ? prior + (velocity_[i] - median_flow_) : velocity_[i]);
+      }
       cv::calcOpticalFlowPyrLK(prev_pyr_, cur_pyr_, points_, fwd_, status_fwd_, err_fwd_,
                                params_.win_size,
                                std::min(params_.predicted_max_level, params_.max_level), term,
@@ -108,11 +184,17 @@ FlowField KltTracker::process(const cv::Mat& frame) {
         }
       }
       if (!retry.empty() && params_.max_level > params_.predicted_max_level) {
+        // From the prior when there is one (zero motion is what failed on the coarse levels),
+        // otherwise from zero.
         retry_prev_.clear();
-        for (std::size_t i : retry) retry_prev_.push_back(points_[i]);
+        retry_cur_.clear();
+        for (std::size_t i : retry) {
+          retry_prev_.push_back(points_[i]);
+          retry_cur_.push_back(points_[i] + (use_prior ? prior : cv::Point2f(0.0f, 0.0f)));
+        }
         cv::calcOpticalFlowPyrLK(prev_pyr_, cur_pyr_, retry_prev_, retry_cur_, retry_status_,
-                                 retry_err_, params_.win_size, params_.max_level, term, 0,
-                                 params_.min_eig_threshold);
+                                 retry_err_, params_.win_size, params_.max_level, term,
+                                 cv::OPTFLOW_USE_INITIAL_FLOW, params_.min_eig_threshold);
         for (std::size_t k = 0; k < retry.size(); ++k) {
           fwd_[retry[k]] = retry_cur_[k];
           status_fwd_[retry[k]] = retry_status_[k];
@@ -120,9 +202,13 @@ FlowField KltTracker::process(const cv::Mat& frame) {
         }
       }
     } else {
+      fwd_.resize(points_.size());
+      for (std::size_t i = 0; i < points_.size(); ++i) {
+        fwd_[i] = points_[i] + (use_prior ? prior : cv::Point2f(0.0f, 0.0f));
+      }
       cv::calcOpticalFlowPyrLK(prev_pyr_, cur_pyr_, points_, fwd_, status_fwd_, err_fwd_,
-                               params_.win_size, params_.max_level, term, 0,
-                               params_.min_eig_threshold);
+                               params_.win_size, params_.max_level, term,
+                               cv::OPTFLOW_USE_INITIAL_FLOW, params_.min_eig_threshold);
     }
     back_ = points_;
     cv::calcOpticalFlowPyrLK(cur_pyr_, prev_pyr_, fwd_, back_, status_back_, err_back_,
@@ -138,7 +224,8 @@ FlowField KltTracker::process(const cv::Mat& frame) {
       const float fb = static_cast<float>(cv::norm(back_[i] - points_[i]));
       const bool ok = status_fwd_[i] && status_back_[i] && std::isfinite(c.x) &&
                       std::isfinite(c.y) && c.x >= lo && c.y >= lo && c.x <= hi_x && c.y <= hi_y &&
-                      fb <= params_.max_fb_error && err_fwd_[i] <= params_.max_residual;
+                      fb <= params_.max_fb_error && err_fwd_[i] <= params_.max_residual &&
+                      !in_edge_mask(c);
       if (!ok) continue;
       Track t;
       t.prev_pt = points_[i];

@@ -4,6 +4,8 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "vo/phase_correlation.hpp"
+
 namespace furrow::vo {
 
 struct KltParams {
@@ -32,6 +34,27 @@ struct KltParams {
   // levels only. Features that fail are retried once over the full pyramid from zero motion.
   bool predict_motion = true;
   int predicted_max_level = 1;
+  // Global motion prior: the whole frame's translation by phase correlation (thesis 4.1) of pyramid
+  // level prior_level, after dividing each pixel by its local mean (Gaussian, prior_normalize_sigma
+  // px at that level) so that illumination edges fixed in the image (the vehicle's own shadow,
+  // vignetting) do not pull it to zero. Every LK search starts from it: carried features at
+  // prior + (their last flow - last median flow), new ones at the prior. Without it, coarse pyramid
+  // levels see mostly the shadow edge and large motions (15 fps) lock onto zero; wrong tracks then
+  // corrupt the constant-velocity prediction. A response below prior_min_response (no texture,
+  // unrelated frames) falls back to constant velocity.
+  bool motion_prior = true;
+  int prior_level = 1;
+  double prior_normalize_sigma = 4.0;
+  double prior_min_response = 0.05;
+  // Illumination-edge mask: pixels of level prior_level whose smoothed brightness changes by more
+  // than edge_mask_threshold (relative, per pixel of that level: |grad mean| / mean, the mean
+  // being the Gaussian of prior_normalize_sigma, or 4 px when that is 0) mark an illumination
+  // edge, e.g. the rim of the vehicle's shadow, which stays put in the image while the ground
+  // moves under it. Features whose LK window reaches into it are not detected there and tracks
+  // ending in it are dropped (they are dragged towards zero flow and bend the heading). Ground
+  // texture stays well below the default (clods, stones: < 0.025 here, shadow rim 0.06-0.1).
+  bool edge_mask = true;
+  double edge_mask_threshold = 0.03;
   bool reset_on_size_change = true;  // false: a size change is a precondition violation (throws)
 };
 
@@ -66,10 +89,15 @@ class KltTracker {
 
   const KltParams& params() const { return params_; }
   std::size_t live_features() const { return points_.size(); }
+  // The last frame's motion prior (full-resolution px), valid when the correlation peak was strong.
+  const PhaseShift& last_prior() const { return prior_shift_; }
 
  private:
   bool needs_replenish() const;
   void replenish(const cv::Mat& grey, FlowField& out);
+  void estimate_prior();
+  void build_edge_mask();
+  bool in_edge_mask(const cv::Point2f& p) const;
 
   KltParams params_;
   cv::Size size_;
@@ -80,6 +108,11 @@ class KltTracker {
   std::vector<int> ages_;
   std::vector<cv::Point2f> velocity_;  // last flow of each live feature, px/frame
   cv::Point2f median_flow_{0.0f, 0.0f};
+  PhaseCorrelator prior_correlator_;
+  PhaseShift prior_shift_;
+  cv::Mat prior_f32_, prior_mean_, prior_norm_;
+  int prior_level_used_ = 0;
+  cv::Mat edge_gx_, edge_gy_, edge_mag_, edge_mask_;  // edge_mask_: CV_8U at prior_level_used_
   std::int64_t next_id_ = 0;
   bool has_prev_ = false;
   // Scratch buffers reused across frames.

@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <iostream>
 #include <random>
 #include <vector>
 
@@ -142,6 +143,49 @@ TEST(IcrRigid, RansacRejectsOutliersDeterministically) {
   EXPECT_LT(a.rms_residual, 1e-9);
   const Eigen::Vector2d c = a.centre;
   EXPECT_LT((r * c + Eigen::Vector2d(0.2, 0.1) - c).norm(), 1e-9);  // fixed point
+}
+
+// The lateral-gradient heading against what camera attitude does to projected ground flow: a
+// height change scales both coordinates about the footprint, a roll makes forward displacements
+// grow across y. The rigid motion itself must come back exactly; the bisector heading is bent.
+TEST(LateralGradient, BlindToHeightChangeAndRollShear) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> ux(0.51, 0.99), uy(-0.32, 0.32);
+  const double dtheta = 0.004, tx = 0.043, ty = 0.0015;
+  const double c = std::cos(dtheta), s = std::sin(dtheta);
+  std::vector<Eigen::Vector2d> from, to;
+  for (int i = 0; i < 150; ++i) {
+    const Eigen::Vector2d p(ux(rng), uy(rng));
+    Eigen::Vector2d q(c * p.x() - s * p.y() + tx, s * p.x() + c * p.y() + ty);
+    const Eigen::Vector2d centre(0.75, 0.0);
+    q = centre + 1.01 * (q - centre);     // 6 mm lower at 0.6 m: 1 % larger
+    q.x() += 0.043 * 0.01 / 0.6 * p.y();  // 0.01 rad of roll at 0.6 m: dx grows across y
+    from.push_back(p);
+    to.push_back(q);
+  }
+  const LateralHeading lh = heading_from_lateral_gradient(from, to, 0.01);
+  ASSERT_TRUE(lh.valid);
+  EXPECT_NEAR(lh.dtheta, dtheta, 1e-9);
+  EXPECT_EQ(lh.used, 150);
+  const IcrEstimate e = estimate_icr(from, to);
+  std::cout << "bisector heading error " << e.dtheta - dtheta << " rad, lateral gradient "
+            << lh.dtheta - dtheta << " rad\n";
+  EXPECT_GT(std::abs(e.dtheta - dtheta), 1e-4);
+
+  // Outliers (a few static shadow-corner tracks with zero flow) are dropped by the robust rounds.
+  for (int i = 0; i < 15; ++i) to[i] = from[i];
+  const LateralHeading robust = heading_from_lateral_gradient(from, to, 0.01);
+  ASSERT_TRUE(robust.valid);
+  EXPECT_NEAR(robust.dtheta, dtheta, 1e-6);
+  EXPECT_LE(robust.used, 150 - 15);
+
+  // No spread along x: not observable.
+  std::vector<Eigen::Vector2d> line_from, line_to;
+  for (int i = 0; i < 20; ++i) {
+    line_from.emplace_back(0.75, -0.3 + 0.03 * i);
+    line_to.emplace_back(0.79, -0.3 + 0.03 * i);
+  }
+  EXPECT_FALSE(heading_from_lateral_gradient(line_from, line_to, 0.01).valid);
 }
 
 }  // namespace

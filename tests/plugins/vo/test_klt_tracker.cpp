@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
@@ -124,6 +125,76 @@ TEST(Klt, CarriesFeaturesAndKeepsIds) {
     }
   }
   EXPECT_LT(total_detected, 200);  // only top-ups at the entering border
+}
+
+// A static shadow over moving ground, as the vehicle's own shadow in the downward camera: a
+// multiplicative 0.35 (ambient light only) beyond a soft diagonal edge that stays put in the image.
+cv::Mat with_static_shadow(const cv::Mat& img) {
+  cv::Mat f;
+  img.convertTo(f, CV_32F);
+  for (int y = 0; y < f.rows; ++y) {
+    for (int x = 0; x < f.cols; ++x) {
+      const double d = (x - 0.5 * y - 120.0) / 3.0;  // soft edge, a few px wide
+      const double lit = 1.0 / (1.0 + std::exp(d));  // 1 left of the edge, 0 right of it
+      f.at<float>(y, x) *= static_cast<float>(0.35 + 0.65 * lit);
+    }
+  }
+  cv::Mat out;
+  f.convertTo(out, CV_8U);
+  return out;
+}
+
+double distance_to_shadow_edge(const cv::Point2f& p) {
+  return std::abs(p.x - 0.5 * p.y - 120.0) / std::sqrt(1.25);
+}
+
+struct ShadowRun {
+  std::vector<double> median_error;  // per frame, px
+  std::vector<std::size_t> tracks;
+  double min_edge_distance = 1e9;    // closest track end to the shadow edge, px
+};
+
+// Ground accelerating to 40 px/frame along the image (15 fps at 320x240 on the tractor) under the
+// static shadow; flow errors against the known shift.
+ShadowRun run_under_shadow(const KltParams& params) {
+  const cv::Mat tex = test::load_texture("gravel.png");
+  const cv::Rect crop(96, 260, 320, 240);
+  const double step[] = {0, 8, 20, 32, 40, 40, 40, 40};
+  KltTracker tracker(params);
+  ShadowRun run;
+  double shift = 0.0;
+  for (int k = 0; k < 8; ++k) {
+    shift += step[k];
+    const FlowField f = tracker.process(with_static_shadow(test::shifted_crop(tex, 0.0, shift, crop)));
+    if (k == 0) continue;
+    std::vector<double> err;
+    for (const Track& t : f.tracks) {
+      err.push_back(std::hypot(t.cur_pt.x - t.prev_pt.x, t.cur_pt.y - t.prev_pt.y - step[k]));
+      run.min_edge_distance = std::min(run.min_edge_distance, distance_to_shadow_edge(t.cur_pt));
+    }
+    run.median_error.push_back(err.empty() ? 1e9 : median(err));
+    run.tracks.push_back(f.tracks.size());
+  }
+  return run;
+}
+
+TEST(Klt, LargeMotionUnderTheVehiclesShadow) {
+  FURROW_REQUIRE_SHARED_DATA("textures/gravel.png");
+  const ShadowRun run = run_under_shadow(KltParams{});
+  for (std::size_t k = 0; k < run.median_error.size(); ++k) {
+    EXPECT_GT(run.tracks[k], 40u) << "frame " << k + 1;
+    EXPECT_LT(run.median_error[k], 0.2) << "frame " << k + 1;
+  }
+  // The edge mask keeps every LK window off the shadow's rim; without it tracks end on it.
+  std::cout << "closest track to the shadow rim: " << run.min_edge_distance << " px\n";
+  EXPECT_GT(run.min_edge_distance, 15.0);  // beyond the 21 px window's half plus the soft rim
+  KltParams no_mask;
+  no_mask.edge_mask = false;
+  const double unmasked = run_under_shadow(no_mask).min_edge_distance;
+  std::cout << "without the mask: " << unmasked << " px\n";
+  EXPECT_LT(unmasked, 15.0);
+  // (Gravel keeps enough coarse structure to track 40 px without the motion prior; the rendered
+  // clod soil does not: test_vo_nodes_integration's 15 fps run covers that.)
 }
 
 }  // namespace

@@ -173,6 +173,35 @@ TEST(VoNodesIntegration, StraightTenMetres) {
   }
 }
 
+// Thesis Fig. 4.8's 15 fps case: 43 px of image motion per frame at 320x240, under the vehicle's
+// shadow. Before vo.klt's motion prior the coarse pyramid levels locked onto the static shadow rim
+// and this run lost 35-42 % of the distance (seed 12); with it, 0.7 % (rigid) and 1.5 % (ICR).
+constexpr const char* kStraight15 = R"(name: vo_nodes_straight_10m_15fps
+seed: 12
+vehicle:
+  start: {x: 1.0, y: 2.0, theta: 0.0}
+  manoeuvre: {pattern: straight, length_m: 10}
+  controller: {gear: 3, throttle: 0.8}
+sensors:
+  down: {preset: tractor, rate_hz: 15, width: 320, height: 240}
+  groundtruth: {rate_hz: 30}
+texture: procedural
+)";
+
+TEST(VoNodesIntegration, StraightTenMetresAtFifteenFps) {
+  if (!plugins_available()) GTEST_SKIP() << "furrow binary or io/undistort/vo plugins not built";
+  const fs::path data = dataset("straight_10m_15fps_320", kStraight15);
+  ASSERT_FALSE(data.empty()) << "furrow sim failed";
+  for (const char* graph : {"vo_klt_icr", "vo_klt_rigid"}) {
+    const Result r = run_vo(graph, data, "straight15");
+    ASSERT_TRUE(r.ok) << graph;
+    report(std::string("straight_10m_15fps_") + graph, r);
+    EXPECT_GT(r.distance, 9.0);
+    EXPECT_LT(r.final_error, 0.03 * r.distance) << graph;
+    EXPECT_LT(r.heading_error_deg, 3.0) << graph;
+  }
+}
+
 TEST(VoNodesIntegration, SquareLoop) {
   if (!plugins_available()) GTEST_SKIP() << "furrow binary or io/undistort/vo plugins not built";
   const fs::path data = dataset("square_5m_320", kSquare);
