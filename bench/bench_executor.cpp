@@ -6,6 +6,10 @@
 // benchmarks, a table prints per-hop nanoseconds for both and their ratio, from this same run.
 //
 //   ./build/bin/bench_executor --benchmark_repetitions=5
+//
+// Instructions per hop (one iteration under valgrind; divide by 20000 * 11 hops):
+//   valgrind --tool=callgrind --toggle-collect='*BM_Furrow*' ./build/bin/bench_executor
+//     --benchmark_filter=BM_Furrow/1/ --benchmark_min_time=0.01   (one line; BM_RawTbb likewise)
 #include <benchmark/benchmark.h>
 #include <tbb/flow_graph.h>
 #include <tbb/global_control.h>

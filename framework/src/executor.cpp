@@ -1,8 +1,10 @@
 // The executor: a validated graph on a oneTBB flow graph. Design in docs/threading.md.
 //
-// Every Furrow node becomes a tbb::flow::function_node (its input) and a broadcast_node (its
-// output), connected with make_edge along the graph's forward edges. What flows is a Token: the
-// packets one node emitted while handling one *epoch*. An epoch is one batch injected by a source.
+// Every Furrow node becomes a tbb::flow::function_node<Token> (sources: a broadcast_node, connected
+// with make_edge to their successors). What flows is a Token: the packets one node emitted while
+// handling one *epoch*. An epoch is one batch injected by a source. A node's body does not spawn
+// a task for the last token it emits: the same thread goes on with that successor's handling
+// (like TBB's task bypass, without the task); other tokens are put to their successors' nodes.
 //
 // Replay mode: a scheduler on the calling thread pulls batches from all sources, always injecting
 // the one with the smallest timestamp (ties: graph order). A node handles epochs strictly in
@@ -134,9 +136,9 @@ class RuntimeNode final : public Context {
   std::vector<std::size_t> fifo_capacity_;             // live: capacity of each input lane
 
   // TBB nodes.
-  // Non-sources: one multifunction_node (input and output). Sources: a broadcast_node the
-  // scheduler puts into.
-  using Tbb = tbb::flow::multifunction_node<Token, std::tuple<Token>>;
+  // Non-sources: one function_node, its input; tokens are put to it by the predecessors (see
+  // Outbox). Sources: a broadcast_node the scheduler puts into.
+  using Tbb = tbb::flow::function_node<Token>;
   std::unique_ptr<Tbb> tbb_;
   std::unique_ptr<tbb::flow::broadcast_node<Token>> source_out_;
 
@@ -154,6 +156,20 @@ class RuntimeNode final : public Context {
   // Circular: slot of epoch e is ring_[e & ring_mask_]; grows (doubling) under mu_ if needed.
   std::vector<Slot> ring_;
   std::size_t ring_mask_ = 0;
+  // Lock-free ring, for nodes with at most one token per epoch (one forward predecessor). At
+  // most replay_window epochs are in flight (the scheduler waits after that many), so a fixed ring
+  // of that size never has two parked epochs on one slot. A parker fills `token`, then sets `full`;
+  // the busy_ holder takes it. next_epoch_ is then only touched by the busy_ holder.
+  struct LfSlot {
+    std::atomic<bool> full{false};
+    Token token;
+  };
+  bool lock_free_ = false;
+  bool uniform_need_ = false;  // every source reaches this node: no epoch is ever skipped
+  std::unique_ptr<LfSlot[]> lf_ring_;
+  std::size_t lf_mask_ = 0;
+  std::atomic<std::uint64_t> lf_end_{0};  // one past the newest parked epoch (stats only)
+  std::uint64_t taken_ = 0;               // tokens taken out of lf_ring_ (busy_ holder)
   std::uint64_t ring_end_ = 0;  // one past the newest epoch with a token
   Slot& slot_of(std::uint64_t epoch) { return ring_[epoch & ring_mask_]; }
   void ensure_ring(std::uint64_t epoch) {
@@ -171,6 +187,7 @@ class RuntimeNode final : public Context {
   std::vector<Packet> slots_scratch_;
   std::atomic<bool> has_inbox_{false};
   bool single_lane_ = false;  // exactly one input, wired from one predecessor
+  int single_from_port_ = -1;  // single_lane_: the predecessor's port
   std::atomic<bool> busy_{false};
   detail::InputAssembler assembler_;
   std::mutex inbox_mu_;
@@ -185,20 +202,83 @@ class RuntimeNode final : public Context {
   std::map<std::string, std::int64_t> counters_;
   std::vector<TraceEvent> trace_;
 
-  void on_token(const Token& t);
-  void handle_replay(const Token& t);
+  // Tokens one node's handling emits. One is kept: the thread goes on with it in a successor
+  // (run_chain), like TBB's task bypass; the others are put to the successors' nodes.
+  // Replay (batch): the first is kept and the later ones put at the end in reverse order, so
+  // that the thread's LIFO deque hands them to the successor in epoch order and it need not park
+  // them. With several threads (bounded), tokens that have waited kHoldLimit while the node works
+  // on are put then, so that a slow node's output still pipelines. Live: the last one is kept
+  // and the others put at once.
+  static constexpr std::chrono::microseconds kHoldLimit{50};
+  struct Outbox {
+    Outbox(RuntimeNode* n, bool b, bool bd, Token& slot) : node(n), batch(b), bounded(bd), held(&slot) {}
+    RuntimeNode* node;
+    bool batch, bounded;
+    Token* held;  // the kept token (storage owned by run_chain)
+    bool has = false;
+    bool timing = false;
+    Clock::time_point since;
+    std::vector<Token> more;  // batch mode only
+    // Where to build the next token (all of its fields are to be set).
+    Token& next() {
+      if (!has) {
+        has = true;
+        return *held;
+      }
+      if (batch) return more.emplace_back();
+      node->put(*held);
+      return *held;
+    }
+    // The node is about to handle one more epoch (or call): let go of what has waited enough.
+    void flush() {
+      if (!has) return;
+      if (batch) {
+        if (!bounded) return;
+        const auto now = Clock::now();
+        if (!timing) {
+          timing = true;
+          since = now;
+          return;
+        }
+        if (now - since < kHoldLimit) return;
+        put_more();
+        timing = false;
+      }
+      node->put(*held);
+      has = false;
+    }
+    void put_more() {
+      for (auto it = more.rbegin(); it != more.rend(); ++it) node->put(*it);
+      more.clear();
+    }
+    // Puts all but the kept token; false if there is none.
+    bool finish() {
+      put_more();
+      return has;
+    }
+  };
+  void put(const Token& t) {
+    for (RuntimeNode* succ : successors_) succ->tbb_->try_put(t);
+  }
+
+  void run_chain(const Token& t);
+  void on_token(const Token& t, Outbox& box);
+  void handle_replay(const Token& t, Outbox& box);
   void park(const Token& t);
-  void drain_and_release(bool progressed);
+  void park_lf(const Token& t);
+  void skip_unneeded(std::uint64_t limit);
+  void drain_and_release(bool progressed, Outbox& box);
+  void drain_and_release_lf(bool progressed, Outbox& box);
   bool epoch_ready();
   bool take_ready_epoch(std::uint64_t& epoch);
-  void handle_live();
-  void process_epoch(std::uint64_t epoch, const Token* tokens, std::size_t count);
+  void handle_live(Outbox& box);
+  void process_epoch(std::uint64_t epoch, const Token* tokens, std::size_t count, Outbox* box);
   void deliver(const Token& t);
   void drain_inbox_into_assembler();
   // Calls process() for everything the assembler has ready; appends emissions to `out`.
   bool run_assembler(Emissions& out);
   bool call_process(const Packet* slots, Timestamp stamp, Emissions& out);
-  void send(std::uint64_t epoch, Emissions& out);
+  void send(std::uint64_t epoch, Emissions& out, Outbox* box);
   void record_call(Clock::time_point start, Timestamp stamp);
 };
 
@@ -213,6 +293,8 @@ class Runtime {
   std::vector<std::unique_ptr<RuntimeNode>> nodes_;
   std::vector<int> sources_;  // node indices of sources, graph order
   EpochLog log_;
+  bool single_thread_ = false;  // max_allowed_parallelism is 1
+  const bool timed_ = options_.collect_stats || !options_.trace_file.empty();
   std::filesystem::path graph_dir_;
   Clock::time_point t0_ = Clock::now();
   bool lockstep_ = false;
@@ -249,7 +331,7 @@ class Runtime {
   void close_all();
   void run_replay();
   void run_live();
-  void inject(int source, std::uint64_t epoch, Emissions&& batch);
+  void inject(int source, std::uint64_t epoch, Emissions& batch);  // empties batch
   bool produce(RuntimeNode& s, Emissions& out, bool& eos);
   void source_inbox(RuntimeNode& s);
   void write_trace();
@@ -278,12 +360,32 @@ void RuntimeNode::count(const std::string& c, std::int64_t d) {
   counters_[c] += d;
 }
 
-void RuntimeNode::on_token(const Token& t) {
+// The body of this node's function_node. Handles `t`, then goes on in a successor with the token
+// this node emitted last, and so on down the graph: one task per chain rather than per hop.
+void RuntimeNode::run_chain(const Token& t) {
+  const bool batch = rt_.options_.mode == RunMode::kReplay;
+  const bool bounded = !rt_.single_thread_;
+  RuntimeNode* node = this;
+  const Token* cur = &t;
+  Token kept[2];  // the token being handled and the one being emitted, alternately
+  for (int k = 0;; k ^= 1) {
+    Outbox box(node, batch, bounded, kept[k]);
+    node->on_token(*cur, box);
+    const auto& succ = node->successors_;
+    // Nothing emitted (parked; a sink never emits, see send()).
+    if (!box.finish() || succ.empty()) return;
+    for (std::size_t i = 0; i + 1 < succ.size(); ++i) succ[i]->tbb_->try_put(kept[k]);
+    node = succ.back();
+    cur = &kept[k];
+  }
+}
+
+void RuntimeNode::on_token(const Token& t, Outbox& box) {
   if (rt_.aborting_.load(std::memory_order_relaxed)) return;
   if (rt_.options_.mode == RunMode::kReplay) {
-    handle_replay(t);
+    handle_replay(t, box);
   } else {
-    handle_live();  // live: send() already put the packets into our lanes; this is the wake-up
+    handle_live(box);  // live: send() already put the packets into our lanes; this is the wake-up
   }
 }
 
@@ -318,32 +420,99 @@ void RuntimeNode::drain_inbox_into_assembler() {
 
 // Replay: handle complete epochs in epoch order. Whoever holds busy_ does the work; a token that
 // finds the node busy is parked in the ring and the worker picks it up. The common case, an idle
-// node getting the one token that completes its next epoch, takes one lock and never parks.
-void RuntimeNode::handle_replay(const Token& t) {
+// node getting the one token that completes its next epoch, never parks; it takes one lock, or
+// none for a node with one predecessor (lock_free_).
+void RuntimeNode::handle_replay(const Token& t, Outbox& box) {
   bool fast = false;
   if (!busy_.exchange(true, std::memory_order_acquire)) {
-    std::lock_guard<tbb::spin_mutex> lock(mu_);
-    const std::uint64_t published = rt_.log_.published();
-    while (next_epoch_ < t.epoch && next_epoch_ < published &&
-           need_[rt_.log_.source(next_epoch_)] == 0) {
-      ++next_epoch_;
-    }
-    if (t.epoch == next_epoch_ && need_[rt_.log_.source(t.epoch)] == 1) {
-      ++next_epoch_;
-      fast = true;
+    if (lock_free_) {
+      // busy_ held: next_epoch_ is ours. A token's epoch is published, so is every one before.
+      skip_unneeded(t.epoch);
+      if (t.epoch == next_epoch_) {  // at most one token per epoch: this one completes it
+        ++next_epoch_;
+        fast = true;
+      } else {
+        park_lf(t);
+      }
     } else {
-      park(t);
+      std::lock_guard<tbb::spin_mutex> lock(mu_);
+      const std::uint64_t published = rt_.log_.published();
+      while (next_epoch_ < t.epoch && next_epoch_ < published &&
+             need_[rt_.log_.source(next_epoch_)] == 0) {
+        ++next_epoch_;
+      }
+      if (t.epoch == next_epoch_ && need_[rt_.log_.source(t.epoch)] == 1) {
+        ++next_epoch_;
+        fast = true;
+      } else {
+        park(t);
+      }
     }
   } else {
-    {
+    if (lock_free_) {
+      park_lf(t);
+    } else {
       std::lock_guard<tbb::spin_mutex> lock(mu_);
       park(t);
     }
     // The worker may have let go between its last look and our park: then it is ours.
     if (busy_.exchange(true, std::memory_order_seq_cst)) return;
   }
-  if (fast) process_epoch(t.epoch, &t, 1);
-  drain_and_release(fast);
+  if (fast) process_epoch(t.epoch, &t, 1, &box);
+  if (lock_free_) drain_and_release_lf(fast, box);
+  else drain_and_release(fast, box);
+}
+
+// Precondition: busy_ held (lock_free_). Advances next_epoch_ over epochs, below `limit` and
+// published, whose source does not reach this node.
+void RuntimeNode::skip_unneeded(std::uint64_t limit) {
+  if (uniform_need_) return;
+  limit = std::min(limit, rt_.log_.published());
+  while (next_epoch_ < limit && need_[rt_.log_.source(next_epoch_)] == 0) ++next_epoch_;
+}
+
+// lock_free_: any thread, busy_ or not. The slot is free: see LfSlot.
+void RuntimeNode::park_lf(const Token& t) {
+  LfSlot& slot = lf_ring_[t.epoch & lf_mask_];
+  slot.token = t;
+  slot.full.store(true, std::memory_order_release);
+  std::uint64_t end = lf_end_.load(std::memory_order_relaxed);
+  while (end < t.epoch + 1 &&
+         !lf_end_.compare_exchange_weak(end, t.epoch + 1, std::memory_order_relaxed)) {
+  }
+  park_seq_.fetch_add(1, std::memory_order_seq_cst);  // pairs with drain_and_release_lf()
+}
+
+// Precondition: busy_ held (lock_free_). Like drain_and_release, without mu_: the parked tokens
+// are the ones in full slots; park_seq_ - taken_ of them.
+void RuntimeNode::drain_and_release_lf(bool progressed, Outbox& box) {
+  for (;;) {
+    std::uint64_t seen = park_seq_.load(std::memory_order_acquire);
+    if (seen != drained_seq_ || (progressed && seen != taken_)) {
+      for (;;) {
+        skip_unneeded(UINT64_MAX);
+        LfSlot& slot = lf_ring_[next_epoch_ & lf_mask_];
+        if (!slot.full.load(std::memory_order_acquire) || slot.token.epoch != next_epoch_) break;
+        max_queue_ = std::max<std::size_t>(
+            max_queue_, lf_end_.load(std::memory_order_relaxed) - next_epoch_);
+        const Token t = std::move(slot.token);
+        slot.token = Token();
+        slot.full.store(false, std::memory_order_release);
+        ++taken_;
+        const std::uint64_t epoch = next_epoch_++;
+        box.flush();
+        process_epoch(epoch, &t, 1, &box);
+        seen = park_seq_.load(std::memory_order_acquire);
+      }
+      drained_seq_ = seen;
+    }
+    const std::uint64_t drained = drained_seq_;
+    busy_.store(false, std::memory_order_seq_cst);
+    // A token parked after our last look saw busy_ set and left it to us.
+    if (park_seq_.load(std::memory_order_seq_cst) == drained) return;
+    if (busy_.exchange(true, std::memory_order_acquire)) return;
+    progressed = false;
+  }
 }
 
 // Precondition: mu_ held.
@@ -360,7 +529,7 @@ void RuntimeNode::park(const Token& t) {
 
 // Precondition: busy_ held. Handles every complete parked epoch, then lets go of busy_.
 // `progressed`: the caller just advanced next_epoch_, which may have made parked epochs ready.
-void RuntimeNode::drain_and_release(bool progressed) {
+void RuntimeNode::drain_and_release(bool progressed, Outbox& box) {
   for (;;) {
     std::uint64_t seen = park_seq_.load(std::memory_order_acquire);
     if (seen != drained_seq_ || (progressed && parked_.load(std::memory_order_relaxed) > 0)) {
@@ -369,7 +538,8 @@ void RuntimeNode::drain_and_release(bool progressed) {
       std::uint64_t epoch = 0;
       while (take_ready_epoch(epoch)) {
         lock.unlock();
-        process_epoch(epoch, ready_.data(), ready_.size());
+        box.flush();
+        process_epoch(epoch, ready_.data(), ready_.size(), &box);
         lock.lock();
         seen = park_seq_.load(std::memory_order_relaxed);
       }
@@ -414,13 +584,14 @@ bool RuntimeNode::take_ready_epoch(std::uint64_t& epoch) {
   return true;
 }
 
-void RuntimeNode::process_epoch(std::uint64_t epoch, const Token* tokens, std::size_t count) {
+void RuntimeNode::process_epoch(std::uint64_t epoch, const Token* tokens, std::size_t count,
+                                Outbox* box) {
   if (rt_.aborting_.load(std::memory_order_relaxed)) return;
   out_scratch_.clear();
   if (single_lane_ && count == 1 && !has_inbox_.load(std::memory_order_acquire)) {
     // One input wired from one predecessor: no ordering to do, skip the queues.
     const Token& t = tokens[0];
-    const int from_port = in_edges_.front().second.front().from_port;
+    const int from_port = single_from_port_;
     bool ok = true;
     t.for_each([&](const OutputSet::Emission& e) {
       if (ok && static_cast<int>(e.port) == from_port) {
@@ -435,10 +606,10 @@ void RuntimeNode::process_epoch(std::uint64_t epoch, const Token* tokens, std::s
     for (std::size_t i = 0; i < count; ++i) deliver(tokens[i]);
     if (!run_assembler(out_scratch_)) return;
   }
-  send(epoch, out_scratch_);
+  send(epoch, out_scratch_, box);
 }
 
-void RuntimeNode::handle_live() {
+void RuntimeNode::handle_live(Outbox& box) {
   for (;;) {
     if (contract_->concurrency == Concurrency::kSerial &&
         busy_.exchange(true, std::memory_order_acquire)) {
@@ -455,7 +626,8 @@ void RuntimeNode::handle_live() {
       }
       Emissions out;
       if (!call_process(slots.data(), stamp, out)) break;
-      send(0, out);
+      box.flush();
+      send(0, out, &box);
     }
     if (contract_->concurrency == Concurrency::kReentrant) return;
     busy_.store(false, std::memory_order_release);
@@ -487,7 +659,7 @@ void RuntimeNode::record_call(Clock::time_point start, Timestamp stamp) {
 }
 
 bool RuntimeNode::call_process(const Packet* slots, Timestamp stamp, Emissions& out) {
-  const bool timed = rt_.options_.collect_stats || !rt_.options_.trace_file.empty();
+  const bool timed = rt_.timed_;
   const auto start = timed ? Clock::now() : Clock::time_point();
   const std::size_t before = out.size();
   Status st;
@@ -520,7 +692,7 @@ bool RuntimeNode::call_process(const Packet* slots, Timestamp stamp, Emissions& 
   return true;
 }
 
-void RuntimeNode::send(std::uint64_t epoch, Emissions& out) {
+void RuntimeNode::send(std::uint64_t epoch, Emissions& out, Outbox* box) {
   // Feedback edges bypass the flow graph: their packets wait in the target's inbox for its next
   // epoch (replay runs in lockstep when a graph has feedback, so that is deterministic).
   if (!feedback_out_.empty() && !out.empty()) {
@@ -533,16 +705,24 @@ void RuntimeNode::send(std::uint64_t epoch, Emissions& out) {
       t.has_inbox_.store(true, std::memory_order_release);
     }
   }
-  // In live mode a token without packets tells nobody anything.
-  if (rt_.options_.mode == RunMode::kLive && out.empty()) return;
-  Token t;
+  // Nobody downstream (a sink); in live mode a token without packets tells nobody anything.
+  if (successors_.empty() || (rt_.options_.mode == RunMode::kLive && out.empty())) {
+    out.clear();
+    return;
+  }
+  // Built in place: in the token the thread goes on with (run_chain), or the scheduler's.
+  Token local;
+  Token& t = box ? box->next() : local;
   t.epoch = epoch;
   t.from = index_;
   t.count = static_cast<std::uint32_t>(out.size());
   if (out.size() == 1) {
     t.one = std::move(out.front());
-  } else if (!out.empty()) {
-    t.many = std::make_shared<const Emissions>(std::move(out));
+    t.many.reset();
+  } else {
+    t.one.packet = Packet();
+    if (out.empty()) t.many.reset();
+    else t.many = std::make_shared<const Emissions>(std::move(out));
   }
   out.clear();
   if (rt_.options_.mode == RunMode::kLive) {
@@ -555,15 +735,11 @@ void RuntimeNode::send(std::uint64_t epoch, Emissions& out) {
       succ->queued_.store(depth, std::memory_order_relaxed);
       succ->max_queue_ = std::max(succ->max_queue_, depth);
     }
-    t = Token();
-    t.epoch = epoch;
-    t.from = index_;
+    t.count = 0;
+    t.one.packet = Packet();
+    t.many.reset();
   }
-  if (tbb_) {
-    std::get<0>(tbb_->output_ports()).try_put(t);
-  } else {
-    source_out_->try_put(t);
-  }
+  if (!box) source_out_->try_put(t);
 }
 
 // ---- Runtime ----------------------------------------------------------------------------------
@@ -603,6 +779,8 @@ void Runtime::build() {
     }
     list.push_back({e.from_port, e.to_port});
   }
+  // Replay: at most this many epochs are in flight (see run_replay).
+  const std::size_t window = lockstep_ ? 1 : std::max<std::size_t>(options_.replay_window, 1);
   for (std::size_t i = 0; i < n; ++i) {
     RuntimeNode& rn = *nodes_[i];
     const std::size_t inputs = rn.contract_->inputs.size();
@@ -617,6 +795,17 @@ void Runtime::build() {
     }
     rn.assembler_ = detail::InputAssembler(inputs, graph_.nodes[i].input_policy, lanes);
     rn.single_lane_ = inputs == 1 && rn.in_edges_.size() == 1 && rn.in_edges_[0].second.size() == 1;
+    if (rn.single_lane_) rn.single_from_port_ = rn.in_edges_[0].second[0].from_port;
+    if (options_.mode == RunMode::kReplay && !rn.is_source_ && window <= 4096 &&
+        std::all_of(rn.need_.begin(), rn.need_.end(), [](int k) { return k <= 1; })) {
+      rn.lock_free_ = true;
+      rn.uniform_need_ = !rn.need_.empty() &&
+                         std::all_of(rn.need_.begin(), rn.need_.end(), [](int k) { return k == 1; });
+      std::size_t size = 1;
+      while (size < window) size *= 2;
+      rn.lf_ring_ = std::make_unique<RuntimeNode::LfSlot[]>(size);
+      rn.lf_mask_ = size - 1;
+    }
     rn.slots_scratch_.assign(inputs, Packet());
     if (rn.is_source_) {
       rn.source_out_ = std::make_unique<tbb::flow::broadcast_node<Token>>(tbb_graph_);
@@ -624,12 +813,16 @@ void Runtime::build() {
       RuntimeNode* self = &rn;
       rn.tbb_ = std::make_unique<RuntimeNode::Tbb>(
           tbb_graph_, tbb::flow::unlimited,
-          [self](const Token& t, RuntimeNode::Tbb::output_ports_type&) { self->on_token(t); });
+          [self](const Token& t) {
+            self->run_chain(t);
+            return tbb::flow::continue_msg();
+          });
     }
   }
   for (const auto& e : graph_.edges) {
     if (e.feedback) continue;
-    // One TBB edge per (predecessor, successor) pair; ports are resolved from the token.
+    // One successor per (predecessor, successor) pair; ports are resolved from the token. Only
+    // sources have TBB edges: other nodes put their tokens themselves (RuntimeNode::Outbox).
     bool dup = false;
     for (const auto& f : graph_.edges) {
       if (&f == &e) break;
@@ -638,11 +831,7 @@ void Runtime::build() {
     if (dup) continue;
     RuntimeNode& src = *nodes_[e.from];
     src.successors_.push_back(nodes_[e.to].get());
-    if (src.tbb_) {
-      tbb::flow::make_edge(tbb::flow::output_port<0>(*src.tbb_), *nodes_[e.to]->tbb_);
-    } else {
-      tbb::flow::make_edge(*src.source_out_, *nodes_[e.to]->tbb_);
-    }
+    if (src.source_out_) tbb::flow::make_edge(*src.source_out_, *nodes_[e.to]->tbb_);
   }
   for (const auto& s : sources_) {
     if (!graph_.nodes[s].type->info->contract.inputs.empty()) lockstep_ = true;
@@ -733,9 +922,9 @@ void Runtime::source_inbox(RuntimeNode& s) {
   if (!ignored.empty()) fail(s, "a source may only emit from produce(), not process()", std::nullopt);
 }
 
-void Runtime::inject(int source, std::uint64_t epoch, Emissions&& batch) {
+void Runtime::inject(int source, std::uint64_t epoch, Emissions& batch) {
   RuntimeNode& s = *nodes_[source];
-  s.send(epoch, batch);
+  s.send(epoch, batch, nullptr);
 }
 
 void Runtime::run_replay() {
@@ -750,19 +939,23 @@ void Runtime::run_replay() {
   auto refill = [&](std::size_t k) {
     RuntimeNode& s = *nodes_[sources_[k]];
     if (!s.contract_->inputs.empty()) source_inbox(s);
+    Emissions& out = pend[k].batch;  // reused: no allocation per batch
     for (std::size_t tries = 0; tries < 1000000; ++tries) {
       if (aborting_ || stop_requested()) return;
-      Emissions out;
+      out.clear();
       bool eos = false;
       if (!produce(s, out, eos)) return;
       if (eos) {
+        out.clear();
         pend[k].done = true;
         return;
       }
       if (out.empty()) continue;
       Timestamp t = out.front().packet.stamp();
       for (const auto& e : out) t = std::min(t, e.packet.stamp());
-      pend[k] = {std::move(out), true, false, t};
+      pend[k].has = true;
+      pend[k].done = false;
+      pend[k].stamp = t;
       return;
     }
     fail(s, "produce() emitted nothing a million times in a row without ending", std::nullopt);
@@ -776,7 +969,7 @@ void Runtime::run_replay() {
     if (best < 0) break;
     log_.append(epoch, best);
     pend[best].has = false;
-    inject(sources_[best], epoch, std::move(pend[best].batch));
+    inject(sources_[best], epoch, pend[best].batch);
     ++epoch;
     if (lockstep_ || ++since_wait >= options_.replay_window) {
       tbb_graph_.wait_for_all();
@@ -815,7 +1008,7 @@ void Runtime::run_live() {
         while (downstream_full(s.index_) && !aborting_ && !stop_requested()) {
           std::this_thread::sleep_for(std::chrono::microseconds(100));
         }
-        inject(s.index_, epoch++, std::move(out));
+        inject(s.index_, epoch++, out);
       }
       --running;
     });
@@ -835,20 +1028,26 @@ RunResult Runtime::run() {
     control = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                     static_cast<std::size_t>(options_.threads));
   }
+  single_thread_ = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism) == 1;
   build();
   // After a stop request, in-flight work gets drain_timeout_s before it is abandoned.
-  std::atomic<bool> finished{false};
+  // It polls the stop flag (set from a signal handler) every 5 ms, and is woken at once when the
+  // run ends, so that run_graph does not wait for its next poll.
+  std::mutex finished_mu;
+  std::condition_variable finished_cv;
+  bool finished = false;  // guarded by finished_mu
   std::thread watchdog([&] {
+    std::unique_lock<std::mutex> lock(finished_mu);
     while (!finished) {
       if (stop_requested() && !aborting_) {
-        const auto t = Clock::now();
-        while (!finished && Clock::now() - t < std::chrono::duration<double>(options_.drain_timeout_s)) {
-          std::this_thread::sleep_for(std::chrono::milliseconds(5));
-        }
+        const auto deadline =
+            Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                               std::chrono::duration<double>(options_.drain_timeout_s));
+        finished_cv.wait_until(lock, deadline, [&] { return finished; });
         if (!finished) aborting_ = true;
         return;
       }
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      finished_cv.wait_for(lock, std::chrono::milliseconds(5), [&] { return finished; });
     }
   });
   if (open_all()) {
@@ -856,7 +1055,11 @@ RunResult Runtime::run() {
     else run_live();
   }
   tbb_graph_.wait_for_all();
-  finished = true;
+  {
+    std::lock_guard<std::mutex> lock(finished_mu);
+    finished = true;
+  }
+  finished_cv.notify_all();
   watchdog.join();
   close_all();
   const double wall = std::chrono::duration<double>(Clock::now() - wall0).count();

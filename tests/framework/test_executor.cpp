@@ -333,6 +333,55 @@ TEST_P(ExecutorThreads, OpenFailureClosesWhatWasOpened) {
   EXPECT_EQ(Store::get().events("o_src"), (std::vector<std::string>{"open", "close"}));
 }
 
+// The epoch rings are sized from replay_window (at most that many epochs in flight): any window,
+// a power of two or not, gives the same outputs as the default.
+TEST_P(ExecutorThreads, ReplayWindowDoesNotChangeOutputs) {
+  const std::vector<Record> reference = run_determinism(1);
+  const auto g = validate(kDeterminism);
+  for (std::size_t window : {1u, 3u, 5u, 200u}) {
+    Store::get().clear();
+    furrow::RunOptions o = options();
+    o.replay_window = window;
+    const auto r = furrow::run_graph(g, o);
+    ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+    const std::vector<Record> out = Store::get().records("det");
+    ASSERT_EQ(out.size(), reference.size()) << "window " << window;
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      ASSERT_TRUE(out[i] == reference[i]) << "window " << window << " differs at record " << i;
+    }
+  }
+}
+
+// A long chain (what bench_executor measures), fanning out at its end into a second chain: every
+// packet goes through every node once, in stamp order, whichever thread carries it.
+TEST_P(ExecutorThreads, LongChainHandlesEveryPacketInOrder) {
+  std::string yaml = "nodes:\n  - {id: src, type: t.source, params: {count: 3000, rate_hz: 1000, key: lc_src}}\n";
+  std::string prev = "src";
+  for (int i = 0; i < 12; ++i) {
+    const std::string id = "p" + std::to_string(i);
+    yaml += "  - {id: " + id + ", type: util.pass, inputs: {in: " + prev + ".out}}\n";
+    prev = id;
+  }
+  yaml += "  - {id: q0, type: util.scale, params: {gain: 2}, inputs: {in: p5.out}}\n";
+  yaml += "  - {id: q1, type: util.pass, inputs: {in: q0.out}}\n";
+  yaml += "  - {id: rec, type: t.record, params: {key: lc}, inputs: {a: " + prev + ".out, b: q1.out}}\n";
+  const auto g = validate(yaml);
+  const auto r = furrow::run_graph(g, options());
+  ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+  const auto rec = Store::get().records("lc");
+  ASSERT_EQ(rec.size(), 6000u);
+  for (std::size_t i = 0; i < rec.size(); ++i) {
+    // merge: at equal stamps the first input (a: the long chain) goes first.
+    const double k = static_cast<double>(i / 2);
+    EXPECT_EQ(rec[i].port, i % 2 == 0 ? 0 : 1) << "at " << i;
+    EXPECT_EQ(rec[i].stamp, furrow::from_seconds(k / 1000.0)) << "at " << i;
+    EXPECT_EQ(rec[i].value, i % 2 == 0 ? k : 2 * k) << "at " << i;
+  }
+  for (int i = 0; i < 12; ++i) EXPECT_EQ(stats(r, "p" + std::to_string(i)).calls, 3000);
+  EXPECT_EQ(stats(r, "q1").calls, 3000);
+  EXPECT_EQ(stats(r, "rec").calls, 6000);
+}
+
 INSTANTIATE_TEST_SUITE_P(Threads, ExecutorThreads, ::testing::Values(1, 2, 8),
                          [](const auto& info) { return "t" + std::to_string(info.param); });
 
