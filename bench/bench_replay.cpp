@@ -1,13 +1,17 @@
 // Dataset replay against plain image decoding (issue 4: replay must not be slower than decoding
 // its images). Writes a 60-frame 640x480 grey dataset once with the dataset writer, then measures
 // per frame, in the same run:
-//   BM_DecodePngs     cv::imread of each PNG file of the stream (the floor);
-//   BM_ReplayDataset  capture.dataset's produce(), frames dropped after use (what a graph pays).
-// and prints replay / decode. Command: ./build/bin/bench_replay --benchmark_repetitions=5
+//   BM_DecodePngs       cv::imread of each PNG file of the stream, one after the other (the floor);
+//   BM_ReplayInPlace    capture.dataset's produce() with prefetch: 0 (decodes in the call);
+//   BM_ReplayPrefetch   the same with the default prefetch: 4 (decodes on the reader thread);
+// frames dropped after use (what a graph pays), all in wall time per frame, and prints each replay
+// / decode. process_cpu_us_per_frame counts every thread's CPU (the decoding moves, it does not
+// vanish). Command: ./build/bin/bench_replay --benchmark_repetitions=5
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <map>
 #include <random>
@@ -86,13 +90,21 @@ class BenchContext final : public furrow::Context {
   std::filesystem::path dir_ = std::filesystem::current_path();
 };
 
-void BM_ReplayDataset(benchmark::State& state) {
+double process_cpu_s() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+void replay(benchmark::State& state, int prefetch) {
   static const furrow::NodeTypeInfo type =
       furrow::make_node_type<furrow::io::CaptureDataset>("capture.dataset");
   furrow::io::CaptureDataset::Params params;
   params.path = dataset_dir().string();
+  params.prefetch = prefetch;
   BenchContext ctx;
   std::vector<furrow::OutputSet::Emission> out;
+  const double cpu0 = process_cpu_s();
   for (auto _ : state) {
     furrow::io::CaptureDataset node(params);
     if (!node.open(ctx).is_ok()) state.SkipWithError("open failed");
@@ -111,13 +123,18 @@ void BM_ReplayDataset(benchmark::State& state) {
     node.close(ctx);
     if (frames != kFrames) state.SkipWithError("replay lost frames");
   }
-  state.counters["us_per_frame"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * kFrames,
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  const double frames = static_cast<double>(state.iterations()) * kFrames;
+  state.counters["us_per_frame"] =
+      benchmark::Counter(frames, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["process_cpu_us_per_frame"] = (process_cpu_s() - cpu0) / frames * 1e6;
 }
 
-BENCHMARK(BM_DecodePngs)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_ReplayDataset)->Unit(benchmark::kMillisecond);
+void BM_ReplayInPlace(benchmark::State& state) { replay(state, 0); }
+void BM_ReplayPrefetch(benchmark::State& state) { replay(state, 4); }
+
+BENCHMARK(BM_DecodePngs)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReplayInPlace)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReplayPrefetch)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 class RatioReporter : public benchmark::ConsoleReporter {
  public:
@@ -134,10 +151,13 @@ class RatioReporter : public benchmark::ConsoleReporter {
   }
   void print() const {
     auto d = per_frame_.find("BM_DecodePngs");
-    auto r = per_frame_.find("BM_ReplayDataset");
-    if (d == per_frame_.end() || r == per_frame_.end()) return;
-    std::printf("\ndecode %.0f us/frame, replay %.0f us/frame, replay / decode = %.2f\n", d->second,
-                r->second, r->second / d->second);
+    if (d == per_frame_.end()) return;
+    for (const char* name : {"BM_ReplayInPlace", "BM_ReplayPrefetch"}) {
+      auto r = per_frame_.find(name);
+      if (r == per_frame_.end()) continue;
+      std::printf("decode %.0f us/frame, %s %.0f us/frame (wall), replay / decode = %.2f\n",
+                  d->second, name + 3, r->second, r->second / d->second);
+    }
   }
 
  private:

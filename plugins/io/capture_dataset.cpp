@@ -16,7 +16,8 @@ void CaptureDataset::declare(Contract<Params>& c) {
       .source()
       .thesis("4.3, 5.2, 7.1")
       .description(
-          "Streams are read lazily (one CSV line and one PNG at a time, never the whole dataset) "
+          "Streams are read lazily (CSV lines in order, images decoded `prefetch` frames ahead on "
+          "a thread per image stream, never the whole dataset) "
           "and emitted in recorded-stamp order. Replay mode runs as fast as the graph consumes; "
           "live mode paces at the recorded stamps scaled by --realtime. A port whose stream the "
           "dataset lacks never emits.")
@@ -41,6 +42,11 @@ void CaptureDataset::declare(Contract<Params>& c) {
       .choices({"none", "monotonic"});
   c.param(&Params::skip_corrupt, "skip_corrupt",
           "count and skip missing or undecodable images instead of failing");
+  c.param(&Params::prefetch, "prefetch",
+          "images decoded ahead per image stream, each stream on its own thread, while the graph "
+          "works on the current ones (memory: this many frames per stream); 0 = decode in the "
+          "source's own call, one image at a time")
+      .range(0, 64);
 }
 
 namespace {
@@ -93,6 +99,7 @@ Status CaptureDataset::open(Context& ctx) {
   sources_.clear();
   ImageStreamReader::Options opt;
   opt.skip_corrupt = p_.skip_corrupt;
+  opt.prefetch = p_.prefetch;
   for (const auto& name : all_stream_names()) {
     if (!wanted(name) || !present(name)) continue;
     Source src;

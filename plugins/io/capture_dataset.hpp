@@ -33,6 +33,7 @@ class CaptureDataset : public Node {
     std::vector<std::string> streams;  // empty = every stream present
     bool skip_corrupt = false;
     std::string restamp = "none";
+    int prefetch = 4;
   };
   static constexpr Output<msg::ImageFrame> kDown{"down", "downward camera frames"};
   static constexpr Output<msg::ImageFrame> kFront{"front", "forward tilted camera frames"};

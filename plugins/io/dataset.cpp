@@ -5,8 +5,12 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <condition_variable>
+#include <functional>
 #include <cstdio>
 #include <cstdlib>
+#include <mutex>
+#include <thread>
 #include <opencv2/core/persistence.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
@@ -542,6 +546,56 @@ void DatasetWriter::abort() {
 // ------------------------------------------------------------------------------------------------
 // Image stream reader
 
+// Decodes images in submission order on one thread. Destroying it abandons the queued work (their
+// futures report broken_promise, which nobody waits for any more) and joins the thread.
+class ImageStreamReader::Decoder {
+ public:
+  Decoder() : thread_([this] { loop(); }) {}
+  ~Decoder() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_one();
+    thread_.join();
+  }
+  std::shared_future<Decoded> submit(std::function<Decoded()> work) {
+    std::packaged_task<Decoded()> task(std::move(work));
+    std::shared_future<Decoded> f = task.get_future().share();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      queue_.push_back(std::move(task));
+    }
+    wake_.notify_one();
+    return f;
+  }
+
+ private:
+  void loop() {
+    for (;;) {
+      std::packaged_task<Decoded()> task;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [this] { return stop_ || !queue_.empty(); });
+        if (stop_) return;
+        task = std::move(queue_.front());
+        queue_.pop_front();
+      }
+      task();
+    }
+  }
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<std::packaged_task<Decoded()>> queue_;
+  bool stop_ = false;
+  std::thread thread_;  // last: starts after the members it uses exist
+};
+
+ImageStreamReader::ImageStreamReader() = default;
+ImageStreamReader::~ImageStreamReader() = default;
+ImageStreamReader::ImageStreamReader(ImageStreamReader&&) noexcept = default;
+ImageStreamReader& ImageStreamReader::operator=(ImageStreamReader&&) noexcept = default;
+
 Status ImageStreamReader::open(const fs::path& dir, const std::string& folder, Options options) {
   dir_ = dir / folder;
   folder_ = folder;
@@ -578,6 +632,10 @@ Status ImageStreamReader::open(const fs::path& dir, const std::string& folder, O
   have_row_ = at_end_ = false;
   last_stamp_.reset();
   skipped_ = 0;
+  ahead_.clear();
+  source_ = Source{dir_, folder_, stamps_path_.filename().string()};
+  decoder_.reset();
+  if (options_.prefetch > 0) decoder_ = std::make_unique<Decoder>();
   return Status::ok();
 }
 
@@ -605,45 +663,75 @@ Status ImageStreamReader::read_row() {
   return Status::ok();
 }
 
+ImageStreamReader::Decoded ImageStreamReader::decode(const Source& src, const Pending& row) {
+  Decoded d;
+  const fs::path p = src.dir / image_name(row.index);
+  try {
+    d.image = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+    d.image.release();
+  }
+  if (!d.image.empty()) return d;
+  // Only now find out why (the common case costs no extra stat).
+  const std::string what = "frame " + std::to_string(row.index) + " of '" + src.folder + "'";
+  std::error_code ec;
+  if (!fs::exists(p, ec)) {
+    d.problem = "missing image '" + p.string() + "' (" + what + ", listed in " + src.stamps_name +
+                " line " + std::to_string(row.line_no) + ")";
+  } else {
+    d.problem = "corrupt or unreadable image '" + p.string() + "' (" + what + ")";
+  }
+  return d;
+}
+
+// Reads rows (in order, on this thread) until `prefetch` frames are pending, handing each image
+// to the decoder. Stops at the end or at a bad row, which next() reports when it gets there.
+void ImageStreamReader::fill() {
+  const std::size_t depth = static_cast<std::size_t>(std::max(options_.prefetch, 1));
+  while (ahead_.size() < depth && !at_end_ && row_status_.is_ok()) {
+    row_status_ = read_row();
+    if (!row_status_.is_ok() || at_end_) break;
+    have_row_ = false;
+    Pending row;
+    row.index = row_index_;
+    row.stamp = row_stamp_;
+    row.line_no = line_no_;
+    if (decoder_) {
+      // By value: the task must not depend on this reader (it may be moved meanwhile).
+      row.decoded = decoder_->submit([src = source_, row] { return decode(src, row); });
+    }
+    ahead_.push_back(std::move(row));
+  }
+}
+
 std::optional<std::int64_t> ImageStreamReader::peek_stamp() {
-  if (!have_row_ && !at_end_ && row_status_.is_ok()) row_status_ = read_row();
+  fill();
+  if (!ahead_.empty()) return ahead_.front().stamp;
   if (!row_status_.is_ok()) return std::int64_t{0};  // surface the error at the next next()
-  if (at_end_) return std::nullopt;
-  return row_stamp_;
+  return std::nullopt;
 }
 
 Status ImageStreamReader::next(std::int64_t& stamp, std::int64_t& index, cv::Mat& image) {
   for (;;) {
-    if (!have_row_ && !at_end_ && row_status_.is_ok()) row_status_ = read_row();
-    if (!row_status_.is_ok()) return row_status_;
-    if (at_end_) return Status::end_of_stream();
-    have_row_ = false;
-    const fs::path p = dir_ / image_name(row_index_);
-    const std::string what = "frame " + std::to_string(row_index_) + " of '" + folder_ + "'";
-    std::error_code ec;
-    cv::Mat img;
-    std::string problem;
-    if (!fs::exists(p, ec)) {
-      problem = "missing image '" + p.string() + "' (" + what + ", listed in " +
-                stamps_path_.filename().string() + " line " + std::to_string(line_no_) + ")";
-    } else {
-      try {
-        img = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
-      } catch (const cv::Exception&) {
-        img.release();
-      }
-      if (img.empty()) problem = "corrupt or unreadable image '" + p.string() + "' (" + what + ")";
+    fill();
+    if (ahead_.empty()) {
+      if (!row_status_.is_ok()) return row_status_;
+      return Status::end_of_stream();
     }
-    if (!problem.empty()) {
+    const Pending row = std::move(ahead_.front());
+    ahead_.pop_front();
+    Decoded d = row.decoded.valid() ? row.decoded.get() : decode(source_, row);
+    if (!d.problem.empty()) {
       if (options_.skip_corrupt) {
         ++skipped_;
         continue;
       }
-      return Status::error(problem);
+      return Status::error(d.problem);
     }
-    stamp = row_stamp_;
-    index = row_index_;
-    image = img;
+    fill();  // keep the decoder busy while the caller works on this frame
+    stamp = row.stamp;
+    index = row.index;
+    image = std::move(d.image);
     return Status::ok();
   }
 }

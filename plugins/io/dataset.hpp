@@ -23,9 +23,12 @@
 // Thread safety: writer and readers are single-threaded values; distinct instances are
 // independent.
 #include <cstdint>
+#include <deque>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <map>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <string>
@@ -155,20 +158,47 @@ class ImageStreamReader {
  public:
   struct Options {
     bool skip_corrupt = false;  // count and skip missing/undecodable images instead of failing
+    // Images decoded ahead of next() on the reader's own thread (0: decoded inside next()). The
+    // rows are still read and checked in order on the caller's thread, errors still surface at
+    // the frame they belong to, and memory holds at most this many decoded frames.
+    int prefetch = 0;
   };
+  ImageStreamReader();
+  ~ImageStreamReader();
+  ImageStreamReader(ImageStreamReader&&) noexcept;
+  ImageStreamReader& operator=(ImageStreamReader&&) noexcept;
   // Checks that <dir>/<folder>/timestamps.csv exists and has at least as many rows as the folder
   // has PNG files (counts lines and directory entries, reads no image).
   Status open(const std::filesystem::path& dir, const std::string& folder, Options options);
   // Next frame; returns end_of_stream() after the last. Errors name file and frame.
   Status next(std::int64_t& stamp, std::int64_t& index, cv::Mat& image);
-  // Stamp of the next row without decoding its image; nullopt at the end or on a bad row
+  // Stamp of the next row without waiting for its image; nullopt at the end or on a bad row
   // (next() then reports it).
   std::optional<std::int64_t> peek_stamp();
   std::int64_t skipped() const { return skipped_; }
   std::int64_t rows() const { return rows_; }
 
+  // One image read from disk: the pixels, or what is wrong with the file.
+  struct Decoded {
+    cv::Mat image;
+    std::string problem;
+  };
+
  private:
+  class Decoder;  // the prefetch thread
+  struct Pending {
+    std::int64_t index = 0, stamp = 0;
+    int line_no = 0;
+    std::shared_future<Decoded> decoded;  // valid() only with prefetch
+  };
+  struct Source {  // what decoding a row needs, copied into each prefetch task
+    std::filesystem::path dir;
+    std::string folder, stamps_name;
+  };
   Status read_row();
+  void fill();
+  static Decoded decode(const Source& src, const Pending& row);
+
   std::filesystem::path dir_, stamps_path_;
   std::string folder_;
   Options options_;
@@ -180,6 +210,9 @@ class ImageStreamReader {
   std::int64_t row_index_ = 0, row_stamp_ = 0;
   std::optional<std::int64_t> last_stamp_;
   std::int64_t skipped_ = 0;
+  Source source_;
+  std::deque<Pending> ahead_;
+  std::unique_ptr<Decoder> decoder_;
 };
 
 // Reads a line-based record file (groundtruth.tum, servo.csv, actuators.csv) lazily.

@@ -231,6 +231,46 @@ TEST(IoDataset, CorruptImageNamesFileAndFrameAndCanBeSkipped) {
   fs::remove_all(root);
 }
 
+// Decoding ahead on the reader threads changes when images are read, never what is emitted: the
+// same frames and stamps as decoding in place, and an error still arrives at its own frame, after
+// every earlier frame.
+TEST(IoDataset, PrefetchEmitsWhatDecodingInPlaceEmits) {
+  const fs::path root = temp_dir("prefetch");
+  record_dataset(root / "ds", 12);
+  const std::string path = "path: '" + (root / "ds").string() + "'";
+  NodeHarness<CaptureDataset> inplace(path + "\nprefetch: 0");
+  NodeHarness<CaptureDataset> ahead(path + "\nprefetch: 8");
+  ASSERT_TRUE(inplace.open());
+  ASSERT_TRUE(ahead.open());
+  ASSERT_TRUE(inplace.produce());
+  ASSERT_TRUE(ahead.produce());
+  for (const auto& port : {CaptureDataset::kDown, CaptureDataset::kFront}) {
+    ASSERT_EQ(inplace.outputs(port).size(), ahead.outputs(port).size());
+  }
+  const auto a = inplace.outputs(CaptureDataset::kDown), b = ahead.outputs(CaptureDataset::kDown);
+  ASSERT_EQ(a.size(), 12u);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].stamp(), b[i].stamp());
+    EXPECT_TRUE(bit_equal(a[i].get<msg::ImageFrame>().image, b[i].get<msg::ImageFrame>().image));
+  }
+  const auto sa = inplace.outputs(CaptureDataset::kStereo);
+  const auto sb = ahead.outputs(CaptureDataset::kStereo);
+  ASSERT_EQ(sa.size(), sb.size());
+  for (std::size_t i = 0; i < sa.size(); ++i) {
+    EXPECT_TRUE(bit_equal(sa[i].get<msg::ImagePair>().right.image,
+                          sb[i].get<msg::ImagePair>().right.image));
+  }
+
+  fs::remove(root / "ds" / "down" / "000005.png");
+  NodeHarness<CaptureDataset> broken(path + "\nprefetch: 8");
+  ASSERT_TRUE(broken.open());
+  const Status st = broken.produce();
+  ASSERT_FALSE(st);
+  EXPECT_NE(st.message().find("frame 5"), std::string::npos) << st.message();
+  EXPECT_EQ(broken.outputs(CaptureDataset::kDown).size(), 5u);  // frames 0-4, then the error
+  fs::remove_all(root);
+}
+
 TEST(IoDataset, ShortTimestampFileFailsAtOpen) {
   const fs::path root = temp_dir("short");
   record_dataset(root / "ds", 5);
@@ -441,7 +481,9 @@ TEST(IoDataset, RestampMonotonicStampsWithTheClockInLiveModeOnly) {
       } else {
         EXPECT_GE(gt[i], before);
         EXPECT_LE(gt[i], after);
-        if (i > 0) EXPECT_GT(gt[i], gt[i - 1]);
+        if (i > 0) {
+          EXPECT_GT(gt[i], gt[i - 1]);
+        }
       }
     }
   }

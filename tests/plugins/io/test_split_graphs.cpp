@@ -138,8 +138,10 @@ class SplitGraphs : public ::testing::Test {
   }
 
   fs::path run_single() {
+    // Run every time (about a second): a cached result would outlive a change to the nodes.
     const fs::path out = root_ / "single";
-    if (fs::exists(out / "trajectory.tum")) return out;
+    std::error_code ec;
+    fs::remove_all(out, ec);
     const std::string cmd =
         run("field_test.yaml", {"dataset=" + data_.string(), "out=" + out.string()}, "",
             root_ / "single.log");
