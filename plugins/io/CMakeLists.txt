@@ -2,7 +2,11 @@
 # `furrow_dataset` is the streaming reader/writer library that the nodes, the `furrow sim` verb
 # and the tests share; the plugin holds capture.dataset, io.tum_sink, io.record, and
 # io.publish / io.subscribe (ZeroMQ; `furrow_wire` is their wire codec).
-add_library(furrow_dataset STATIC dataset.cpp)
+# libdeflate (Debian libdeflate-dev): inflates the dataset PNGs about twice as fast as zlib, which
+# is most of a replay's CPU (png_reader.hpp).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+add_library(furrow_dataset STATIC dataset.cpp png_reader.cpp)
 add_library(Furrow::dataset ALIAS furrow_dataset)
 set_target_properties(furrow_dataset PROPERTIES
   POSITION_INDEPENDENT_CODE ON
@@ -12,9 +16,8 @@ set_target_properties(furrow_dataset PROPERTIES
 target_include_directories(furrow_dataset PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
 target_link_libraries(furrow_dataset
   PUBLIC Furrow::furrow opencv_core opencv_imgcodecs
-  PRIVATE yaml-cpp furrow_warnings)
+  PRIVATE yaml-cpp PkgConfig::DEFLATE furrow_warnings)
 
-find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)
 add_library(furrow_wire STATIC wire.cpp)
 set_target_properties(furrow_wire PROPERTIES

@@ -1,5 +1,7 @@
 #include "io/dataset.hpp"
 
+#include "io/png_reader.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -10,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <mutex>
+#include <pthread.h>
 #include <thread>
 #include <opencv2/core/persistence.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -550,7 +553,12 @@ void DatasetWriter::abort() {
 // futures report broken_promise, which nobody waits for any more) and joins the thread.
 class ImageStreamReader::Decoder {
  public:
-  Decoder() : thread_([this] { loop(); }) {}
+  explicit Decoder(const std::string& folder) : thread_([this, folder] {
+    // Named for top -H / perf: "rd:" and the stream folder (15 characters at most).
+    const std::string name = ("rd:" + folder).substr(0, 15);
+    pthread_setname_np(pthread_self(), name.c_str());
+    loop();
+  }) {}
   ~Decoder() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -635,7 +643,7 @@ Status ImageStreamReader::open(const fs::path& dir, const std::string& folder, O
   ahead_.clear();
   source_ = Source{dir_, folder_, stamps_path_.filename().string()};
   decoder_.reset();
-  if (options_.prefetch > 0) decoder_ = std::make_unique<Decoder>();
+  if (options_.prefetch > 0) decoder_ = std::make_unique<Decoder>(folder_);
   return Status::ok();
 }
 
@@ -666,11 +674,9 @@ Status ImageStreamReader::read_row() {
 ImageStreamReader::Decoded ImageStreamReader::decode(const Source& src, const Pending& row) {
   Decoded d;
   const fs::path p = src.dir / image_name(row.index);
-  try {
-    d.image = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception&) {
-    d.image.release();
-  }
+  // One PngReader per thread: it keeps its buffers and inflater between frames.
+  thread_local PngReader png;
+  d.image = png.read(p);
   if (!d.image.empty()) return d;
   // Only now find out why (the common case costs no extra stat).
   const std::string what = "frame " + std::to_string(row.index) + " of '" + src.folder + "'";

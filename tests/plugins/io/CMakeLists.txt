@@ -4,6 +4,9 @@ if(TARGET furrow_io_nodes)
   furrow_add_test(test_io_dataset
     SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_dataset.cpp
     LIBS furrow_io_nodes furrow_dataset)
+  furrow_add_test(test_io_png_reader
+    SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_png_reader.cpp
+    LIBS furrow_dataset)
   furrow_add_test(test_io_wire
     SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_wire.cpp
     LIBS furrow_wire)

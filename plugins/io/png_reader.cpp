@@ -1,0 +1,171 @@
+#include "io/png_reader.hpp"
+
+#include <libdeflate.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <opencv2/imgcodecs.hpp>
+
+namespace furrow::io {
+
+namespace {
+
+std::uint32_t be32(const std::uint8_t* p) {
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) |
+         std::uint32_t{p[3]};
+}
+
+inline std::uint8_t paeth(int a, int b, int c) {
+  const int p = a + b - c;
+  const int pa = std::abs(p - a), pb = std::abs(p - b), pc = std::abs(p - c);
+  if (pa <= pb && pa <= pc) return static_cast<std::uint8_t>(a);
+  return static_cast<std::uint8_t>(pb <= pc ? b : c);
+}
+
+// PNG row filters (ISO/IEC 15948, 9.2), undone in place into dst; prev is the row above (already
+// unfiltered) or null for the first row.
+bool unfilter(int type, const std::uint8_t* src, const std::uint8_t* prev, std::uint8_t* dst,
+              std::size_t n, std::size_t bpp) {
+  switch (type) {
+    case 0:
+      std::memcpy(dst, src, n);
+      return true;
+    case 1:
+      for (std::size_t x = 0; x < n; ++x) {
+        dst[x] = static_cast<std::uint8_t>(src[x] + (x >= bpp ? dst[x - bpp] : 0));
+      }
+      return true;
+    case 2:
+      if (!prev) {
+        std::memcpy(dst, src, n);
+      } else {
+        for (std::size_t x = 0; x < n; ++x) dst[x] = static_cast<std::uint8_t>(src[x] + prev[x]);
+      }
+      return true;
+    case 3:
+      for (std::size_t x = 0; x < n; ++x) {
+        const int a = x >= bpp ? dst[x - bpp] : 0;
+        const int b = prev ? prev[x] : 0;
+        dst[x] = static_cast<std::uint8_t>(src[x] + ((a + b) >> 1));
+      }
+      return true;
+    case 4:
+      for (std::size_t x = 0; x < n; ++x) {
+        const int a = x >= bpp ? dst[x - bpp] : 0;
+        const int b = prev ? prev[x] : 0;
+        const int c = (prev && x >= bpp) ? prev[x - bpp] : 0;
+        dst[x] = static_cast<std::uint8_t>(src[x] + paeth(a, b, c));
+      }
+      return true;
+    default:
+      return false;
+  }
+}
+
+}  // namespace
+
+struct PngReader::Inflater {
+  libdeflate_decompressor* d = libdeflate_alloc_decompressor();
+  ~Inflater() {
+    if (d) libdeflate_free_decompressor(d);
+  }
+};
+
+PngReader::PngReader() : inflater_(std::make_unique<Inflater>()) {}
+PngReader::~PngReader() = default;
+PngReader::PngReader(PngReader&&) noexcept = default;
+PngReader& PngReader::operator=(PngReader&&) noexcept = default;
+
+bool PngReader::decode_fast(const std::uint8_t* f, std::size_t size, cv::Mat& out) {
+  static const std::uint8_t kSignature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
+  if (!inflater_ || !inflater_->d || size < 8 + 25 || std::memcmp(f, kSignature, 8) != 0) {
+    return false;
+  }
+  std::uint32_t width = 0, height = 0;
+  int colour = -1, depth = 0;
+  bool header = false, end = false;
+  idat_.clear();
+  std::size_t i = 8;
+  while (i + 12 <= size) {
+    const std::uint32_t n = be32(f + i);
+    if (n > size - i - 12) return false;  // truncated
+    const std::uint8_t* type = f + i + 4;
+    const std::uint8_t* data = f + i + 8;
+    if (libdeflate_crc32(0, type, 4 + static_cast<std::size_t>(n)) != be32(data + n)) return false;
+    if (std::memcmp(type, "IHDR", 4) == 0) {
+      if (n != 13 || header) return false;
+      width = be32(data);
+      height = be32(data + 4);
+      depth = data[8];
+      colour = data[9];
+      // compression 0, filter method 0, no interlace: anything else takes the general path.
+      if (data[10] != 0 || data[11] != 0 || data[12] != 0) return false;
+      header = true;
+    } else if (std::memcmp(type, "IDAT", 4) == 0) {
+      idat_.insert(idat_.end(), data, data + n);
+    } else if (std::memcmp(type, "IEND", 4) == 0) {
+      end = true;
+      break;
+    } else if ((type[0] & 0x20) == 0) {
+      return false;  // a critical chunk we do not handle (PLTE, ...)
+    }
+    i += 12 + static_cast<std::size_t>(n);
+  }
+  if (!header || !end || depth != 8 || (colour != 0 && colour != 2)) return false;
+  if (width == 0 || height == 0 || width > (1u << 16) || height > (1u << 16)) return false;
+  const std::size_t bpp = colour == 0 ? 1 : 3;
+  const std::size_t stride = static_cast<std::size_t>(width) * bpp;
+  raw_.resize((stride + 1) * height);
+  std::size_t got = 0;
+  if (libdeflate_zlib_decompress(inflater_->d, idat_.data(), idat_.size(), raw_.data(),
+                                 raw_.size(), &got) != LIBDEFLATE_SUCCESS ||
+      got != raw_.size()) {
+    return false;
+  }
+  cv::Mat img(static_cast<int>(height), static_cast<int>(width), colour == 0 ? CV_8UC1 : CV_8UC3);
+  const std::uint8_t* prev = nullptr;
+  for (std::uint32_t y = 0; y < height; ++y) {
+    const std::uint8_t* src = raw_.data() + static_cast<std::size_t>(y) * (stride + 1);
+    std::uint8_t* dst = img.ptr<std::uint8_t>(static_cast<int>(y));
+    if (!unfilter(src[0], src + 1, prev, dst, stride, bpp)) return false;
+    prev = dst;
+  }
+  if (colour == 2) {  // PNG stores RGB; OpenCV's order is BGR
+    for (std::uint32_t y = 0; y < height; ++y) {
+      std::uint8_t* p = img.ptr<std::uint8_t>(static_cast<int>(y));
+      for (std::uint32_t x = 0; x < width; ++x) std::swap(p[3 * x], p[3 * x + 2]);
+    }
+  }
+  out = img;
+  return true;
+}
+
+cv::Mat PngReader::read(const std::filesystem::path& path) {
+  std::FILE* fp = std::fopen(path.c_str(), "rb");
+  if (!fp) return {};
+  file_.clear();
+  if (std::fseek(fp, 0, SEEK_END) == 0) {
+    const long size = std::ftell(fp);
+    if (size > 0 && std::fseek(fp, 0, SEEK_SET) == 0) {
+      file_.resize(static_cast<std::size_t>(size));
+      if (std::fread(file_.data(), 1, file_.size(), fp) != file_.size()) file_.clear();
+    }
+  }
+  std::fclose(fp);
+  if (file_.empty()) return {};
+  cv::Mat out;
+  if (decode_fast(file_.data(), file_.size(), out)) {
+    ++fast_;
+    return out;
+  }
+  ++fallback_;
+  try {
+    return cv::imdecode(cv::Mat(1, static_cast<int>(file_.size()), CV_8UC1, file_.data()),
+                        cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+    return {};
+  }
+}
+
+}  // namespace furrow::io

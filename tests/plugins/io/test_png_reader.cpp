@@ -1,0 +1,132 @@
+// PngReader (plugins/io/png_reader.hpp): the fast path must give exactly what cv::imread gives, and
+// everything it does not handle must still decode through OpenCV.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <vector>
+
+#include "io/png_reader.hpp"
+#include "test_data.hpp"
+
+namespace fs = std::filesystem;
+
+namespace furrow::io {
+namespace {
+
+bool same(const cv::Mat& a, const cv::Mat& b) {
+  if (a.empty() || b.empty()) return a.empty() && b.empty();
+  return a.type() == b.type() && a.size() == b.size() && cv::norm(a, b, cv::NORM_INF) == 0;
+}
+
+fs::path temp_dir() {
+  const fs::path d = fs::temp_directory_path() / ("furrow_png_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+std::vector<std::uint8_t> bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+void write_bytes(const fs::path& p, const std::vector<std::uint8_t>& b) {
+  std::ofstream(p, std::ios::binary).write(reinterpret_cast<const char*>(b.data()),
+                                           static_cast<std::streamsize>(b.size()));
+}
+
+// Smooth + noisy content so the encoder picks every filter type across rows.
+cv::Mat content(int rows, int cols, int type, int seed) {
+  cv::Mat m(rows, cols, type);
+  cv::RNG rng(static_cast<std::uint64_t>(seed));
+  rng.fill(m, cv::RNG::UNIFORM, 0, 256);
+  for (int y = 0; y < rows / 2; ++y) {
+    for (int x = 0; x < cols * m.channels(); ++x) m.ptr<std::uint8_t>(y)[x] = static_cast<std::uint8_t>((x + 3 * y) & 0xff);
+  }
+  return m;
+}
+
+TEST(PngReader, FastPathMatchesImreadOnWhatFurrowWrites) {
+  const fs::path dir = temp_dir();
+  PngReader reader;
+  int n = 0;
+  for (int type : {CV_8UC1, CV_8UC3}) {
+    for (const cv::Size size : {cv::Size(1, 1), cv::Size(3, 7), cv::Size(641, 37), cv::Size(320, 240)}) {
+      for (int level : {0, 1, 9}) {
+        const cv::Mat img = content(size.height, size.width, type, ++n);
+        const fs::path p = dir / ("img" + std::to_string(n) + ".png");
+        ASSERT_TRUE(cv::imwrite(p.string(), img, {cv::IMWRITE_PNG_COMPRESSION, level}));
+        const cv::Mat ours = reader.read(p);
+        EXPECT_TRUE(same(ours, cv::imread(p.string(), cv::IMREAD_UNCHANGED))) << p;
+        EXPECT_TRUE(same(ours, img)) << p;
+      }
+    }
+  }
+  EXPECT_EQ(reader.fast_decodes(), n);
+  EXPECT_EQ(reader.fallbacks(), 0);
+  fs::remove_all(dir);
+}
+
+TEST(PngReader, OtherPngsGoThroughOpenCv) {
+  const fs::path dir = temp_dir();
+  PngReader reader;
+  // 16-bit, with alpha: not the fast path, still decoded, still imread's result.
+  cv::Mat deep(20, 30, CV_16UC1);
+  cv::randu(deep, 0, 65535);
+  cv::Mat bgra(20, 30, CV_8UC4);
+  cv::randu(bgra, 0, 255);
+  for (const auto& [name, img] : {std::pair{"deep.png", deep}, std::pair{"bgra.png", bgra}}) {
+    const fs::path p = dir / name;
+    ASSERT_TRUE(cv::imwrite(p.string(), img));
+    EXPECT_TRUE(same(reader.read(p), img)) << name;
+  }
+  EXPECT_EQ(reader.fast_decodes(), 0);
+  EXPECT_EQ(reader.fallbacks(), 2);
+
+  // A flipped bit (CRC mismatch) and a truncated file: never a crash, and never pixels that
+  // OpenCV would not give either.
+  const cv::Mat grey = content(40, 50, CV_8UC1, 99);
+  ASSERT_TRUE(cv::imwrite((dir / "grey.png").string(), grey));
+  std::vector<std::uint8_t> b = bytes(dir / "grey.png");
+  std::vector<std::uint8_t> flipped = b;
+  flipped[b.size() / 2] ^= 0x10;
+  write_bytes(dir / "flipped.png", flipped);
+  std::uint8_t* data = flipped.data();
+  cv::Mat fast;
+  EXPECT_FALSE(reader.decode_fast(data, flipped.size(), fast));
+  EXPECT_TRUE(same(reader.read(dir / "flipped.png"),
+                   cv::imread((dir / "flipped.png").string(), cv::IMREAD_UNCHANGED)));
+  for (std::size_t keep : {std::size_t{0}, std::size_t{8}, std::size_t{40}, b.size() / 2, b.size() - 1}) {
+    write_bytes(dir / "cut.png", std::vector<std::uint8_t>(b.begin(), b.begin() + static_cast<long>(keep)));
+    cv::Mat expect;
+    try {
+      expect = cv::imread((dir / "cut.png").string(), cv::IMREAD_UNCHANGED);
+    } catch (const cv::Exception&) {
+    }
+    EXPECT_TRUE(same(reader.read(dir / "cut.png"), expect)) << keep << " bytes";
+  }
+  EXPECT_TRUE(reader.read(dir / "absent.png").empty());
+  fs::remove_all(dir);
+}
+
+// Real PNGs written by other encoders (Middlebury, texture photos): whatever path they take, the
+// result is imread's.
+TEST(PngReader, RealPngsMatchImread) {
+  FURROW_REQUIRE_SHARED_DATA("flow/middlebury");
+  PngReader reader;
+  int files = 0;
+  for (const auto& e : fs::recursive_directory_iterator(::furrow::test::shared_data_dir())) {
+    if (e.path().extension() != ".png" || files >= 40) continue;
+    ++files;
+    EXPECT_TRUE(same(reader.read(e.path()), cv::imread(e.path().string(), cv::IMREAD_UNCHANGED)))
+        << e.path();
+  }
+  EXPECT_GT(files, 5);
+  std::cout << files << " real PNGs: " << reader.fast_decodes() << " fast, " << reader.fallbacks()
+            << " through OpenCV\n";
+}
+
+}  // namespace
+}  // namespace furrow::io
