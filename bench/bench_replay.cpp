@@ -2,6 +2,7 @@
 // its images). Writes a 60-frame 640x480 grey dataset once with the dataset writer, then measures
 // per frame, in the same run:
 //   BM_DecodePngs       cv::imread of each PNG file of the stream, one after the other (the floor);
+//   BM_DecodePngReader  the same files through io::PngReader, the decoder capture.dataset uses;
 //   BM_ReplayInPlace    capture.dataset's produce() with prefetch: 0 (decodes in the call);
 //   BM_ReplayPrefetch   the same with the default prefetch: 4 (decodes on the reader thread);
 // frames dropped after use (what a graph pays), all in wall time per frame, and prints each replay
@@ -24,6 +25,7 @@
 #include "furrow/node.hpp"
 #include "io/capture_dataset.hpp"
 #include "io/dataset.hpp"
+#include "io/png_reader.hpp"
 
 namespace {
 
@@ -90,6 +92,22 @@ class BenchContext final : public furrow::Context {
   std::filesystem::path dir_ = std::filesystem::current_path();
 };
 
+// The decoder capture.dataset uses (io/png_reader.hpp: libdeflate + our unfiltering), alone.
+void BM_DecodePngReader(benchmark::State& state) {
+  const auto files = pngs();
+  furrow::io::PngReader reader;
+  for (auto _ : state) {
+    for (const auto& f : files) {
+      cv::Mat m = reader.read(f);
+      benchmark::DoNotOptimize(m.data);
+    }
+  }
+  if (reader.fallbacks() != 0) state.SkipWithError("PngReader fell back to OpenCV");
+  state.counters["us_per_frame"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * static_cast<double>(files.size()),
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
 double process_cpu_s() {
   timespec t{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
@@ -133,6 +151,7 @@ void BM_ReplayInPlace(benchmark::State& state) { replay(state, 0); }
 void BM_ReplayPrefetch(benchmark::State& state) { replay(state, 4); }
 
 BENCHMARK(BM_DecodePngs)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_DecodePngReader)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReplayInPlace)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReplayPrefetch)->Unit(benchmark::kMillisecond)->UseRealTime();
 
@@ -152,7 +171,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
   void print() const {
     auto d = per_frame_.find("BM_DecodePngs");
     if (d == per_frame_.end()) return;
-    for (const char* name : {"BM_ReplayInPlace", "BM_ReplayPrefetch"}) {
+    for (const char* name : {"BM_DecodePngReader", "BM_ReplayInPlace", "BM_ReplayPrefetch"}) {
       auto r = per_frame_.find(name);
       if (r == per_frame_.end()) continue;
       std::printf("decode %.0f us/frame, %s %.0f us/frame (wall), replay / decode = %.2f\n",

@@ -15,7 +15,7 @@ set_target_properties(furrow_dataset PROPERTIES
 # Code includes "io/dataset.hpp".
 target_include_directories(furrow_dataset PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
 target_link_libraries(furrow_dataset
-  PUBLIC Furrow::furrow opencv_core opencv_imgcodecs
+  PUBLIC Furrow::furrow opencv_core opencv_imgcodecs opencv_imgproc
   PRIVATE yaml-cpp PkgConfig::DEFLATE furrow_warnings)
 
 pkg_check_modules(ZMQ REQUIRED IMPORTED_TARGET libzmq)

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 namespace furrow::io {
 
@@ -23,39 +24,36 @@ inline std::uint8_t paeth(int a, int b, int c) {
   return static_cast<std::uint8_t>(pb <= pc ? b : c);
 }
 
-// PNG row filters (ISO/IEC 15948, 9.2), undone in place into dst; prev is the row above (already
-// unfiltered) or null for the first row.
-bool unfilter(int type, const std::uint8_t* src, const std::uint8_t* prev, std::uint8_t* dst,
-              std::size_t n, std::size_t bpp) {
+// PNG row filters (ISO/IEC 15948, 9.2), undone into dst; prev is the row above (already
+// unfiltered) or null for the first row, which the standard treats as zeros. BPP is a template
+// argument so the per-byte loops carry no branches: Average and Paeth depend on the byte BPP to
+// the left, so the channels of a pixel are independent chains the CPU runs side by side.
+template <int BPP>
+bool unfilter_row(int type, const std::uint8_t* src, const std::uint8_t* prev, std::uint8_t* dst,
+                  std::size_t n) {
+  static const std::uint8_t kZeros[3 * 65536] = {};
+  if (!prev) prev = kZeros;  // n <= 3 * 65536 (width limit below)
   switch (type) {
     case 0:
       std::memcpy(dst, src, n);
       return true;
     case 1:
-      for (std::size_t x = 0; x < n; ++x) {
-        dst[x] = static_cast<std::uint8_t>(src[x] + (x >= bpp ? dst[x - bpp] : 0));
-      }
+      for (std::size_t x = 0; x < BPP; ++x) dst[x] = src[x];
+      for (std::size_t x = BPP; x < n; ++x) dst[x] = static_cast<std::uint8_t>(src[x] + dst[x - BPP]);
       return true;
     case 2:
-      if (!prev) {
-        std::memcpy(dst, src, n);
-      } else {
-        for (std::size_t x = 0; x < n; ++x) dst[x] = static_cast<std::uint8_t>(src[x] + prev[x]);
-      }
+      for (std::size_t x = 0; x < n; ++x) dst[x] = static_cast<std::uint8_t>(src[x] + prev[x]);
       return true;
     case 3:
-      for (std::size_t x = 0; x < n; ++x) {
-        const int a = x >= bpp ? dst[x - bpp] : 0;
-        const int b = prev ? prev[x] : 0;
-        dst[x] = static_cast<std::uint8_t>(src[x] + ((a + b) >> 1));
+      for (std::size_t x = 0; x < BPP; ++x) dst[x] = static_cast<std::uint8_t>(src[x] + (prev[x] >> 1));
+      for (std::size_t x = BPP; x < n; ++x) {
+        dst[x] = static_cast<std::uint8_t>(src[x] + ((dst[x - BPP] + prev[x]) >> 1));
       }
       return true;
     case 4:
-      for (std::size_t x = 0; x < n; ++x) {
-        const int a = x >= bpp ? dst[x - bpp] : 0;
-        const int b = prev ? prev[x] : 0;
-        const int c = (prev && x >= bpp) ? prev[x - bpp] : 0;
-        dst[x] = static_cast<std::uint8_t>(src[x] + paeth(a, b, c));
+      for (std::size_t x = 0; x < BPP; ++x) dst[x] = static_cast<std::uint8_t>(src[x] + prev[x]);
+      for (std::size_t x = BPP; x < n; ++x) {
+        dst[x] = static_cast<std::uint8_t>(src[x] + paeth(dst[x - BPP], prev[x], prev[x - BPP]));
       }
       return true;
     default:
@@ -128,15 +126,12 @@ bool PngReader::decode_fast(const std::uint8_t* f, std::size_t size, cv::Mat& ou
   for (std::uint32_t y = 0; y < height; ++y) {
     const std::uint8_t* src = raw_.data() + static_cast<std::size_t>(y) * (stride + 1);
     std::uint8_t* dst = img.ptr<std::uint8_t>(static_cast<int>(y));
-    if (!unfilter(src[0], src + 1, prev, dst, stride, bpp)) return false;
+    const bool ok = bpp == 1 ? unfilter_row<1>(src[0], src + 1, prev, dst, stride)
+                             : unfilter_row<3>(src[0], src + 1, prev, dst, stride);
+    if (!ok) return false;
     prev = dst;
   }
-  if (colour == 2) {  // PNG stores RGB; OpenCV's order is BGR
-    for (std::uint32_t y = 0; y < height; ++y) {
-      std::uint8_t* p = img.ptr<std::uint8_t>(static_cast<int>(y));
-      for (std::uint32_t x = 0; x < width; ++x) std::swap(p[3 * x], p[3 * x + 2]);
-    }
-  }
+  if (colour == 2) cv::cvtColor(img, img, cv::COLOR_RGB2BGR);  // PNG stores RGB; OpenCV is BGR
   out = img;
   return true;
 }
