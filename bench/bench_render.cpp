@@ -43,6 +43,24 @@ void BM_DownwardFrame(benchmark::State& state) {
 // Arg 0: rigid camera (affine ground mapping); 1: with vibration (projective path).
 BENCHMARK(BM_DownwardFrame)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
+// The same with the AVX2 kernels switched off: the portable path a CPU without AVX2 takes (same
+// bytes, see SimRenderImage.VectorAndScalarKernelsGiveTheSameBytes).
+void BM_DownwardFrameScalarKernels(benchmark::State& state) {
+  GroundCameraRenderer renderer(tractor_downward_setup(), soil());
+  const bool vibrate = state.range(0) != 0;
+  const bool simd = detail::simd_enabled();
+  detail::set_simd_enabled(false);
+  cv::Mat image;
+  std::int64_t i = 0;
+  for (auto _ : state) {
+    renderer.render(frame_at(i++, vibrate), image);
+    benchmark::DoNotOptimize(image.data);
+  }
+  detail::set_simd_enabled(simd);
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_DownwardFrameScalarKernels)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+
 void BM_DownwardFrameCutGrass(benchmark::State& state) {
   ProceduralTextureParams p;
   p.surface = SurfaceKind::kCutGrass;

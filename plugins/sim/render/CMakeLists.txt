@@ -12,5 +12,7 @@ target_include_directories(furrow_sim_render PUBLIC ${PROJECT_SOURCE_DIR}/plugin
 target_link_libraries(furrow_sim_render
   PUBLIC opencv_core opencv_imgproc opencv_imgcodecs Eigen3::Eigen yaml-cpp
   PRIVATE furrow_warnings)
-# errno-free sqrt lets the per-pixel loops vectorize; results are unchanged.
-target_compile_options(furrow_sim_render PRIVATE -fno-math-errno)
+# errno-free sqrt lets the per-pixel loops vectorize; results are unchanged. No multiply-add
+# contraction: the AVX2 and the scalar kernels must round alike (and frames must not change with
+# -march), see simd_internal.hpp.
+target_compile_options(furrow_sim_render PRIVATE -fno-math-errno -ffp-contract=off)

@@ -2,14 +2,41 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cassert>
 #include <cmath>
-
+#include <cstring>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "sim/render/simd_internal.hpp"
+
 namespace furrow::sim {
 namespace detail {
+
+namespace {
+bool cpu_has_avx2() {
+#if FURROW_SIM_HAVE_AVX2_KERNELS
+  static const bool has = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") != 0;
+  }();
+  return has;
+#else
+  return false;
+#endif
+}
+std::atomic<int> g_simd_override{-1};  // -1: use the CPU's best; 0: scalar; 1: AVX2 if present
+}  // namespace
+
+bool simd_enabled() {
+  const int o = g_simd_override.load(std::memory_order_relaxed);
+  return o != 0 && cpu_has_avx2();
+}
+
+void set_simd_enabled(bool enabled) {
+  g_simd_override.store(enabled ? 1 : 0, std::memory_order_relaxed);
+}
 
 std::uint64_t hash64(std::uint64_t a, std::uint64_t b, std::uint64_t c, std::uint64_t d) {
   // splitmix64 finalizer folded over the inputs.
@@ -407,10 +434,244 @@ ProceduralGroundTexture::ProceduralGroundTexture(const ProceduralTextureParams& 
   }
 }
 
+// ---------------------------------------------------------------------------------------------
+// Tile lookup kernels (constant footprint). Coordinates are fixed point, 8 fractional bits; the
+// bilinear weights are integers, so the scalar and the AVX2 version agree bit for bit.
+
+namespace {
+
+struct MipView {
+  const std::uint8_t* data;  // (n + 1) x (n + 1) bytes, wrapped
+  int mask;                  // n - 1
+  int bits;                  // log2 n
+};
+struct LayerAffine {
+  float f00, f01, f10, f11, fu, fv;  // fixed-point tile coordinates = f * (dx, dy) + (fu, fv)
+};
+
+int level_bits(int n) {
+  int b = 0;
+  while ((1 << b) < n) ++b;
+  return b;
+}
+
+// Tile value - 128 at fixed-point (iu, iv), times 2^16.
+inline int bilinear_fixed(const MipView& m, int iu, int iv) {
+  const int x0 = (iu >> 8) & m.mask, y0 = (iv >> 8) & m.mask;
+  const int tx = iu & 255, ty = iv & 255;
+  const int stride = m.mask + 2;
+  const std::uint8_t* p = m.data + y0 * stride + x0;
+  const int top = (p[0] << 8) + (p[1] - p[0]) * tx;
+  const int bot = (p[stride] << 8) + (p[stride + 1] - p[stride]) * tx;
+  return (top << 8) + (bot - top) * ty - (128 << 16);
+}
+
+// Texel i and its right neighbour, and the two below, as the bytes of one word.
+inline int texel_quad(const MipView& m, int i) {
+  std::uint16_t top, bot;
+  std::memcpy(&top, m.data + i, 2);
+  std::memcpy(&bot, m.data + i + m.mask + 2, 2);
+  return static_cast<int>(top | (static_cast<std::uint32_t>(bot) << 16));
+}
+
+inline int floor_to_int(float u) {
+  int i = static_cast<int>(u);
+  i -= u < static_cast<float>(i);
+  return i;
+}
+
+void lookup_scalar(const MipView& m, const int* iu, const int* iv, int begin, int end, float gain,
+                   float* out) {
+  for (int k = begin; k < end; ++k)
+    out[k] += gain * static_cast<float>(bilinear_fixed(m, iu[k], iv[k]));
+}
+
+void sample_row_scalar(const MipView& m, const LayerAffine& a, const float* dx, const float* dy,
+                       int begin, int end, float gain, float* out) {
+  for (int k = begin; k < end; ++k) {
+    const int ui = floor_to_int(a.f00 * dx[k] + a.f01 * dy[k] + a.fu);
+    const int vi = floor_to_int(a.f10 * dx[k] + a.f11 * dy[k] + a.fv);
+    out[k] += gain * static_cast<float>(bilinear_fixed(m, ui, vi));
+  }
+}
+
+#if FURROW_SIM_HAVE_AVX2_KERNELS
+// Eight lookups: one 2 x 2 neighbourhood word each, from two 16-bit loads (one by one: faster
+// than vpgatherdd on the CPU measured), weights by pmaddwd. All partial results are integers below
+// 2^24, exact in float, so the float tail equals the integer formula.
+FURROW_SIM_AVX2 inline __m256 bilinear8(const MipView& m, __m256i ui, __m256i vi) {
+  const __m256i mask = _mm256_set1_epi32(m.mask);
+  const __m256i lo8 = _mm256_set1_epi32(255);
+  const __m256i x0 = _mm256_and_si256(_mm256_srai_epi32(ui, 8), mask);
+  const __m256i y0 = _mm256_and_si256(_mm256_srai_epi32(vi, 8), mask);
+  const __m256i tx = _mm256_and_si256(ui, lo8), ty = _mm256_and_si256(vi, lo8);
+  const __m256i idx =
+      _mm256_add_epi32(_mm256_add_epi32(_mm256_sll_epi32(y0, _mm_cvtsi32_si128(m.bits)), y0), x0);
+  alignas(32) std::int32_t ix[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(ix), idx);
+  const __m256i g = _mm256_setr_epi32(
+      texel_quad(m, ix[0]), texel_quad(m, ix[1]), texel_quad(m, ix[2]), texel_quad(m, ix[3]),
+      texel_quad(m, ix[4]), texel_quad(m, ix[5]), texel_quad(m, ix[6]), texel_quad(m, ix[7]));
+  // Bytes 0, 1 (top pair) and 2, 3 (bottom pair) of each lane to 16-bit words.
+  const __m256i top_pair =
+      _mm256_setr_epi8(0, -1, 1, -1, 4, -1, 5, -1, 8, -1, 9, -1, 12, -1, 13, -1, 0, -1, 1, -1, 4,
+                       -1, 5, -1, 8, -1, 9, -1, 12, -1, 13, -1);
+  const __m256i bot_pair =
+      _mm256_setr_epi8(2, -1, 3, -1, 6, -1, 7, -1, 10, -1, 11, -1, 14, -1, 15, -1, 2, -1, 3, -1, 6,
+                       -1, 7, -1, 10, -1, 11, -1, 14, -1, 15, -1);
+  const __m256i c256 = _mm256_set1_epi32(256);
+  const __m256i wx = _mm256_or_si256(_mm256_sub_epi32(c256, tx), _mm256_slli_epi32(tx, 16));
+  const __m256i top = _mm256_madd_epi16(_mm256_shuffle_epi8(g, top_pair), wx);
+  const __m256i bot = _mm256_madd_epi16(_mm256_shuffle_epi8(g, bot_pair), wx);
+  const __m256 val = _mm256_add_ps(
+      _mm256_mul_ps(_mm256_cvtepi32_ps(top), _mm256_cvtepi32_ps(_mm256_sub_epi32(c256, ty))),
+      _mm256_mul_ps(_mm256_cvtepi32_ps(bot), _mm256_cvtepi32_ps(ty)));
+  return _mm256_sub_ps(val, _mm256_set1_ps(static_cast<float>(128 << 16)));
+}
+
+// Sample k at point min(k * stride, count - 1), added to out[k].
+FURROW_SIM_AVX2 void sample_strided_avx2(const MipView& m, const LayerAffine& a, const float* dx,
+                                         const float* dy, int stride, int count, int samples,
+                                         float gain, float* out) {
+  const __m256 f00 = _mm256_set1_ps(a.f00), f01 = _mm256_set1_ps(a.f01), fu = _mm256_set1_ps(a.fu);
+  const __m256 f10 = _mm256_set1_ps(a.f10), f11 = _mm256_set1_ps(a.f11), fv = _mm256_set1_ps(a.fv);
+  const __m256 g = _mm256_set1_ps(gain);
+  int k = 0;
+  // Points k * stride, all below count - 1 (the clamped last sample goes to the scalar tail).
+  for (; k + 8 <= samples && (k + 7) * stride + (stride == 2 ? 1 : 0) < count; k += 8) {
+    const int i = k * stride;
+    __m256 x, y;
+    if (stride == 2) {
+      // Even elements of 16 consecutive points.
+      const __m256 x0 = _mm256_loadu_ps(dx + i), x1 = _mm256_loadu_ps(dx + i + 8);
+      const __m256 y0 = _mm256_loadu_ps(dy + i), y1 = _mm256_loadu_ps(dy + i + 8);
+      x = _mm256_castpd_ps(
+          _mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(x0, x1, 0x88)), 0xd8));
+      y = _mm256_castpd_ps(
+          _mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(y0, y1, 0x88)), 0xd8));
+    } else {
+      const int s = stride;
+      x = _mm256_setr_ps(dx[i], dx[i + s], dx[i + 2 * s], dx[i + 3 * s], dx[i + 4 * s],
+                         dx[i + 5 * s], dx[i + 6 * s], dx[i + 7 * s]);
+      y = _mm256_setr_ps(dy[i], dy[i + s], dy[i + 2 * s], dy[i + 3 * s], dy[i + 4 * s],
+                         dy[i + 5 * s], dy[i + 6 * s], dy[i + 7 * s]);
+    }
+    const __m256 u = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(f00, x), _mm256_mul_ps(f01, y)), fu);
+    const __m256 v = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(f10, x), _mm256_mul_ps(f11, y)), fv);
+    const __m256 val = bilinear8(m, _mm256_cvtps_epi32(_mm256_floor_ps(u)),
+                                 _mm256_cvtps_epi32(_mm256_floor_ps(v)));
+    _mm256_storeu_ps(out + k, _mm256_add_ps(_mm256_loadu_ps(out + k), _mm256_mul_ps(g, val)));
+  }
+  for (; k < samples; ++k) {
+    const int i = std::min(k * stride, count - 1);
+    const int ui = floor_to_int(a.f00 * dx[i] + a.f01 * dy[i] + a.fu);
+    const int vi = floor_to_int(a.f10 * dx[i] + a.f11 * dy[i] + a.fv);
+    out[k] += gain * static_cast<float>(bilinear_fixed(m, ui, vi));
+  }
+}
+
+FURROW_SIM_AVX2 void sample_row_avx2(const MipView& m, const LayerAffine& a, const float* dx,
+                                     const float* dy, int count, float gain, float* out) {
+  const __m256 f00 = _mm256_set1_ps(a.f00), f01 = _mm256_set1_ps(a.f01), fu = _mm256_set1_ps(a.fu);
+  const __m256 f10 = _mm256_set1_ps(a.f10), f11 = _mm256_set1_ps(a.f11), fv = _mm256_set1_ps(a.fv);
+  const __m256 g = _mm256_set1_ps(gain);
+  int k = 0;
+  for (; k + 8 <= count; k += 8) {
+    const __m256 x = _mm256_loadu_ps(dx + k), y = _mm256_loadu_ps(dy + k);
+    const __m256 u = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(f00, x), _mm256_mul_ps(f01, y)), fu);
+    const __m256 v = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(f10, x), _mm256_mul_ps(f11, y)), fv);
+    const __m256 val = bilinear8(m, _mm256_cvtps_epi32(_mm256_floor_ps(u)),
+                                 _mm256_cvtps_epi32(_mm256_floor_ps(v)));
+    _mm256_storeu_ps(out + k, _mm256_add_ps(_mm256_loadu_ps(out + k), _mm256_mul_ps(g, val)));
+  }
+  sample_row_scalar(m, a, dx, dy, k, count, gain, out);
+}
+
+// Stride-2 linear interpolation of `value` (samples at 0, 2, 4, ...) added to acc; returns the
+// first segment not done. Same arithmetic as the scalar loop: v0 + dv * 0 and v0 + dv * 1.
+FURROW_SIM_AVX2 int interpolate_stride2_avx2(const float* value, int samples, int count,
+                                             float* acc) {
+  const __m256 half = _mm256_set1_ps(0.5f), zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  int k = 0;
+  // Segment k covers acc[2k], acc[2k + 1] and needs value[k + 1]; all full while 2k + 2 <= count
+  // - 1.
+  for (; k + 8 < samples && 2 * (k + 8) <= count - 1; k += 8) {
+    const __m256 v0 = _mm256_loadu_ps(value + k), v1 = _mm256_loadu_ps(value + k + 1);
+    const __m256 dv = _mm256_mul_ps(_mm256_sub_ps(v1, v0), half);
+    const __m256 e0 = _mm256_add_ps(v0, _mm256_mul_ps(dv, zero));
+    const __m256 e1 = _mm256_add_ps(v0, _mm256_mul_ps(dv, one));
+    const __m256 lo = _mm256_unpacklo_ps(e0, e1), hi = _mm256_unpackhi_ps(e0, e1);
+    float* o = acc + 2 * k;
+    _mm256_storeu_ps(o, _mm256_add_ps(_mm256_loadu_ps(o), _mm256_permute2f128_ps(lo, hi, 0x20)));
+    _mm256_storeu_ps(o + 8,
+                     _mm256_add_ps(_mm256_loadu_ps(o + 8), _mm256_permute2f128_ps(lo, hi, 0x31)));
+  }
+  return k;
+}
+
+// Stride >= 8 (a multiple of 8): per full segment, acc[i0 + t] += v0 + dv * t.
+FURROW_SIM_AVX2 int interpolate_wide_avx2(const float* value, int samples, int count, int stride,
+                                          float* acc) {
+  const __m256 ramp0 = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7), eight = _mm256_set1_ps(8.0f);
+  const float inv_stride = 1.0f / static_cast<float>(stride);
+  int k = 0;
+  for (; k + 1 < samples && (k + 1) * stride <= count - 1; ++k) {
+    const float v0f = value[k];
+    const __m256 v0 = _mm256_set1_ps(v0f), dv = _mm256_set1_ps((value[k + 1] - v0f) * inv_stride);
+    float* o = acc + k * stride;
+    __m256 t = ramp0;
+    for (int i = 0; i < stride; i += 8) {
+      _mm256_storeu_ps(
+          o + i, _mm256_add_ps(_mm256_loadu_ps(o + i), _mm256_add_ps(v0, _mm256_mul_ps(dv, t))));
+      t = _mm256_add_ps(t, eight);  // exact: small integers
+    }
+  }
+  return k;
+}
+
+FURROW_SIM_AVX2 void fill_avx2(float* a, int count, float value) {
+  const __m256 v = _mm256_set1_ps(value);
+  int i = 0;
+  for (; i + 8 <= count; i += 8) _mm256_storeu_ps(a + i, v);
+  for (; i < count; ++i) a[i] = value;
+}
+
+// std::clamp(a, 0, 1): max_ps(0, a) is (a < 0 ? 0 : a), min_ps(1, .) is (1 < . ? 1 : .).
+FURROW_SIM_AVX2 void clamp01_avx2(float* a, int count) {
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.0f);
+  int i = 0;
+  for (; i + 8 <= count; i += 8)
+    _mm256_storeu_ps(a + i, _mm256_min_ps(one, _mm256_max_ps(zero, _mm256_loadu_ps(a + i))));
+  for (; i < count; ++i) a[i] = std::clamp(a[i], 0.0f, 1.0f);
+}
+#else
+void sample_strided_avx2(const MipView&, const LayerAffine&, const float*, const float*, int, int,
+                         int, float, float*) {}
+void sample_row_avx2(const MipView& m, const LayerAffine& a, const float* dx, const float* dy,
+                     int count, float gain, float* out) {
+  sample_row_scalar(m, a, dx, dy, 0, count, gain, out);
+}
+int interpolate_stride2_avx2(const float*, int, int, float*) { return 0; }
+int interpolate_wide_avx2(const float*, int, int, int, float*) { return 0; }
+void fill_avx2(float*, int, float) {}
+void clamp01_avx2(float*, int) {}
+#endif
+
+}  // namespace
+
 void ProceduralGroundTexture::sample(const GroundBatch& b, float* albedo) const {
-  for (int i = 0; i < b.count; ++i) albedo[i] = mean_;
+  const bool use_simd = detail::simd_enabled();
+  if (use_simd) {
+    fill_avx2(albedo, b.count, mean_);
+  } else {
+    for (int i = 0; i < b.count; ++i) albedo[i] = mean_;
+  }
   for (const Layer& layer : layers_) sample_layer(layer, b, albedo);
-  for (int i = 0; i < b.count; ++i) albedo[i] = std::clamp(albedo[i], 0.0f, 1.0f);
+  if (use_simd) {
+    clamp01_avx2(albedo, b.count);
+  } else {
+    for (int i = 0; i < b.count; ++i) albedo[i] = std::clamp(albedo[i], 0.0f, 1.0f);
+  }
 }
 
 void ProceduralGroundTexture::sample_layer(const Layer& layer, const GroundBatch& b,
@@ -445,19 +706,22 @@ void ProceduralGroundTexture::sample_layer(const Layer& layer, const GroundBatch
       while (stride < 16 && 2 * stride <= texels_per_point) stride *= 2;
     }
     const int samples = stride == 1 ? b.count : (b.count - 1 + stride - 1) / stride + 1;
-    thread_local std::vector<int> index, iu, iv;
+    thread_local std::vector<int> iu, iv;
     thread_local std::vector<float> value;
-    index.resize(samples);
-    iu.resize(samples);
-    iv.resize(samples);
-    value.assign(samples, 0.0f);
-    for (int k = 0; k < samples; ++k) index[k] = std::min(k * stride, b.count - 1);
+    const bool use_simd = detail::simd_enabled();
+    // Point of sample k.
+    auto index = [&](int k) { return std::min(k * stride, b.count - 1); };
+    if (stride > 1) {
+      if (!use_simd) {
+        iu.resize(samples);
+        iv.resize(samples);
+      }
+      value.assign(samples, 0.0f);
+    }
     for (int level = l0; level <= l0 + (w1 > 0 ? 1 : 0); ++level) {
       const float weight = level == l0 ? 1.0f - w1 : w1;
       const int n = layer.tile.size(level);
       const int mask = n - 1;
-      const int stride_t = n + 1;
-      const std::uint8_t* data = layer.tile.data(level);
       const double s = std::ldexp(1.0, -level);
       // Level texel centres: u_l = u_0 * s + (s / 2 - 1 / 2). Constant part reduced mod n.
       double cu = cu0 * s + 0.5 * s - 0.5, cv = cv0 * s + 0.5 * s - 0.5;
@@ -467,22 +731,22 @@ void ProceduralGroundTexture::sample_layer(const Layer& layer, const GroundBatch
       const float f10 = static_cast<float>(a10 * s * 256), f11 = static_cast<float>(a11 * s * 256);
       const float fu = static_cast<float>(cu * 256), fv = static_cast<float>(cv * 256);
       const float gain = layer.gain * weight * (1.0f / 65536.0f);
-      int* iup = iu.data();
-      int* ivp = iv.data();
-      // Vectorizable: fixed-point (x256) coordinates with floor.
+      const MipView mip{layer.tile.data(level), mask, level_bits(n)};
+      const LayerAffine aff{f00, f01, f10, f11, fu, fv};
       if (stride == 1) {
-        for (int k = 0; k < samples; ++k) {
-          const float u = f00 * b.dx[k] + f01 * b.dy[k] + fu;
-          const float v = f10 * b.dx[k] + f11 * b.dy[k] + fv;
-          int ui = static_cast<int>(u), vi = static_cast<int>(v);
-          ui -= u < static_cast<float>(ui);
-          vi -= v < static_cast<float>(vi);
-          iup[k] = ui;
-          ivp[k] = vi;
+        // Coordinates and lookup fused, straight into the accumulator.
+        if (use_simd) {
+          sample_row_avx2(mip, aff, b.dx, b.dy, samples, gain, acc);
+        } else {
+          sample_row_scalar(mip, aff, b.dx, b.dy, 0, samples, gain, acc);
         }
+      } else if (use_simd) {
+        sample_strided_avx2(mip, aff, b.dx, b.dy, stride, b.count, samples, gain, value.data());
       } else {
+        int* iup = iu.data();
+        int* ivp = iv.data();
         for (int k = 0; k < samples; ++k) {
-          const int i = index[k];
+          const int i = index(k);
           const float u = f00 * b.dx[i] + f01 * b.dy[i] + fu;
           const float v = f10 * b.dx[i] + f11 * b.dy[i] + fv;
           int ui = static_cast<int>(u), vi = static_cast<int>(v);
@@ -491,22 +755,23 @@ void ProceduralGroundTexture::sample_layer(const Layer& layer, const GroundBatch
           iup[k] = ui;
           ivp[k] = vi;
         }
-      }
-      float* out = stride == 1 ? acc : value.data();
-      for (int k = 0; k < samples; ++k) {
-        const int x0 = (iup[k] >> 8) & mask, y0 = (ivp[k] >> 8) & mask;
-        const int tx = iup[k] & 255, ty = ivp[k] & 255;
-        const std::uint8_t* p = data + y0 * stride_t + x0;
-        const int top = (p[0] << 8) + (p[1] - p[0]) * tx;
-        const int bot = (p[stride_t] << 8) + (p[stride_t + 1] - p[stride_t]) * tx;
-        const int val = (top << 8) + (bot - top) * ty - (128 << 16);
-        out[k] += gain * static_cast<float>(val);
+        lookup_scalar(mip, iup, ivp, 0, samples, gain, value.data());
       }
     }
     if (stride > 1) {
-      for (int k = 0; k + 1 < samples; ++k) {
-        const int i0 = index[k], i1 = index[k + 1];
-        const float v0 = value[k], dv = (value[k + 1] - v0) / static_cast<float>(i1 - i0);
+      // Linear between the samples. Full segments divide by a power of two: multiplying by its
+      // reciprocal is exact, so this equals the division.
+      const float inv_stride = 1.0f / static_cast<float>(stride);
+      int k = 0;
+      if (use_simd && stride == 2)
+        k = interpolate_stride2_avx2(value.data(), samples, b.count, acc);
+      if (use_simd && stride % 8 == 0)
+        k = interpolate_wide_avx2(value.data(), samples, b.count, stride, acc);
+      for (; k + 1 < samples; ++k) {
+        const int i0 = index(k), i1 = index(k + 1);
+        const float v0 = value[k];
+        const float dv = i1 - i0 == stride ? (value[k + 1] - v0) * inv_stride
+                                           : (value[k + 1] - v0) / static_cast<float>(i1 - i0);
         for (int i = i0; i < i1; ++i) acc[i] += v0 + dv * static_cast<float>(i - i0);
       }
       acc[b.count - 1] += value[samples - 1];

@@ -82,6 +82,13 @@ double gradient_noise(double x, double y, std::uint64_t seed, int period = 0);
 // and `gain` times the amplitude; normalized to about [-1, 1].
 double fractal_noise(double x, double y, std::uint64_t seed, int octaves, double gain = 0.5);
 
+// Vector kernels: the per-pixel loops of the texture lookup and the renderer have an AVX2 version,
+// chosen at run time when the CPU has AVX2, and a portable scalar version. Both give bit-identical
+// results (integer bilinear, no FMA contraction, same operation order), so a frame does not depend
+// on the machine. set_simd_enabled(false) forces the scalar path (tests compare the two).
+bool simd_enabled();
+void set_simd_enabled(bool enabled);  // no effect when the CPU lacks AVX2
+
 // Square power-of-two periodic 8-bit tile with a box-filtered mip chain. Each level is stored
 // with one wrapped extra row and column so bilinear lookups need no wrap on the +1 neighbour.
 class PeriodicMip {

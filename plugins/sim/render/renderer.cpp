@@ -5,6 +5,8 @@
 #include <cassert>
 #include <cmath>
 
+#include "sim/render/simd_internal.hpp"
+
 namespace furrow::sim {
 
 using detail::hash64;
@@ -181,8 +183,11 @@ GroundCameraRenderer::GroundCameraRenderer(CameraSetup setup,
   gauss_.resize(1 << kGaussBits);
   for (size_t i = 0; i < gauss_.size(); ++i)
     gauss_[i] = static_cast<float>(inverse_normal_cdf((i + 0.5) / gauss_.size()));
-  albedo_.resize(ray_x_.size());
-  blurred_.resize(ray_x_.size());
+  blurred_.resize(w);
+  row_gain_.resize(grid_w_);
+  pixel_gain_.resize(w);
+  noise_.resize(w);
+  noise_words_.resize(2 * ((w + 4) / 5));  // this row and the next
   gain_grid_.resize(static_cast<size_t>(grid_w_) * grid_h_);
   row_dx_.resize(w);
   row_dy_.resize(w);
@@ -213,7 +218,89 @@ Eigen::Vector2d GroundCameraRenderer::blur_vector(const FrameState& frame) const
   return *b - *a;
 }
 
-void GroundCameraRenderer::render_albedo(const Eigen::Isometry3d& world_T_camera, float* albedo) {
+namespace {
+
+// One image row of rays to ground offsets from the camera (metres), for the texture batch.
+struct RayRow {
+  const float* nx;
+  const float* ny;
+  int w;
+  float* dx;
+  float* dy;
+  float* sky;  // projective path: > 0 marks sky, 1 + sine of the elevation
+};
+
+// a = t * (r00 r01 r02 r10 r11 r12): straight-down camera, ground = affine in the ray.
+[[gnu::always_inline]] inline void affine_rays_body(const RayRow& row, const float* a) {
+  const float* __restrict nx = row.nx;
+  const float* __restrict ny = row.ny;
+  float* __restrict dx = row.dx;
+  float* __restrict dy = row.dy;
+  const float a00 = a[0], a01 = a[1], b0 = a[2], a10 = a[3], a11 = a[4], b1 = a[5];
+  for (int x = 0; x < row.w; ++x) {
+    dx[x] = a00 * nx[x] + a01 * ny[x] + b0;
+    dy[x] = a10 * nx[x] + a11 * ny[x] + b1;
+  }
+}
+
+// m = rotation (row major) and camera height: ray / plane intersection; returns whether the row
+// has sky (rays not hitting the ground within kMaxRangeM).
+[[gnu::always_inline]] inline bool projective_rays_body(const RayRow& row, const float* m) {
+  const float* __restrict nx = row.nx;
+  const float* __restrict ny = row.ny;
+  float* __restrict dx = row.dx;
+  float* __restrict dy = row.dy;
+  const float r00 = m[0], r01 = m[1], r02 = m[2], r10 = m[3], r11 = m[4], r12 = m[5];
+  const float r20 = m[6], r21 = m[7], r22 = m[8], cz = m[9];
+  int sky_count = 0;
+  for (int x = 0; x < row.w; ++x) {
+    const float dxw = r00 * nx[x] + r01 * ny[x] + r02;
+    const float dyw = r10 * nx[x] + r11 * ny[x] + r12;
+    const float dzw = r20 * nx[x] + r21 * ny[x] + r22;
+    const float q = -cz / dzw;
+    // Bitwise, not short-circuit: no branch, so the loop vectorizes.
+    const int sky =
+        static_cast<int>(!(dzw < -1e-6f)) | static_cast<int>(q > static_cast<float>(kMaxRangeM));
+    const float t = sky ? 0.0f : q;
+    dx[x] = t * dxw;
+    dy[x] = t * dyw;
+    sky_count += sky;
+  }
+  if (sky_count == 0) return false;
+  for (int x = 0; x < row.w; ++x) {
+    const float dxw = r00 * nx[x] + r01 * ny[x] + r02;
+    const float dyw = r10 * nx[x] + r11 * ny[x] + r12;
+    const float dzw = r20 * nx[x] + r21 * ny[x] + r22;
+    const bool sky = !(dzw < -1e-6f) || -cz / dzw > static_cast<float>(kMaxRangeM);
+    row.sky[x] =
+        sky ? std::clamp(dzw / std::sqrt(dxw * dxw + dyw * dyw + dzw * dzw), 0.0f, 1.0f) + 1.0f
+            : 0.0f;
+  }
+  return true;
+}
+
+void affine_rays_scalar(const RayRow& row, const float* a) { affine_rays_body(row, a); }
+bool projective_rays_scalar(const RayRow& row, const float* m) {
+  return projective_rays_body(row, m);
+}
+#if FURROW_SIM_HAVE_AVX2_KERNELS
+FURROW_SIM_AVX2 void affine_rays_avx2(const RayRow& row, const float* a) {
+  affine_rays_body(row, a);
+}
+FURROW_SIM_AVX2 bool projective_rays_avx2(const RayRow& row, const float* m) {
+  return projective_rays_body(row, m);
+}
+#else
+void affine_rays_avx2(const RayRow& row, const float* a) { affine_rays_body(row, a); }
+bool projective_rays_avx2(const RayRow& row, const float* m) {
+  return projective_rays_body(row, m);
+}
+#endif
+
+}  // namespace
+
+void GroundCameraRenderer::render_albedo(const Eigen::Isometry3d& world_T_camera, float* albedo,
+                                         int stride) {
   const CameraModel& cam = setup_.camera;
   const int w = cam.width(), h = cam.height();
   const Eigen::Matrix3d r = world_T_camera.linear();
@@ -265,32 +352,25 @@ void GroundCameraRenderer::render_albedo(const Eigen::Isometry3d& world_T_camera
   const float cz = static_cast<float>(c.z());
   float* dxr = row_dx_.data();
   float* dyr = row_dy_.data();
+  const bool use_simd = detail::simd_enabled();
   for (int y = 0; y < h; ++y) {
     const float* nx = ray_x_.data() + static_cast<size_t>(y) * w;
     const float* ny = ray_y_.data() + static_cast<size_t>(y) * w;
+    RayRow row{nx, ny, w, dxr, dyr, row_sky_.data()};
     if (affine) {
       const float t = static_cast<float>(-c.z() / r(2, 2));
-      const float a00 = t * r00, a01 = t * r01, b0 = t * r02;
-      const float a10 = t * r10, a11 = t * r11, b1 = t * r12;
-      for (int x = 0; x < w; ++x) {
-        dxr[x] = a00 * nx[x] + a01 * ny[x] + b0;
-        dyr[x] = a10 * nx[x] + a11 * ny[x] + b1;
+      const float a[6] = {t * r00, t * r01, t * r02, t * r10, t * r11, t * r12};
+      if (use_simd) {
+        affine_rays_avx2(row, a);
+      } else {
+        affine_rays_scalar(row, a);
       }
-      texture_->sample(batch, albedo + static_cast<size_t>(y) * w);
+      texture_->sample(batch, albedo + static_cast<size_t>(y) * stride);
       continue;
     }
-    bool row_has_sky = false;
-    for (int x = 0; x < w; ++x) {
-      const float dxw = r00 * nx[x] + r01 * ny[x] + r02;
-      const float dyw = r10 * nx[x] + r11 * ny[x] + r12;
-      const float dzw = r20 * nx[x] + r21 * ny[x] + r22;
-      const bool sky = !(dzw < -1e-6f) || -cz / dzw > static_cast<float>(kMaxRangeM);
-      const float t = sky ? 0.0f : -cz / dzw;
-      dxr[x] = t * dxw;
-      dyr[x] = t * dyw;
-      row_sky_[x] = sky ? std::clamp(dzw / std::sqrt(dxw * dxw + dyw * dyw + dzw * dzw), 0.0f, 1.0f) + 1.0f : 0.0f;
-      row_has_sky |= sky;
-    }
+    const float m[10] = {r00, r01, r02, r10, r11, r12, r20, r21, r22, cz};
+    const bool row_has_sky =
+        use_simd ? projective_rays_avx2(row, m) : projective_rays_scalar(row, m);
     if (!constant_fp) {
       for (int x = 0; x < w; ++x) {
         bool sky = false;
@@ -298,7 +378,7 @@ void GroundCameraRenderer::render_albedo(const Eigen::Isometry3d& world_T_camera
         row_fp_[x] = sky ? 1e3f : static_cast<float>(fp);
       }
     }
-    float* out = albedo + static_cast<size_t>(y) * w;
+    float* out = albedo + static_cast<size_t>(y) * stride;
     texture_->sample(batch, out);
     if (row_has_sky) {
       for (int x = 0; x < w; ++x) {
@@ -309,64 +389,26 @@ void GroundCameraRenderer::render_albedo(const Eigen::Isometry3d& world_T_camera
   }
 }
 
-void GroundCameraRenderer::motion_blur(const Eigen::Vector2d& blur, const float* in,
-                                       float* out) const {
-  const int w = setup_.camera.width(), h = setup_.camera.height();
+GroundCameraRenderer::BlurPlan GroundCameraRenderer::blur_plan(const Eigen::Vector2d& blur) const {
   // Box of the blur length along the dominant axis (exact sub-pixel end weights); the minor axis
   // follows by linear interpolation, so every tap is a whole-row operation.
-  const bool vertical = std::abs(blur.y()) >= std::abs(blur.x());
-  const double major = vertical ? std::abs(blur.y()) : std::abs(blur.x());
-  const double slope = vertical ? blur.x() / blur.y() : blur.y() / blur.x();
+  BlurPlan plan;
+  plan.vertical = std::abs(blur.y()) >= std::abs(blur.x());
+  const double major = plan.vertical ? std::abs(blur.y()) : std::abs(blur.x());
+  const double slope = plan.vertical ? blur.x() / blur.y() : blur.y() / blur.x();
   const int reach = static_cast<int>(std::ceil(0.5 * major - 0.5));
-  struct Tap {
-    int major_offset, minor_offset;
-    float weight, frac;
-  };
-  std::vector<Tap> taps;
   double total = 0;
   for (int j = -reach; j <= reach; ++j) {
     const double lo = std::max(j - 0.5, -0.5 * major), hi = std::min(j + 0.5, 0.5 * major);
     if (hi <= lo) continue;
     const double s = j * slope;
     const double fs = std::floor(s);
-    taps.push_back({j, static_cast<int>(fs), static_cast<float>(hi - lo), static_cast<float>(s - fs)});
+    plan.taps.push_back(
+        {j, static_cast<int>(fs), static_cast<float>(hi - lo), static_cast<float>(s - fs)});
     total += hi - lo;
   }
-  for (Tap& t : taps) t.weight = static_cast<float>(t.weight / total);
-  auto clampi = [](int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); };
-  if (vertical) {
-    const int pad = reach * static_cast<int>(std::ceil(std::abs(slope))) + 2;
-    std::vector<float> padded(static_cast<size_t>(w) + 2 * pad);
-    for (int y = 0; y < h; ++y) {
-      float* o = out + static_cast<size_t>(y) * w;
-      std::fill(o, o + w, 0.0f);
-      for (const Tap& t : taps) {
-        const float* src = in + static_cast<size_t>(clampi(y + t.major_offset, 0, h - 1)) * w;
-        for (int x = 0; x < pad; ++x) {
-          padded[x] = src[0];
-          padded[pad + w + x] = src[w - 1];
-        }
-        std::copy(src, src + w, padded.begin() + pad);
-        const float* p = padded.data() + pad + t.minor_offset;
-        const float a = t.weight * (1 - t.frac), b = t.weight * t.frac;
-        for (int x = 0; x < w; ++x) o[x] += a * p[x] + b * p[x + 1];
-      }
-    }
-  } else {
-    for (int y = 0; y < h; ++y) {
-      float* o = out + static_cast<size_t>(y) * w;
-      std::fill(o, o + w, 0.0f);
-      for (const Tap& t : taps) {
-        const float* r0 = in + static_cast<size_t>(clampi(y + t.minor_offset, 0, h - 1)) * w;
-        const float* r1 = in + static_cast<size_t>(clampi(y + t.minor_offset + 1, 0, h - 1)) * w;
-        const float a = t.weight * (1 - t.frac), b = t.weight * t.frac;
-        const int x0 = clampi(-t.major_offset, 0, w), x1 = clampi(w - t.major_offset, 0, w);
-        for (int x = 0; x < x0; ++x) o[x] += a * r0[0] + b * r1[0];
-        for (int x = x0; x < x1; ++x) o[x] += a * r0[x + t.major_offset] + b * r1[x + t.major_offset];
-        for (int x = x1; x < w; ++x) o[x] += a * r0[w - 1] + b * r1[w - 1];
-      }
-    }
-  }
+  for (BlurTap& t : plan.taps) t.weight = static_cast<float>(t.weight / total);
+  return plan;
 }
 
 void GroundCameraRenderer::illumination_grid(const FrameState& frame,
@@ -446,63 +488,401 @@ void GroundCameraRenderer::illumination_grid(const FrameState& frame,
   }
 }
 
-void GroundCameraRenderer::expose(const FrameState& frame, const float* albedo,
-                                  cv::Mat& out) const {
-  const int w = setup_.camera.width(), h = setup_.camera.height();
-  out.create(h, w, CV_8UC1);
-  thread_local std::vector<float> row_gain, pixel_gain, z;
-  row_gain.resize(grid_w_);
-  pixel_gain.resize(w);
-  z.resize(w);
-  const float read2 = static_cast<float>(realism_.read_noise_dn * realism_.read_noise_dn);
-  const float inv_conv = static_cast<float>(1.0 / std::max(1e-9, realism_.conversion_gain_e_per_dn));
-  // xorshift64* seeded per frame: the noise depends only on (seed, frame index).
-  std::uint64_t state = hash64(seed_, static_cast<std::uint64_t>(frame.index), 0x5e45) | 1;
-  constexpr std::uint64_t kMask = (1u << kGaussBits) - 1;
-  for (int y = 0; y < h; ++y) {
-    const int j = y / kGridStep;
-    const float fy = static_cast<float>(y % kGridStep) / kGridStep;
-    const float* g0 = gain_grid_.data() + static_cast<size_t>(j) * grid_w_;
-    const float* g1 = g0 + grid_w_;
-    for (int i = 0; i < grid_w_; ++i) row_gain[i] = g0[i] + fy * (g1[i] - g0[i]);
-    for (int x = 0; x < w; ++x) {
-      const int i = x / kGridStep;
-      const float fx = static_cast<float>(x % kGridStep) / kGridStep;
-      pixel_gain[x] = row_gain[i] + fx * (row_gain[i + 1] - row_gain[i]);
-    }
-    for (int x = 0; x < w;) {
-      state ^= state >> 12;
-      state ^= state << 25;
-      state ^= state >> 27;
-      std::uint64_t bits = state * 0x2545F4914F6CDD1DULL;
-      for (int k = 0; k < 5 && x < w; ++k, ++x) {
-        z[x] = gauss_[bits & kMask];
-        bits >>= kGaussBits;
+namespace {
+
+inline int clampi(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+// The per-row work after the albedo: motion blur, gain interpolation, noise, quantization. The
+// bodies are always inlined into a baseline and an AVX2 wrapper, so the compiler vectorizes each
+// for its instruction set; the arithmetic (no FMA, same order) and so the bytes are the same.
+struct RowContext {
+  int w = 0, h = 0;
+  const float* albedo = nullptr;  // pixel (0, 0); rows `stride` apart, edge-replicated margins
+  int stride = 0;
+  const GroundCameraRenderer::BlurTap* taps = nullptr;  // null: no blur
+  int tap_count = 0;
+  bool vertical = true;
+  const float* gain_grid = nullptr;
+  int grid_w = 0;
+  const float* gauss = nullptr;
+  std::uint64_t state = 0;
+  float read2 = 0, inv_conv = 0;
+  float* row_gain = nullptr;
+  float* pixel_gain = nullptr;
+  float* noise = nullptr;
+  std::uint64_t* words = nullptr;  // (w + 4) / 5 noise words
+  float* blurred = nullptr;
+  cv::Mat* out = nullptr;
+};
+
+[[gnu::always_inline]] inline void blur_row(const RowContext& c, int y, float* __restrict o) {
+  const int w = c.w, h = c.h;
+  // o = ((0 + tap 0) + tap 1) + ...; the first tap is stored directly (0 + v == v: taps are sums
+  // of non-negative products, never -0).
+  for (int k = 0; k < c.tap_count; ++k) {
+    const GroundCameraRenderer::BlurTap& t = c.taps[k];
+    const float a = t.weight * (1 - t.frac), b = t.weight * t.frac;
+    const bool first = k == 0;
+    if (c.vertical) {
+      // o[x] += a * src[x + m] + b * src[x + m + 1], indices clamped to the row.
+      const float* __restrict src =
+          c.albedo + static_cast<size_t>(clampi(y + t.major_offset, 0, h - 1)) * c.stride;
+      const int m = t.minor_offset;
+      const int x0 = clampi(-m, 0, w), x1 = std::max(x0, clampi(w - 1 - m, 0, w));
+      auto edge = [&](int x) {
+        return a * src[clampi(x + m, 0, w - 1)] + b * src[clampi(x + m + 1, 0, w - 1)];
+      };
+      if (first) {
+        for (int x = 0; x < x0; ++x) o[x] = edge(x);
+        for (int x = x0; x < x1; ++x) o[x] = a * src[x + m] + b * src[x + m + 1];
+        for (int x = x1; x < w; ++x) o[x] = edge(x);
+      } else {
+        for (int x = 0; x < x0; ++x) o[x] += edge(x);
+        for (int x = x0; x < x1; ++x) o[x] += a * src[x + m] + b * src[x + m + 1];
+        for (int x = x1; x < w; ++x) o[x] += edge(x);
       }
-    }
-    const float* a = albedo + static_cast<size_t>(y) * w;
-    std::uint8_t* o = out.ptr<std::uint8_t>(y);
-    // Branch-free so it vectorizes.
-    for (int x = 0; x < w; ++x) {
-      const float s = a[x] * pixel_gain[x];
-      const float sigma = std::sqrt(read2 + std::max(s, 0.0f) * inv_conv);
-      const float v = std::min(std::max(s + sigma * z[x], 0.0f), 255.0f);
-      o[x] = static_cast<std::uint8_t>(static_cast<int>(v + 0.5f));
+    } else {
+      const float* __restrict r0 =
+          c.albedo + static_cast<size_t>(clampi(y + t.minor_offset, 0, h - 1)) * c.stride;
+      const float* __restrict r1 =
+          c.albedo + static_cast<size_t>(clampi(y + t.minor_offset + 1, 0, h - 1)) * c.stride;
+      const int m = t.major_offset;
+      const int x0 = clampi(-m, 0, w), x1 = clampi(w - m, 0, w);
+      const float left = a * r0[0] + b * r1[0], right = a * r0[w - 1] + b * r1[w - 1];
+      if (first) {
+        for (int x = 0; x < x0; ++x) o[x] = left;
+        for (int x = x0; x < x1; ++x) o[x] = a * r0[x + m] + b * r1[x + m];
+        for (int x = x1; x < w; ++x) o[x] = right;
+      } else {
+        for (int x = 0; x < x0; ++x) o[x] += left;
+        for (int x = x0; x < x1; ++x) o[x] += a * r0[x + m] + b * r1[x + m];
+        for (int x = x1; x < w; ++x) o[x] += right;
+      }
     }
   }
 }
 
+// xorshift64* words of one row: the noise depends only on (seed, frame index). Five 12-bit draws
+// per word (pixel x uses bits 12 (x % 5) of word x / 5); the rest of the last word is unused.
+[[gnu::always_inline]] inline std::uint64_t noise_words(std::uint64_t state, int count,
+                                                        std::uint64_t* __restrict words) {
+  for (int j = 0; j < count; ++j) {
+    state ^= state >> 12;
+    state ^= state << 25;
+    state ^= state >> 27;
+    words[j] = state * 0x2545F4914F6CDD1DULL;
+  }
+  return state;
+}
+
+// Table lookups, unrolled per word (the words are the only sequential part). No vector gathers:
+// on the CPUs measured vpgatherdd/vpgatherdq were slower than scalar loads.
+inline void noise_row(const std::uint64_t* words, const float* gauss, int w, float* z) {
+  constexpr std::uint64_t kMask = (1u << kGaussBits) - 1;
+  int x = 0, j = 0;
+  for (; x + 5 <= w; x += 5, ++j) {
+    const std::uint64_t bits = words[j];
+    z[x] = gauss[bits & kMask];
+    z[x + 1] = gauss[(bits >> kGaussBits) & kMask];
+    z[x + 2] = gauss[(bits >> (2 * kGaussBits)) & kMask];
+    z[x + 3] = gauss[(bits >> (3 * kGaussBits)) & kMask];
+    z[x + 4] = gauss[(bits >> (4 * kGaussBits)) & kMask];
+  }
+  for (int k = 0; x < w; ++x, ++k) z[x] = gauss[(words[j] >> (kGaussBits * k)) & kMask];
+}
+
+// Signal s = albedo x gain; noise std sqrt(read^2 + s / conversion gain); clamp, round to 8 bit.
+inline void expose_row_scalar(const float* a, const float* gain, const float* z, int begin, int end,
+                              float read2, float inv_conv, std::uint8_t* o) {
+  for (int x = begin; x < end; ++x) {
+    const float s = a[x] * gain[x];
+    const float sigma = std::sqrt(read2 + std::max(s, 0.0f) * inv_conv);
+    const float v = std::min(std::max(s + sigma * z[x], 0.0f), 255.0f);
+    o[x] = static_cast<std::uint8_t>(static_cast<int>(v + 0.5f));
+  }
+}
+
+// Illumination x gain x vignetting for row y: bilinear in the coarse grid.
+[[gnu::always_inline]] inline void row_gain_of(const RowContext& c, int y) {
+  float* __restrict row_gain = c.row_gain;
+  const int j = y / kGridStep;
+  const float fy = static_cast<float>(y % kGridStep) / kGridStep;
+  const float* __restrict g0 = c.gain_grid + static_cast<size_t>(j) * c.grid_w;
+  const float* __restrict g1 = g0 + c.grid_w;
+  for (int i = 0; i < c.grid_w; ++i) row_gain[i] = g0[i] + fy * (g1[i] - g0[i]);
+}
+
+[[gnu::always_inline]] inline void pixel_gain_row(const RowContext& c, int y,
+                                                  float* __restrict pixel_gain) {
+  const int w = c.w;
+  row_gain_of(c, y);
+  const float* __restrict row_gain = c.row_gain;
+  float fx[kGridStep];
+  for (int t = 0; t < kGridStep; ++t) fx[t] = static_cast<float>(t) / kGridStep;
+  int x0 = 0;
+  for (; x0 + kGridStep <= w; x0 += kGridStep) {
+    const int i = x0 / kGridStep;
+    const float r0 = row_gain[i], dr = row_gain[i + 1] - row_gain[i];
+    for (int t = 0; t < kGridStep; ++t) pixel_gain[x0 + t] = r0 + fx[t] * dr;
+  }
+  for (int x = x0; x < w; ++x) {
+    const int i = x / kGridStep;
+    pixel_gain[x] = row_gain[i] + fx[x % kGridStep] * (row_gain[i + 1] - row_gain[i]);
+  }
+}
+
+// Reference version: one pass per step and row.
+void finish_rows_scalar(RowContext& c) {
+  const int w = c.w;
+  std::uint64_t state = c.state;
+  for (int y = 0; y < c.h; ++y) {
+    const float* a = c.albedo + static_cast<size_t>(y) * c.stride;
+    if (c.taps) {
+      blur_row(c, y, c.blurred);
+      a = c.blurred;
+    }
+    pixel_gain_row(c, y, c.pixel_gain);
+    // Sensor noise draws from the inverse-CDF table.
+    state = noise_words(state, (w + 4) / 5, c.words);
+    noise_row(c.words, c.gauss, w, c.noise);
+    expose_row_scalar(a, c.pixel_gain, c.noise, 0, w, c.read2, c.inv_conv,
+                      c.out->ptr<std::uint8_t>(y));
+  }
+  c.state = state;
+}
+
+#if FURROW_SIM_HAVE_AVX2_KERNELS
+// Blur tap k as whole-row operands: value = a * p[x + p_off] + b * q[x + q_off], indices clamped
+// to [0, w - 1].
+struct RowTap {
+  const float* p;
+  const float* q;
+  int p_off, q_off;
+  float a, b;
+};
+
+// r0 + fx * (r1 - r0) for the eight pixels from x (a multiple of 8) in grid cell x / 16.
+FURROW_SIM_AVX2 inline __m256 gain8_at(const float* row_gain, int x, __m256 fx_lo, __m256 fx_hi) {
+  const int i = x / kGridStep;
+  const float r0 = row_gain[i], dr = row_gain[i + 1] - row_gain[i];
+  return _mm256_add_ps(_mm256_set1_ps(r0),
+                       _mm256_mul_ps(x % kGridStep == 0 ? fx_lo : fx_hi, _mm256_set1_ps(dr)));
+}
+
+// Blurred pixel x with clamped indices, taps summed in order.
+inline float blur_clamped(const RowTap* taps, int count, int x, int w) {
+  float sum = 0;
+  for (int k = 0; k < count; ++k) {
+    const RowTap& t = taps[k];
+    const float tv =
+        t.a * t.p[clampi(x + t.p_off, 0, w - 1)] + t.b * t.q[clampi(x + t.q_off, 0, w - 1)];
+    sum = k == 0 ? tv : sum + tv;
+  }
+  return sum;
+}
+
+// Eight pixels of shot + read noise and quantization, as expose_row_scalar: max_ps(0, v) is
+// std::max(v, 0) and min_ps(255, v) std::min(v, 255), NaN and signed zeros included; sqrt is
+// correctly rounded in both.
+FURROW_SIM_AVX2 inline void expose8(__m256 albedo, __m256 gain, const float* z, float read2,
+                                    float inv_conv, std::uint8_t* o) {
+  const __m256 zero = _mm256_setzero_ps();
+  const __m256 s = _mm256_mul_ps(albedo, gain);
+  const __m256 sigma = _mm256_sqrt_ps(_mm256_add_ps(
+      _mm256_set1_ps(read2), _mm256_mul_ps(_mm256_max_ps(zero, s), _mm256_set1_ps(inv_conv))));
+  __m256 v = _mm256_add_ps(s, _mm256_mul_ps(sigma, _mm256_loadu_ps(z)));
+  v = _mm256_min_ps(_mm256_set1_ps(255.0f), _mm256_max_ps(zero, v));
+  const __m256i q = _mm256_cvttps_epi32(_mm256_add_ps(v, _mm256_set1_ps(0.5f)));
+  const __m128i q16 = _mm_packus_epi32(_mm256_castsi256_si128(q), _mm256_extracti128_si256(q, 1));
+  _mm_storel_epi64(reinterpret_cast<__m128i*>(o), _mm_packus_epi16(q16, q16));
+}
+
+// One pass per row over 40-pixel groups (8 noise words): the next row's xorshift words (a serial
+// chain) are computed between independent vector work, blur taps accumulate in registers. Same
+// operations in the same order as finish_rows_scalar, so the same bytes.
+FURROW_SIM_AVX2 void finish_rows_avx2(RowContext& c) {
+  constexpr int kGroup = 40;
+  constexpr std::uint64_t kMask = (1u << kGaussBits) - 1;
+  const int w = c.w, h = c.h;
+  const int words_per_row = (w + 4) / 5;
+  std::uint64_t* cur = c.words;
+  std::uint64_t* next = c.words + words_per_row;
+  std::uint64_t state = noise_words(c.state, words_per_row, cur);
+  const float* gauss = c.gauss;
+  std::vector<RowTap> taps(static_cast<size_t>(c.tap_count));
+  for (int k = 0; k < c.tap_count; ++k) {
+    const GroundCameraRenderer::BlurTap& t = c.taps[k];
+    RowTap& r = taps[k];
+    r.a = t.weight * (1 - t.frac);
+    r.b = t.weight * t.frac;
+    r.p_off = c.vertical ? t.minor_offset : t.major_offset;
+    r.q_off = c.vertical ? t.minor_offset + 1 : t.major_offset;
+  }
+  static_assert(kGridStep == 16, "gain8_at takes a grid cell as two vectors");
+  const __m256 fx_lo = _mm256_setr_ps(0 / 16.0f, 1 / 16.0f, 2 / 16.0f, 3 / 16.0f, 4 / 16.0f,
+                                      5 / 16.0f, 6 / 16.0f, 7 / 16.0f);
+  const __m256 fx_hi = _mm256_setr_ps(8 / 16.0f, 9 / 16.0f, 10 / 16.0f, 11 / 16.0f, 12 / 16.0f,
+                                      13 / 16.0f, 14 / 16.0f, 15 / 16.0f);
+  alignas(32) float z[kGroup];
+  for (int y = 0; y < h; ++y) {
+    const float* row = c.albedo + static_cast<size_t>(y) * c.stride;
+    for (int k = 0; k < c.tap_count; ++k) {
+      const GroundCameraRenderer::BlurTap& t = c.taps[k];
+      if (c.vertical) {
+        taps[k].p = taps[k].q =
+            c.albedo + static_cast<size_t>(clampi(y + t.major_offset, 0, h - 1)) * c.stride;
+      } else {
+        taps[k].p = c.albedo + static_cast<size_t>(clampi(y + t.minor_offset, 0, h - 1)) * c.stride;
+        taps[k].q =
+            c.albedo + static_cast<size_t>(clampi(y + t.minor_offset + 1, 0, h - 1)) * c.stride;
+      }
+    }
+    row_gain_of(c, y);
+    const float* row_gain = c.row_gain;
+    std::uint8_t* o = c.out->ptr<std::uint8_t>(y);
+    const bool more_rows = y + 1 < h;
+    int jn = 0;  // next-row words done
+    int x0 = 0;
+    for (; x0 + kGroup <= w; x0 += kGroup) {
+      if (more_rows) {
+        for (int i = 0; i < 8; ++i) {
+          state ^= state >> 12;
+          state ^= state << 25;
+          state ^= state >> 27;
+          next[jn + i] = state * 0x2545F4914F6CDD1DULL;
+        }
+        jn += 8;
+      }
+      for (int i = 0; i < 8; ++i) {
+        const std::uint64_t bits = cur[x0 / 5 + i];
+        float* zz = z + 5 * i;
+        zz[0] = gauss[bits & kMask];
+        zz[1] = gauss[(bits >> kGaussBits) & kMask];
+        zz[2] = gauss[(bits >> (2 * kGaussBits)) & kMask];
+        zz[3] = gauss[(bits >> (3 * kGaussBits)) & kMask];
+        zz[4] = gauss[(bits >> (4 * kGaussBits)) & kMask];
+      }
+      if (c.tap_count == 0) {
+        for (int v = 0; v < kGroup; v += 8)
+          expose8(_mm256_loadu_ps(row + x0 + v), gain8_at(row_gain, x0 + v, fx_lo, fx_hi), z + v,
+                  c.read2, c.inv_conv, o + x0 + v);
+        continue;
+      }
+      {
+        // Taps outermost, five accumulators; the albedo margins stand in for clamped indices.
+        // (Blur taps are whole-row operands: a * p[x + p_off] + b * q[x + q_off].)
+        __m256 acc[kGroup / 8];
+        {
+          const float* p = taps[0].p + (x0 + taps[0].p_off);
+          const float* q = taps[0].q + (x0 + taps[0].q_off);
+          const __m256 a = _mm256_set1_ps(taps[0].a), b = _mm256_set1_ps(taps[0].b);
+          for (int v = 0; v < kGroup / 8; ++v)
+            acc[v] = _mm256_add_ps(_mm256_mul_ps(a, _mm256_loadu_ps(p + 8 * v)),
+                                   _mm256_mul_ps(b, _mm256_loadu_ps(q + 8 * v)));
+        }
+        for (int k = 1; k < c.tap_count; ++k) {
+          const float* p = taps[k].p + (x0 + taps[k].p_off);
+          const float* q = taps[k].q + (x0 + taps[k].q_off);
+          const __m256 a = _mm256_set1_ps(taps[k].a), b = _mm256_set1_ps(taps[k].b);
+          for (int v = 0; v < kGroup / 8; ++v)
+            acc[v] =
+                _mm256_add_ps(acc[v], _mm256_add_ps(_mm256_mul_ps(a, _mm256_loadu_ps(p + 8 * v)),
+                                                    _mm256_mul_ps(b, _mm256_loadu_ps(q + 8 * v))));
+        }
+        for (int v = 0; v < kGroup / 8; ++v)
+          expose8(acc[v], gain8_at(row_gain, x0 + 8 * v, fx_lo, fx_hi), z + 8 * v, c.read2,
+                  c.inv_conv, o + x0 + 8 * v);
+        continue;
+      }
+    }
+    // The rest of the row (w not a multiple of 40), as the reference.
+    if (more_rows) state = noise_words(state, words_per_row - jn, next + jn);
+    if (x0 < w) {
+      pixel_gain_row(c, y, c.pixel_gain);
+      const float* gain = c.pixel_gain;
+      float* zr = c.noise;
+      noise_row(cur, gauss, w, zr);
+      const float* a = row;
+      if (c.tap_count > 0) {
+        float* bl = c.blurred;
+        for (int x = x0; x < w; ++x) bl[x] = blur_clamped(taps.data(), c.tap_count, x, w);
+        a = bl;
+      }
+      expose_row_scalar(a, gain, zr, x0, w, c.read2, c.inv_conv, o);
+    }
+    std::swap(cur, next);
+  }
+  c.state = state;
+}
+#else
+void finish_rows_avx2(RowContext& c) { finish_rows_scalar(c); }
+#endif
+
+}  // namespace
+
+void GroundCameraRenderer::finish(const FrameState& frame, const BlurPlan* blur, cv::Mat& out) {
+  const int w = setup_.camera.width(), h = setup_.camera.height();
+  out.create(h, w, CV_8UC1);
+  RowContext c;
+  c.w = w;
+  c.h = h;
+  c.albedo = albedo_.data() + albedo_margin_;
+  c.stride = albedo_stride_;
+  if (blur && !blur->taps.empty()) {
+    c.taps = blur->taps.data();
+    c.tap_count = static_cast<int>(blur->taps.size());
+    c.vertical = blur->vertical;
+  }
+  c.gain_grid = gain_grid_.data();
+  c.grid_w = grid_w_;
+  c.gauss = gauss_.data();
+  c.read2 = static_cast<float>(realism_.read_noise_dn * realism_.read_noise_dn);
+  c.inv_conv = static_cast<float>(1.0 / std::max(1e-9, realism_.conversion_gain_e_per_dn));
+  c.state = hash64(seed_, static_cast<std::uint64_t>(frame.index), 0x5e45) | 1;
+  c.row_gain = row_gain_.data();
+  c.pixel_gain = pixel_gain_.data();
+  c.noise = noise_.data();
+  c.words = noise_words_.data();
+  c.blurred = blurred_.data();
+  c.out = &out;
+  if (detail::simd_enabled()) {
+    finish_rows_avx2(c);
+  } else {
+    finish_rows_scalar(c);
+  }
+}
+
 void GroundCameraRenderer::render(const FrameState& frame, cv::Mat& out) {
+  const int w = setup_.camera.width(), h = setup_.camera.height();
   const Eigen::Isometry3d world_T_cam = world_T_camera(frame);
-  render_albedo(world_T_cam, albedo_.data());
-  const float* src = albedo_.data();
   const Eigen::Vector2d blur = blur_vector(frame);
-  if (blur.norm() > 0.25) {
-    motion_blur(blur, albedo_.data(), blurred_.data());
-    src = blurred_.data();
+  const bool blurred = blur.norm() > 0.25;
+  BlurPlan plan;
+  if (blurred) plan = blur_plan(blur);
+  // Albedo rows with margins of edge copies as wide as the blur reaches sideways, so the blur
+  // reads clamped pixels without clamping indices.
+  int margin = 0;
+  for (const BlurTap& t : plan.taps) {
+    const int sideways = plan.vertical ? t.minor_offset : t.major_offset;
+    margin = std::max({margin, std::abs(sideways), std::abs(sideways + 1)});
+  }
+  margin = (margin + 7) / 8 * 8;
+  if (albedo_margin_ < margin || albedo_.empty()) {
+    albedo_margin_ = std::max(albedo_margin_, margin);
+    albedo_stride_ = w + 2 * albedo_margin_;
+    albedo_.assign(static_cast<size_t>(albedo_stride_) * h, 0.0f);
+  }
+  float* albedo = albedo_.data() + albedo_margin_;
+  render_albedo(world_T_cam, albedo, albedo_stride_);
+  if (blurred) {
+    for (int y = 0; y < h; ++y) {
+      float* row = albedo + static_cast<size_t>(y) * albedo_stride_;
+      std::fill(row - albedo_margin_, row, row[0]);
+      std::fill(row + w, row + w + albedo_margin_, row[w - 1]);
+    }
   }
   illumination_grid(frame, world_T_cam);
-  expose(frame, src, out);
+  finish(frame, blurred ? &plan : nullptr, out);
 }
 
 cv::Mat GroundCameraRenderer::render(const FrameState& frame) {

@@ -11,7 +11,8 @@
 //   light, moving cloud shadows, the vehicle's own shadow) x slowly drifting gain x vignetting ->
 //   shot + read noise -> 8-bit quantization.
 // All randomness comes from (renderer seed, frame index) and the frame time, so a frame is
-// bit-identical on every run.
+// bit-identical on every run. The per-pixel loops have AVX2 versions chosen at run time and
+// portable scalar ones; both give the same bytes (see detail::simd_enabled()).
 //
 // Thread safety: render() uses scratch buffers held by the instance; do not call it concurrently
 // on one instance (use one renderer per thread). Everything else is const.
@@ -133,11 +134,22 @@ class GroundCameraRenderer {
   const Eigen::Isometry3d& body_T_camera() const { return setup_.body_T_camera; }
   const RealismParams& realism() const { return realism_; }
 
+  // Motion blur as taps along the dominant image axis (internal; public for the row kernels).
+  struct BlurTap {
+    int major_offset, minor_offset;
+    float weight, frac;
+  };
+  struct BlurPlan {
+    bool vertical = true;
+    std::vector<BlurTap> taps;
+  };
+
  private:
-  void render_albedo(const Eigen::Isometry3d& world_T_camera, float* albedo);
-  void motion_blur(const Eigen::Vector2d& blur, const float* in, float* out) const;
+  void render_albedo(const Eigen::Isometry3d& world_T_camera, float* albedo, int stride);
+  BlurPlan blur_plan(const Eigen::Vector2d& blur) const;
   void illumination_grid(const FrameState& frame, const Eigen::Isometry3d& world_T_camera);
-  void expose(const FrameState& frame, const float* albedo, cv::Mat& out) const;
+  // Per row: motion blur (when `blur`), illumination x gain x vignetting, noise, quantization.
+  void finish(const FrameState& frame, const BlurPlan* blur, cv::Mat& out);
 
   CameraSetup setup_;
   std::shared_ptr<const GroundTexture> texture_;
@@ -149,7 +161,10 @@ class GroundCameraRenderer {
   std::vector<float> vignette_;       // per coarse grid node
   std::vector<float> gauss_;          // inverse normal CDF table
   // Scratch.
-  std::vector<float> albedo_, blurred_, gain_grid_;
+  std::vector<float> albedo_, gain_grid_;
+  int albedo_margin_ = 0, albedo_stride_ = 0;  // albedo_ rows: margin, width, margin
+  std::vector<float> blurred_, row_gain_, pixel_gain_, noise_;  // one row each
+  std::vector<std::uint64_t> noise_words_;
   std::vector<float> row_dx_, row_dy_, row_fp_, row_sky_;
   int grid_w_ = 0, grid_h_ = 0;
 };

@@ -1,12 +1,13 @@
 // Synthetic sensors: projection, calibration files, rendered motion checked by an independent
 // brute-force correlation search, stereo disparity (eq. 5.12), determinism, texture properties.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
-#include <random>
-
-#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
+#include <vector>
 
 #include "sim/render/camera_model.hpp"
 #include "sim/render/ground_texture.hpp"
@@ -186,6 +187,53 @@ TEST(SimRenderImage, BitIdenticalForSameSeedAndFrame) {
   const cv::Mat c = r1.render(g);
   EXPECT_GT(cv::norm(a, c, cv::NORM_L1) / a.total(), 0.3);
   EXPECT_LT(cv::norm(a, c, cv::NORM_L1) / a.total(), 10.0);
+}
+
+// The AVX2 kernels (picked at run time) and the portable scalar ones must give the same bytes,
+// so a frame does not depend on the machine: rigid and vibrating downward cameras, blur along
+// either axis and diagonal, a tilted camera with sky, and sizes that are not multiples of the
+// kernels' block widths.
+TEST(SimRenderImage, VectorAndScalarKernelsGiveTheSameBytes) {
+  if (!detail::simd_enabled()) GTEST_SKIP() << "no AVX2 on this CPU: only the scalar path exists";
+  ProceduralTextureParams grass_params;
+  grass_params.surface = SurfaceKind::kCutGrass;
+  const auto grass = std::make_shared<const ProceduralGroundTexture>(grass_params);
+  struct Case {
+    const char* name;
+    CameraSetup setup;
+    std::shared_ptr<const GroundTexture> texture;
+    bool vibrate;
+    double forward, lateral, yaw;
+  };
+  const std::vector<Case> cases = {
+      {"rigid", tractor_downward_setup(), soil(), false, 1.0, 0.0, 0.0},
+      {"still", tractor_downward_setup(), soil(), false, 0.0, 0.0, 0.0},
+      {"diagonal blur", tractor_downward_setup(), soil(), false, 0.7, 1.3, 0.4},
+      {"sideways blur", tractor_downward_setup(), soil(), false, 0.1, 2.5, 0.0},
+      {"vibrating", tractor_downward_setup(), soil(), true, 1.0, 0.0, 0.1},
+      {"cut grass", tractor_downward_setup(), grass, false, 1.0, 0.0, 0.0},
+      {"tilted", forward_tilted_setup(), soil(), true, 1.0, 0.0, 0.0},
+      {"odd size", rover_downward_setup(301, 203), soil(), false, 0.4, 0.3, 0.2},
+      {"small odd size", rover_downward_setup(157, 97), grass, true, 0.6, 0.0, 0.5},
+  };
+  const VibrationGenerator vibration({}, 3);
+  for (const Case& c : cases) {
+    GroundCameraRenderer renderer(c.setup, c.texture, {}, 7);
+    FrameState f;
+    f.index = 17;
+    f.time_s = 1.7;
+    f.world_T_body = world_T_body_from_planar(3.9, 4.3, 1.3);
+    f.forward_speed_m_s = c.forward;
+    f.lateral_speed_m_s = c.lateral;
+    f.yaw_rate_rad_s = c.yaw;
+    if (c.vibrate) f.perturbation = vibration.at(f.time_s);
+    const cv::Mat vector = renderer.render(f);
+    detail::set_simd_enabled(false);
+    const cv::Mat scalar = renderer.render(f);
+    detail::set_simd_enabled(true);
+    ASSERT_EQ(vector.size(), scalar.size()) << c.name;
+    EXPECT_EQ(cv::norm(vector, scalar, cv::NORM_INF), 0.0) << c.name;
+  }
 }
 
 // Largest normalized autocorrelation away from the zero-shift peak (|shift| > 24 px).
