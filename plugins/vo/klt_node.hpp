@@ -46,7 +46,7 @@ class KltNode : public Node {
     double prior_normalize_sigma = 4.0;
     double prior_min_response = 0.05;
     bool edge_mask = true;
-    double edge_mask_threshold = 0.03;
+    double edge_mask_threshold = 0.05;
   };
   static constexpr Input<msg::ImageFrame> kImage{"image", "camera frames in stamp order"};
   static constexpr Output<msg::FlowField> kFlow{

@@ -51,10 +51,11 @@ struct KltParams {
   // being the Gaussian of prior_normalize_sigma, or 4 px when that is 0) mark an illumination
   // edge, e.g. the rim of the vehicle's shadow, which stays put in the image while the ground
   // moves under it. Features whose LK window reaches into it are not detected there and tracks
-  // ending in it are dropped (they are dragged towards zero flow and bend the heading). Ground
-  // texture stays well below the default (clods, stones: < 0.025 here, shadow rim 0.06-0.1).
+  // ending in it are dropped (they are dragged towards zero flow and bend the heading). The shadow
+  // rim of the rendered tractor reaches 0.06-0.1; the rendered soil stays below 0.025, but real
+  // photos do not (gravel, grass, brick: 10-16 % of pixels above 0.03, 0-2.7 % above 0.05).
   bool edge_mask = true;
-  double edge_mask_threshold = 0.03;
+  double edge_mask_threshold = 0.05;
   bool reset_on_size_change = true;  // false: a size change is a precondition violation (throws)
 };
 
