@@ -1,5 +1,7 @@
 #include "io/record.hpp"
 
+#include <tuple>
+
 #include "furrow/plugin.hpp"
 
 namespace furrow::io {
@@ -20,10 +22,58 @@ void Record::declare(Contract<Params>& c) {
   c.param(&Params::calibration_dir, "calibration_dir",
           "folder whose *.yaml calibration files are copied into calib/ (e.g. ${dataset}/calib)");
   c.param(&Params::name, "name", "dataset name written to dataset.yaml (default: folder name)");
+  c.param(&Params::info_from, "info_from",
+          "dataset folder whose dataset.yaml camera mountings and station pose are copied (e.g. "
+          "${dataset} when re-recording a replay)");
+  c.param(&Params::down_mount, "down_mount",
+          "downward camera on the body: [x, y, z, pitch_down, yaw] (x forward, y left, z up, "
+          "origin at the axle centre on the ground); empty: not recorded")
+      .unit("m, m, m, rad, rad");
+  c.param(&Params::front_mount, "front_mount", "forward camera on the body, as down_mount")
+      .unit("m, m, m, rad, rad");
+  c.param(&Params::station, "station",
+          "stereo station: [x, y, theta, mount_height, baseline] (world pose of the pan axis); "
+          "empty: not recorded")
+      .unit("m, m, rad, m, m");
 }
 
-Status Record::open(Context&) {
+namespace {
+Status mounting_from(const std::vector<double>& v, const char* param, CameraMounting& m) {
+  if (v.size() != 5) {
+    return Status::error(std::string(param) + ": expected [x, y, z, pitch_down, yaw] (5 numbers), got " +
+                         std::to_string(v.size()));
+  }
+  m = CameraMounting{v[0], v[1], v[2], v[3], v[4]};
+  return Status::ok();
+}
+}  // namespace
+
+Status Record::open(Context& ctx) {
   failed_ = false;
+  info_ = DatasetInfo{};
+  if (!p_.info_from.empty()) {
+    std::string error;
+    const auto from = read_dataset_info(ctx.resolve_path(p_.info_from), &error);
+    if (!from) return Status::error("info_from: " + error);
+    info_.cameras = from->cameras;
+    info_.station = from->station;
+  }
+  for (const auto& [v, param, stream] :
+       {std::tuple{&p_.down_mount, "down_mount", io::kDown},
+        std::tuple{&p_.front_mount, "front_mount", io::kFront}}) {
+    if (v->empty()) continue;
+    CameraMounting m;
+    if (Status st = mounting_from(*v, param, m); !st) return st;
+    info_.cameras[stream] = m;
+  }
+  if (!p_.station.empty()) {
+    if (p_.station.size() != 5 || !(p_.station[4] > 0.0)) {
+      return Status::error("station: expected [x, y, theta, mount_height, baseline > 0], got " +
+                           std::to_string(p_.station.size()) + " numbers");
+    }
+    info_.station = StationInfo{p_.station[0], p_.station[1], p_.station[2], p_.station[3],
+                                p_.station[4]};
+  }
   Status st = writer_.open(p_.path, p_.overwrite);
   if (!st) return st;
   if (!p_.calibration_dir.empty()) {
@@ -61,7 +111,7 @@ Status Record::close(Context&) {
     writer_.abort();
     return Status::ok();
   }
-  DatasetInfo info;
+  DatasetInfo info = info_;
   info.name = p_.name.empty() ? std::filesystem::path(p_.path).filename().string() : p_.name;
   info.generator = "io.record";
   return writer_.finish(std::move(info));

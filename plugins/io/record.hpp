@@ -6,12 +6,17 @@
 // BGR). The folder is written as `<path>.partial` and renamed to `<path>` at close, with
 // dataset.yaml written last: a crash leaves only `<path>.partial`, never a half dataset under the
 // final name. If this node itself failed (bad packet, disk full), the partial folder is removed.
+// The cameras' mountings on the body and the station pose go into dataset.yaml, as furrow sim
+// writes them: copied from another dataset (`info_from: ${dataset}`, for re-recording a replay)
+// and/or given as parameters (`down_mount`, `front_mount`, `station`; these win), so a recording
+// from the tractor carries the geometry its graphs need.
 //
 //   - id: rec
 //     type: io.record
 //     params: {path: "${out}/recording", calibration_dir: "${dataset}/calib"}
 //     inputs: {down: data.down, groundtruth: data.groundtruth}
 #include <string>
+#include <vector>
 
 #include "furrow/messages.hpp"
 #include "furrow/node.hpp"
@@ -26,6 +31,10 @@ class Record : public Node {
     bool overwrite = false;
     std::string calibration_dir;  // copied into calib/ when set
     std::string name;
+    std::string info_from;            // dataset folder whose camera mountings and station to copy
+    std::vector<double> down_mount;   // [x, y, z, pitch_down, yaw] in the body frame; empty: none
+    std::vector<double> front_mount;  // same for the forward camera
+    std::vector<double> station;      // [x, y, theta, mount_height, baseline]; empty: none
   };
   static constexpr Input<msg::ImageFrame> kDown{"down", "downward camera frames", true};
   static constexpr Input<msg::ImageFrame> kFront{"front", "forward camera frames", true};
@@ -42,6 +51,7 @@ class Record : public Node {
 
  private:
   Params p_;
+  DatasetInfo info_;  // what dataset.yaml will say besides the streams
   DatasetWriter writer_;
   bool failed_ = false;
 };

@@ -182,6 +182,65 @@ TEST(IoDataset, RecordThenReplayIsBitExact) {
   fs::remove_all(root);
 }
 
+// The geometry a recording's graphs need travels with it: camera mountings and the station pose
+// given as parameters, or copied from the dataset being replayed (parameters win).
+TEST(IoDataset, RecordWritesMountingsAndStation) {
+  const fs::path root = temp_dir("mountings");
+  const msg::ImageFrame frame{"down", 0, cv::Mat(8, 8, CV_8UC1, cv::Scalar(7))};
+  {
+    NodeHarness<Record> rec("path: '" + (root / "a").string() +
+                            "'\ndown_mount: [0.75, 0.0, 0.6, 1.5707963267948966, 0.0]"
+                            "\nstation: [0.5, -0.25, 0.1, 1.2, 0.4]");
+    ASSERT_TRUE(rec.open());
+    rec.push(Record::kDown, 1000, frame);
+    ASSERT_TRUE(rec.run());
+    ASSERT_TRUE(rec.close());
+  }
+  std::string err;
+  const auto a = furrow::io::read_dataset_info(root / "a", &err);
+  ASSERT_TRUE(a) << err;
+  ASSERT_EQ(a->cameras.count("down"), 1u);
+  EXPECT_DOUBLE_EQ(a->cameras.at("down").x, 0.75);
+  EXPECT_DOUBLE_EQ(a->cameras.at("down").z, 0.6);
+  EXPECT_NEAR(a->cameras.at("down").pitch_down_rad, M_PI / 2, 1e-12);
+  ASSERT_TRUE(a->station.has_value());
+  EXPECT_DOUBLE_EQ(a->station->x, 0.5);
+  EXPECT_DOUBLE_EQ(a->station->y, -0.25);
+  EXPECT_DOUBLE_EQ(a->station->theta, 0.1);
+  EXPECT_DOUBLE_EQ(a->station->mount_height_m, 1.2);
+  EXPECT_DOUBLE_EQ(a->station->baseline_m, 0.4);
+
+  {  // Re-recording a replay: copied from "a", the forward camera added by parameter.
+    NodeHarness<Record> rec("path: '" + (root / "b").string() + "'\ninfo_from: '" +
+                            (root / "a").string() +
+                            "'\nfront_mount: [1.1, 0.0, 1.0, 0.3, 0.0]");
+    ASSERT_TRUE(rec.open());
+    rec.push(Record::kDown, 1000, frame);
+    ASSERT_TRUE(rec.run());
+    ASSERT_TRUE(rec.close());
+  }
+  const auto b = furrow::io::read_dataset_info(root / "b", &err);
+  ASSERT_TRUE(b) << err;
+  EXPECT_DOUBLE_EQ(b->cameras.at("down").x, 0.75);
+  EXPECT_DOUBLE_EQ(b->cameras.at("front").pitch_down_rad, 0.3);
+  ASSERT_TRUE(b->station.has_value());
+  EXPECT_DOUBLE_EQ(b->station->mount_height_m, 1.2);
+
+  // Bad input names the parameter and leaves no folder behind.
+  NodeHarness<Record> bad("path: '" + (root / "c").string() + "'\ndown_mount: [0.75, 0.6]");
+  const Status st = bad.open();
+  ASSERT_FALSE(st);
+  EXPECT_NE(st.message().find("down_mount"), std::string::npos) << st.message();
+  EXPECT_FALSE(fs::exists(root / "c"));
+  EXPECT_FALSE(fs::exists(root / "c.partial"));
+  NodeHarness<Record> nofrom("path: '" + (root / "d").string() + "'\ninfo_from: '" +
+                             (root / "nope").string() + "'");
+  const Status st2 = nofrom.open();
+  ASSERT_FALSE(st2);
+  EXPECT_NE(st2.message().find("info_from"), std::string::npos) << st2.message();
+  fs::remove_all(root);
+}
+
 TEST(IoDataset, RequireNamesMissingStream) {
   const fs::path root = temp_dir("require");
   record_dataset(root / "ds", 2);
