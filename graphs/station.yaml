@@ -36,8 +36,12 @@ vars:
 nodes:
   - id: capture
     type: capture.dataset
+    # Only the station's own streams: decoding the tractor's down frames too would cost more
+    # than the whole station chain.
     params:
       path: ${dataset}
+      require: [stereo, servo]
+      streams: [stereo, servo]
   - id: detect
     type: stereo.tag_detect
     params: {hue_min: 345, hue_max: 10, sat_min: 0.8, val_min: 0.12, template_size: 20}

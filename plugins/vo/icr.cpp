@@ -64,6 +64,16 @@ IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
 
   std::vector<double> thetas;
   std::vector<double> cx, cy;
+  {
+    const double n_b = static_cast<double>(b.size());
+    const std::size_t expected = static_cast<std::size_t>(
+        std::min(0.5 * n_b * std::max(n_b - 1.0, 0.0), static_cast<double>(params.max_pairs)));
+    thetas.reserve(2 * expected);
+    if (params.want_centre) {
+      cx.reserve(expected);
+      cy.reserve(expected);
+    }
+  }
   const double min_sep = params.min_separation * spread;
   auto use_pair = [&](const Bisector& p, const Bisector& q) {
     const double x = cross(p.dir, q.dir);  // sin of the crossing angle
@@ -81,7 +91,7 @@ IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
                        std::atan2(-q.chord * x * (y_qp > 0 ? 1.0 : -1.0), 2.0 * std::fabs(y_qp)));
       any = true;
     }
-    if (any && std::fabs(x) >= params.min_crossing_sin) {
+    if (params.want_centre && any && std::fabs(x) >= params.min_crossing_sin) {
       const Eigen::Vector2d c = p.mid + (y_pq / x) * p.dir;
       if (c.allFinite()) {
         cx.push_back(c.x());
@@ -109,6 +119,8 @@ IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
   out.dtheta = median(thetas);
   const double c = std::cos(out.dtheta), s = std::sin(out.dtheta);
   std::vector<double> tx, ty;
+  tx.reserve(finite.size());
+  ty.reserve(finite.size());
   for (std::size_t i : finite) {
     tx.push_back(to[i].x() - (c * from[i].x() - s * from[i].y()));
     ty.push_back(to[i].y() - (s * from[i].x() + c * from[i].y()));

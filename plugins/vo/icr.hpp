@@ -19,6 +19,9 @@ struct IcrParams {
   double min_crossing_sin = 1e-3;
   double min_rotation_for_centre = 1e-5;  // rad: below this the ICR is reported at infinity
   double min_flow_fraction = 1e-9;  // vectors shorter than this times the spread have no bisector
+  // false: skip the intersection cloud, the centre and dtheta_thesis (dtheta and translation are
+  // the same either way); the bisector heading does not need them and they are half the work.
+  bool want_centre = true;
 };
 
 struct IcrEstimate {
