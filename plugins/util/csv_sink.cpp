@@ -1,7 +1,9 @@
 // util.csv_sink: writes every packet it receives as a CSV line `stamp_ns,type,values...`.
 // Scalar: value. Pose2D: x,y,theta. RangeBearing: valid,range,bearing,cov_rr,cov_rb,cov_bb,
 // world_x,world_y. MotionIncrement: d_distance,d_theta,confidence. GroundDisplacement:
-// dx,dy,dtheta,confidence. Other types: only their name. Flushed at close,
+// dx,dy,dtheta,confidence. ServoCommand: pan_angle,applied_pan_angle. ActuatorCommand:
+// left_clutch,right_clutch,main_clutch,brake,throttle,gear. Other types: only their name.
+// Flushed at close,
 // also when the graph stops on an error elsewhere.
 #include <filesystem>
 #include <fstream>
@@ -54,6 +56,13 @@ class CsvSink : public Node {
     }
     if (const auto* g = p.get_if<msg::GroundDisplacement>()) {
       file_ << "," << g->dx << "," << g->dy << "," << g->dtheta << "," << g->confidence;
+    }
+    if (const auto* s = p.get_if<msg::ServoCommand>()) {
+      file_ << "," << s->pan_angle << "," << s->applied_pan_angle;
+    }
+    if (const auto* a = p.get_if<msg::ActuatorCommand>()) {
+      file_ << "," << a->left_clutch << "," << a->right_clutch << "," << a->main_clutch << ","
+            << a->brake << "," << a->throttle << "," << a->gear;
     }
     file_ << "\n";
     if (!file_) return Status::error("write to '" + p_.path + "' failed");
