@@ -86,6 +86,20 @@ TEST(ClosedLoopSim, ThreePassesOnTheEstimatedPose) {
   const RunResult rr = run_graph(g, ro);
   ASSERT_TRUE(rr.status) << rr.status.message();
 
+  // Issue 7: with the servo tracker in its loop the tag stays in view through the field pattern
+  // (the station sees the ball only where the tracker has turned it).
+  std::int64_t pairs = 0, not_found = 0;
+  for (const NodeStats& n : rr.nodes) {
+    if (n.id != "detect") continue;
+    pairs = n.calls;
+    const auto it = n.counters.find("not_found");
+    not_found = it == n.counters.end() ? 0 : it->second;
+  }
+  std::cout << "[ figures  ] tag found in " << pairs - not_found << " of " << pairs
+            << " station pairs\n";
+  EXPECT_GT(pairs, 50);
+  EXPECT_LE(not_found, pairs / 20) << "the tracker lost the tag on more than 5 % of the pairs";
+
   const YAML::Node truth = YAML::LoadFile((out / "cross_track_true.yaml").string());
   const YAML::Node est = YAML::LoadFile((out / "cross_track_est.yaml").string());
   const double rms_true = truth["passes_rms_m"].as<double>();
