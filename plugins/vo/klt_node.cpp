@@ -33,6 +33,8 @@ KltParams KltNode::to_core(const Params& p) {
   k.prior_normalize_sigma = p.prior_normalize_sigma;
   k.prior_min_response = p.prior_min_response;
   k.edge_mask = p.edge_mask;
+  k.edge_mask_level = p.edge_mask_level;
+  k.edge_mask_sigma = p.edge_mask_sigma;
   k.edge_mask_threshold = p.edge_mask_threshold;
   k.reset_on_size_change = true;
   return k;
@@ -104,9 +106,15 @@ void KltNode::declare(Contract<Params>& c) {
   c.param(&Params::edge_mask, "edge_mask",
           "no features where an illumination edge fixed in the image (the vehicle's shadow rim) "
           "would reach into the LK window");
+  c.param(&Params::edge_mask_level, "edge_mask_level", "pyramid level the edge mask is computed on")
+      .range(0, 8);
+  c.param(&Params::edge_mask_sigma, "edge_mask_sigma",
+          "Gaussian smoothing before the edge gradient, at that level")
+      .range(0.1, 100)
+      .unit("px");
   c.param(&Params::edge_mask_threshold, "edge_mask_threshold",
-          "relative brightness gradient of the smoothed prior level that marks an illumination "
-          "edge, per pixel of that level")
+          "relative brightness gradient of the smoothed level that marks an illumination edge, "
+          "per pixel of that level")
       .range(0, 10);
 }
 

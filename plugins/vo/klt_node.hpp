@@ -42,10 +42,12 @@ class KltNode : public Node {
     bool predict_motion = true;
     int predicted_max_level = 1;
     bool motion_prior = true;
-    int prior_level = 1;
-    double prior_normalize_sigma = 4.0;
+    int prior_level = 2;
+    double prior_normalize_sigma = 2.0;
     double prior_min_response = 0.05;
     bool edge_mask = true;
+    int edge_mask_level = 1;
+    double edge_mask_sigma = 4.0;
     double edge_mask_threshold = 0.05;
   };
   static constexpr Input<msg::ImageFrame> kImage{"image", "camera frames in stamp order"};

@@ -21,42 +21,49 @@ KltTracker::KltTracker(KltParams params)
     : params_(params), prior_correlator_(prior_params(params)) {
   if (params_.max_features <= 0 || params_.max_level < 0 || params_.win_size.width < 3 ||
       params_.win_size.height < 3 || params_.grid_cols <= 0 || params_.grid_rows <= 0 ||
-      params_.prior_level < 0 || !(params_.prior_normalize_sigma >= 0.0)) {
+      params_.prior_level < 0 || !(params_.prior_normalize_sigma >= 0.0) ||
+      params_.edge_mask_level < 0 || !(params_.edge_mask_sigma > 0.0)) {
     throw std::invalid_argument("KltParams out of range");
   }
 }
 
+namespace {
+// Level `level` of a pyramid built with derivatives (image, derivative per level), clamped.
+int clamp_level(const std::vector<cv::Mat>& pyr, int level) {
+  return std::min(level, static_cast<int>(pyr.size()) / 2 - 1);
+}
+}  // namespace
+
 void KltTracker::estimate_prior() {
   prior_shift_ = PhaseShift{};
   edge_mask_.release();
-  if (!params_.motion_prior && !params_.edge_mask) return;
-  // buildOpticalFlowPyramid with derivatives stores image, derivative per level.
-  const int levels = static_cast<int>(cur_pyr_.size()) / 2;
-  const int level = std::min(params_.prior_level, levels - 1);
-  if (level < 0) return;
-  prior_level_used_ = level;
-  cur_pyr_[2 * level].convertTo(prior_f32_, CV_32F);
-  const double sigma = params_.prior_normalize_sigma > 0.0 ? params_.prior_normalize_sigma : 4.0;
-  cv::GaussianBlur(prior_f32_, prior_mean_, cv::Size(0, 0), sigma);
-  prior_mean_ += 1.0;  // no division by zero in black areas
+  if (cur_pyr_.size() < 2) return;
   if (params_.edge_mask) build_edge_mask();
   if (!params_.motion_prior) return;
+  const int level = clamp_level(cur_pyr_, params_.prior_level);
+  cur_pyr_[2 * level].convertTo(prior_f32_, CV_32F);
   if (params_.prior_normalize_sigma > 0.0) {
+    cv::GaussianBlur(prior_f32_, prior_mean_, cv::Size(0, 0), params_.prior_normalize_sigma);
+    prior_mean_ += 1.0;  // no division by zero in black areas
     cv::divide(prior_f32_, prior_mean_, prior_norm_, 128.0);  // grey-level scale for the texture test
   } else {
     prior_norm_ = prior_f32_;
   }
   PhaseShift s = prior_correlator_.process(prior_norm_);
-  const double scale = static_cast<double>(1 << level);
-  s.shift *= scale;
+  s.shift *= static_cast<double>(1 << level);
   prior_shift_ = s;
 }
 
 void KltTracker::build_edge_mask() {
-  cv::Sobel(prior_mean_, edge_gx_, CV_32F, 1, 0, 3, 1.0 / 8.0);
-  cv::Sobel(prior_mean_, edge_gy_, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  const int level = clamp_level(cur_pyr_, params_.edge_mask_level);
+  edge_level_used_ = level;
+  cur_pyr_[2 * level].convertTo(edge_f32_, CV_32F);
+  cv::GaussianBlur(edge_f32_, edge_mean_, cv::Size(0, 0), params_.edge_mask_sigma);
+  edge_mean_ += 1.0;
+  cv::Sobel(edge_mean_, edge_gx_, CV_32F, 1, 0, 3, 1.0 / 8.0);
+  cv::Sobel(edge_mean_, edge_gy_, CV_32F, 0, 1, 3, 1.0 / 8.0);
   cv::magnitude(edge_gx_, edge_gy_, edge_mag_);
-  cv::divide(edge_mag_, prior_mean_, edge_mag_);
+  cv::divide(edge_mag_, edge_mean_, edge_mag_);
   cv::compare(edge_mag_, params_.edge_mask_threshold, edge_mask_, cv::CMP_GT);
   if (cv::countNonZero(edge_mask_) == 0) {
     edge_mask_.release();
@@ -64,14 +71,14 @@ void KltTracker::build_edge_mask() {
   }
   // Grow by the LK half window (in this level's pixels) so no window overlaps the edge.
   const double half = 0.5 * std::max(params_.win_size.width, params_.win_size.height);
-  const int r = static_cast<int>(std::ceil(half / static_cast<double>(1 << prior_level_used_))) + 1;
+  const int r = static_cast<int>(std::ceil(half / static_cast<double>(1 << level))) + 1;
   cv::dilate(edge_mask_, edge_mask_,
              cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
 }
 
 bool KltTracker::in_edge_mask(const cv::Point2f& p) const {
   if (edge_mask_.empty()) return false;
-  const float s = 1.0f / static_cast<float>(1 << prior_level_used_);
+  const float s = 1.0f / static_cast<float>(1 << edge_level_used_);
   const int x = static_cast<int>(p.x * s + 0.5f);
   const int y = static_cast<int>(p.y * s + 0.5f);
   if (x < 0 || y < 0 || x >= edge_mask_.cols || y >= edge_mask_.rows) return false;

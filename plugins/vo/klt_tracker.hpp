@@ -35,26 +35,29 @@ struct KltParams {
   bool predict_motion = true;
   int predicted_max_level = 1;
   // Global motion prior: the whole frame's translation by phase correlation (thesis 4.1) of pyramid
-  // level prior_level, after dividing each pixel by its local mean (Gaussian, prior_normalize_sigma
-  // px at that level) so that illumination edges fixed in the image (the vehicle's own shadow,
-  // vignetting) do not pull it to zero. Every LK search starts from it: carried features at
-  // prior + (their last flow - last median flow), new ones at the prior. Without it, coarse pyramid
-  // levels see mostly the shadow edge and large motions (15 fps) lock onto zero; wrong tracks then
-  // corrupt the constant-velocity prediction. A response below prior_min_response (no texture,
-  // unrelated frames) falls back to constant velocity.
+  // level prior_level (2: 80x60 at 320x240), after dividing each pixel by its local mean
+  // (Gaussian, prior_normalize_sigma px at that level) so that illumination edges fixed in the
+  // image (the vehicle's own shadow, vignetting) do not pull it to zero. Every LK search starts
+  // from it: carried features at prior + (their last flow - last median flow), new ones at the
+  // prior. Without it, coarse pyramid levels see mostly the shadow edge and large motions
+  // (15 fps) lock onto zero; wrong tracks then corrupt the constant-velocity prediction. A
+  // response below prior_min_response (no texture, unrelated frames) falls back to constant
+  // velocity. The prior only has to land within LK's reach, so a coarse level is enough.
   bool motion_prior = true;
-  int prior_level = 1;
-  double prior_normalize_sigma = 4.0;
+  int prior_level = 2;
+  double prior_normalize_sigma = 2.0;
   double prior_min_response = 0.05;
-  // Illumination-edge mask: pixels of level prior_level whose smoothed brightness changes by more
-  // than edge_mask_threshold (relative, per pixel of that level: |grad mean| / mean, the mean
-  // being the Gaussian of prior_normalize_sigma, or 4 px when that is 0) mark an illumination
-  // edge, e.g. the rim of the vehicle's shadow, which stays put in the image while the ground
-  // moves under it. Features whose LK window reaches into it are not detected there and tracks
-  // ending in it are dropped (they are dragged towards zero flow and bend the heading). The shadow
-  // rim of the rendered tractor reaches 0.06-0.1; the rendered soil stays below 0.025, but real
-  // photos do not (gravel, grass, brick: 10-16 % of pixels above 0.03, 0-2.7 % above 0.05).
+  // Illumination-edge mask: pixels of pyramid level edge_mask_level whose smoothed brightness
+  // (Gaussian of edge_mask_sigma px at that level) changes by more than edge_mask_threshold
+  // (relative, per pixel of that level: |grad mean| / mean) mark an illumination edge, e.g. the
+  // rim of the vehicle's shadow, which stays put in the image while the ground moves under it.
+  // Features whose LK window reaches into it are not detected there and tracks ending in it are
+  // dropped (they are dragged towards zero flow and bend the heading). The shadow rim of the
+  // rendered tractor reaches 0.06-0.1; the rendered soil stays below 0.025, but real photos do
+  // not (gravel, grass, brick: 10-16 % of pixels above 0.03, 0-2.7 % above 0.05).
   bool edge_mask = true;
+  int edge_mask_level = 1;
+  double edge_mask_sigma = 4.0;
   double edge_mask_threshold = 0.05;
   bool reset_on_size_change = true;  // false: a size change is a precondition violation (throws)
 };
@@ -112,8 +115,9 @@ class KltTracker {
   PhaseCorrelator prior_correlator_;
   PhaseShift prior_shift_;
   cv::Mat prior_f32_, prior_mean_, prior_norm_;
-  int prior_level_used_ = 0;
-  cv::Mat edge_gx_, edge_gy_, edge_mag_, edge_mask_;  // edge_mask_: CV_8U at prior_level_used_
+  int edge_level_used_ = 0;
+  cv::Mat edge_f32_, edge_mean_, edge_gx_, edge_gy_, edge_mag_;
+  cv::Mat edge_mask_;  // CV_8U at edge_level_used_; empty: no edge in this frame
   std::int64_t next_id_ = 0;
   bool has_prev_ = false;
   // Scratch buffers reused across frames.
