@@ -24,6 +24,26 @@ double median(std::vector<double>& v) {
   return 0.5 * (lo + hi);
 }
 
+// Median of f(v) for a monotonically increasing f, evaluating f only at the middle element(s):
+// order statistics commute with a monotone map (v is reordered).
+template <class F>
+double median_of(std::vector<double>& v, F f) {
+  if (v.empty()) return 0.0;
+  const std::size_t mid = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + mid, v.end());
+  const double hi = f(v[mid]);
+  if (v.size() % 2 == 1) return hi;
+  const double lo = f(*std::max_element(v.begin(), v.begin() + mid));
+  return 0.5 * (lo + hi);
+}
+
+// tan(theta / 2) of a pair as the ratio num / den (den >= 0), with den = 0 mapped to +-infinity
+// (0 when num is 0 too) so that the order is that of theta = 2 atan2(num, den).
+double half_tan(double num, double den) {
+  if (den > 0.0) return num / den;
+  return num > 0.0 ? HUGE_VAL : num < 0.0 ? -HUGE_VAL : 0.0;
+}
+
 struct Bisector {
   Eigen::Vector2d mid;
   Eigen::Vector2d dir;  // unit, +90 degrees from the flow: points at the ICR of a CCW rotation
@@ -80,15 +100,14 @@ IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
     bool any = false;
     // tan(theta/2) = (chord/2) / s with s = y/x the signed distance from the midpoint to the ICR.
     const double y_pq = cross(q.mid - p.mid, q.dir);  // distance of p.mid from bisector q
+    // Stored as tan(theta/2); the median is taken there and mapped once (2 atan is monotone).
     if (std::fabs(y_pq) >= min_sep) {
-      thetas.push_back(2.0 *
-                       std::atan2(p.chord * x * (y_pq > 0 ? 1.0 : -1.0), 2.0 * std::fabs(y_pq)));
+      thetas.push_back(half_tan(p.chord * x * (y_pq > 0 ? 1.0 : -1.0), 2.0 * std::fabs(y_pq)));
       any = true;
     }
     const double y_qp = cross(p.mid - q.mid, p.dir);  // distance of q.mid from bisector p
     if (std::fabs(y_qp) >= min_sep) {
-      thetas.push_back(2.0 *
-                       std::atan2(-q.chord * x * (y_qp > 0 ? 1.0 : -1.0), 2.0 * std::fabs(y_qp)));
+      thetas.push_back(half_tan(-q.chord * x * (y_qp > 0 ? 1.0 : -1.0), 2.0 * std::fabs(y_qp)));
       any = true;
     }
     if (params.want_centre && any && std::fabs(x) >= params.min_crossing_sin) {
@@ -116,7 +135,7 @@ IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
     }
   }
 
-  out.dtheta = median(thetas);
+  out.dtheta = median_of(thetas, [](double t) { return 2.0 * std::atan(t); });
   const double c = std::cos(out.dtheta), s = std::sin(out.dtheta);
   std::vector<double> tx, ty;
   tx.reserve(finite.size());
