@@ -6,7 +6,7 @@
 # is most of a replay's CPU (png_reader.hpp).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
-add_library(furrow_dataset STATIC dataset.cpp png_reader.cpp)
+add_library(furrow_dataset STATIC dataset.cpp png_reader.cpp png_writer.cpp)
 add_library(Furrow::dataset ALIAS furrow_dataset)
 set_target_properties(furrow_dataset PROPERTIES
   POSITION_INDEPENDENT_CODE ON

@@ -1,6 +1,7 @@
 #include "io/dataset.hpp"
 
 #include "io/png_reader.hpp"
+#include "io/png_writer.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -273,14 +274,10 @@ Status DatasetWriter::write_png(const fs::path& rel_folder, std::int64_t index,
     return Status::error("'" + rel_folder.string() + "': only 8-bit grey or BGR images are stored");
   }
   const fs::path p = tmp_ / rel_folder / image_name(index);
-  bool ok = false;
-  try {
-    // Fast zlib level: the files are lossless at any level, level 1 is several times faster.
-    ok = cv::imwrite(p.string(), image, {cv::IMWRITE_PNG_COMPRESSION, 1});
-  } catch (const cv::Exception& e) {
-    return Status::error("cannot write '" + p.string() + "': " + e.what());
-  }
-  if (!ok) return Status::error("cannot write '" + p.string() + "'");
+  // libdeflate level 1 with the Up filter (png_writer.hpp): lossless, fast to write and to read.
+  thread_local PngWriter png(1);
+  std::string error;
+  if (!png.write(p, image, &error)) return Status::error(error);
   return Status::ok();
 }
 

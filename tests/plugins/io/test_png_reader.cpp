@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "io/png_reader.hpp"
+#include "io/png_writer.hpp"
 #include "test_data.hpp"
 
 namespace fs = std::filesystem;
@@ -108,6 +109,46 @@ TEST(PngReader, OtherPngsGoThroughOpenCv) {
     EXPECT_TRUE(same(reader.read(dir / "cut.png"), expect)) << keep << " bytes";
   }
   EXPECT_TRUE(reader.read(dir / "absent.png").empty());
+  fs::remove_all(dir);
+}
+
+// The dataset writer's PNGs: any reader gets the pixels back (OpenCV's libpng and our fast path),
+// and they cost about what OpenCV's own PNGs cost on disk.
+TEST(PngWriter, RoundTripsThroughOpenCvAndPngReader) {
+  const fs::path dir = temp_dir();
+  PngWriter writer(1);
+  PngReader reader;
+  int n = 0;
+  for (int type : {CV_8UC1, CV_8UC3}) {
+    for (const cv::Size size : {cv::Size(1, 1), cv::Size(5, 3), cv::Size(641, 37), cv::Size(320, 240)}) {
+      const cv::Mat img = content(size.height, size.width, type, 50 + ++n);
+      const fs::path p = dir / ("w" + std::to_string(n) + ".png");
+      std::string err;
+      ASSERT_TRUE(writer.write(p, img, &err)) << err;
+      EXPECT_TRUE(same(cv::imread(p.string(), cv::IMREAD_UNCHANGED), img)) << p;
+      EXPECT_TRUE(same(reader.read(p), img)) << p;
+      if (size.area() >= 320 * 240) {
+        std::vector<std::uint8_t> ours, theirs;
+        ASSERT_TRUE(writer.encode(img, ours));
+        ASSERT_TRUE(cv::imencode(".png", img, theirs, {cv::IMWRITE_PNG_COMPRESSION, 1}));
+        EXPECT_LT(ours.size(), theirs.size() * 1.15) << "Up-filtered PNG much larger than libpng's";
+      }
+    }
+  }
+  EXPECT_EQ(reader.fallbacks(), 0);
+  // A non-contiguous view (ROI) is written as its own pixels.
+  const cv::Mat big = content(60, 80, CV_8UC3, 7);
+  const cv::Mat roi = big(cv::Rect(3, 5, 41, 29));
+  std::string err;
+  ASSERT_TRUE(writer.write(dir / "roi.png", roi, &err)) << err;
+  EXPECT_TRUE(same(cv::imread((dir / "roi.png").string(), cv::IMREAD_UNCHANGED), roi));
+  // What a dataset does not store is refused, and an unwritable path names the file.
+  std::vector<std::uint8_t> bytes_out;
+  EXPECT_FALSE(writer.encode(cv::Mat(4, 4, CV_16UC1, cv::Scalar(9)), bytes_out));
+  EXPECT_FALSE(writer.encode(cv::Mat(4, 4, CV_8UC4, cv::Scalar(9)), bytes_out));
+  EXPECT_FALSE(writer.encode(cv::Mat(), bytes_out));
+  EXPECT_FALSE(writer.write(dir / "no" / "such" / "dir.png", big, &err));
+  EXPECT_NE(err.find("dir.png"), std::string::npos) << err;
   fs::remove_all(dir);
 }
 
