@@ -4,6 +4,10 @@ if(TARGET furrow_io_nodes)
   furrow_add_test(test_io_dataset
     SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_dataset.cpp
     LIBS furrow_io_nodes furrow_dataset)
+  # CsvSinkWritesServoAndActuatorValues runs util.csv_sink from the built plugin (skips without).
+  if(TARGET furrow_util)
+    add_dependencies(test_io_dataset furrow_util furrow_io)
+  endif()
   furrow_add_test(test_io_png_reader
     SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_png_reader.cpp
     LIBS furrow_dataset)

@@ -241,6 +241,61 @@ TEST(IoDataset, RecordWritesMountingsAndStation) {
   fs::remove_all(root);
 }
 
+// util.csv_sink writes the values of the command types a dataset replays (what a controller log
+// needs), checked against what io.record wrote. Runs a real graph with the built plugins.
+TEST(IoDataset, CsvSinkWritesServoAndActuatorValues) {
+  furrow::NodeRegistry registry;
+  registry.load_default_path();
+  if (!registry.find("util.csv_sink") || !registry.find("capture.dataset")) {
+    GTEST_SKIP() << "util or io plugin not built";
+  }
+  const fs::path root = temp_dir("csv_sink");
+  const Recorded r = record_dataset(root / "ds", 4);
+  const std::string yaml = "nodes:\n"
+                           "  - id: data\n    type: capture.dataset\n"
+                           "    params: {path: '" + (root / "ds").string() + "', streams: [servo, actuators]}\n"
+                           "  - id: servo\n    type: util.csv_sink\n"
+                           "    params: {path: '" + (root / "servo.csv").string() + "'}\n"
+                           "    inputs: {in: data.servo}\n"
+                           "  - id: act\n    type: util.csv_sink\n"
+                           "    params: {path: '" + (root / "act.csv").string() + "'}\n"
+                           "    inputs: {in: data.actuators}\n";
+  const furrow::ValidatedGraph g =
+      furrow::validate_graph(furrow::parse_graph_string(yaml, "csv_sink_test"), registry);
+  const furrow::RunResult rr = furrow::run_graph(g, furrow::RunOptions{});
+  ASSERT_TRUE(rr.status) << rr.status.message();
+  auto rows = [](const fs::path& p) {
+    std::vector<std::vector<std::string>> out;
+    std::ifstream in(p);
+    std::string line;
+    std::getline(in, line);  // header
+    while (std::getline(in, line)) {
+      std::vector<std::string> f;
+      std::stringstream ss(line);
+      std::string cell;
+      while (std::getline(ss, cell, ',')) f.push_back(cell);
+      out.push_back(f);
+    }
+    return out;
+  };
+  const auto servo = rows(root / "servo.csv");
+  const auto act = rows(root / "act.csv");
+  ASSERT_EQ(servo.size(), 4u);
+  ASSERT_EQ(act.size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    ASSERT_EQ(servo[i].size(), 4u) << "stamp, type, pan_angle, applied_pan_angle";
+    EXPECT_EQ(servo[i][1], "ServoCommand");
+    EXPECT_DOUBLE_EQ(std::stod(servo[i][2]), r.servos[i].pan_angle);
+    EXPECT_DOUBLE_EQ(std::stod(servo[i][3]), r.servos[i].applied_pan_angle);
+    ASSERT_EQ(act[i].size(), 8u) << "stamp, type, five engagements, gear";
+    EXPECT_EQ(act[i][1], "ActuatorCommand");
+    EXPECT_DOUBLE_EQ(std::stod(act[i][3]), r.cmds[i].right_clutch);
+    EXPECT_DOUBLE_EQ(std::stod(act[i][6]), r.cmds[i].throttle);
+    EXPECT_EQ(act[i][7], "3");
+  }
+  fs::remove_all(root);
+}
+
 TEST(IoDataset, RequireNamesMissingStream) {
   const fs::path root = temp_dir("require");
   record_dataset(root / "ds", 2);
