@@ -97,9 +97,10 @@ Status Subscribe::open(Context& ctx) {
       return Status::error("time_endpoint '" + p_.time_endpoint + "': cannot connect: " + e.what());
     }
   }
-  opened_at_ = last_rx_ = monotonic_ns();
-  next_sync_ = opened_at_;
-  next_diag_ = opened_at_ + static_cast<std::int64_t>(p_.diagnostics_period * 1e9);
+  const std::int64_t opened_at = monotonic_ns();
+  last_rx_ = opened_at;
+  next_sync_ = opened_at;
+  next_diag_ = opened_at + static_cast<std::int64_t>(p_.diagnostics_period * 1e9);
   return Status::ok();
 }
 
@@ -203,7 +204,8 @@ Subscribe::Event Subscribe::on_frame(const zmq::message_t& m, std::int64_t now, 
       ctx_->warning("received " + h.type + " but type is " + p_.type + ": dropped");
     }
     count("type_mismatch");
-    return Event::kNone;
+    mismatched_type_ = h.type;
+    return Event::kTypeMismatch;
   }
   count("messages");
   const Timestamp stamp = live_ ? h.stamp - applied_offset_ns() : h.stamp;
@@ -229,6 +231,12 @@ Status Subscribe::produce(OutputSet& out) {
     zmq::message_t m;
     while (data_->recv(m, zmq::recv_flags::dontwait)) {
       const Event e = on_frame(m, monotonic_ns(), out);
+      // Live: counted and dropped (a field link keeps running). Replay: every packet of the
+      // stream would be dropped and the run would end "successfully" without it.
+      if (e == Event::kTypeMismatch && !live_) {
+        return Status::error("received " + mismatched_type_ + " from " + p_.endpoint +
+                             " but parameter type is " + p_.type);
+      }
       if (e == Event::kEnd && p_.end_on_eos) {
         ended_ = true;
         if (out.emitted() > 0) return Status::ok();  // the end comes with the next call

@@ -67,7 +67,7 @@ class Subscribe : public Node {
   bool link_up() const { return link_up_; }
 
  private:
-  enum class Event { kNone, kPacket, kEnd };
+  enum class Event { kNone, kPacket, kEnd, kTypeMismatch };
   Event on_frame(const zmq::message_t& m, std::int64_t now, OutputSet& out);
   void poll_time_socket(std::int64_t now);
   void emit_diagnostics(OutputSet& out, std::int64_t now, const std::string& message);
@@ -82,10 +82,11 @@ class Subscribe : public Node {
   wire::ClockSync sync_;
   std::deque<std::int64_t> one_way_;  // recent receive - send times (ns)
   std::int64_t next_sync_ = 0, next_diag_ = 0;
-  std::int64_t opened_at_ = 0, last_rx_ = 0;
+  std::int64_t last_rx_ = 0;
   bool link_up_ = false, ever_up_ = false;
-  bool ended_ = false;
-  Packet held_;  // a packet for the next produce() call  // the publisher's end-of-stream arrived (end_on_eos)
+  bool ended_ = false;  // the publisher's end-of-stream arrived (end_on_eos)
+  Packet held_;         // a packet for the next produce() call
+  std::string mismatched_type_;  // the type of the last frame that was not `type`
   std::uint64_t session_ = 0, next_seq_ = 0;
   Timestamp last_stamp_ = 0;
   std::map<std::string, std::int64_t> totals_;  // the counters, also for the diagnostics packet

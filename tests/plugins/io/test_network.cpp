@@ -165,6 +165,25 @@ TEST(Network, TypeMismatchAndMissingCodecAreReported) {
       << st.message();
   // A subscriber whose `type` is not one with a codec fails validation of its parameters.
   EXPECT_THROW(NodeHarness<Subscribe>("type: Bogus\n"), GraphError);
+
+  // A publisher of another type, in replay: an error naming both types, not a quiet run that
+  // drops every packet.
+  NodeHarness<Publish> other("endpoint: \"tcp://127.0.0.1:*\"\ntime_endpoint: \"\"\n"
+                             "wait_subscribers: 1\nwait_timeout: 60\n");
+  ASSERT_TRUE(other.open());
+  NodeHarness<Subscribe> sub("endpoint: \"" + other.get().bound_endpoint() +
+                             "\"\ntime_endpoint: \"\"\ntype: RangeBearing\nreplay_timeout: 60\n");
+  ASSERT_TRUE(sub.open());
+  std::thread sender([&] {
+    other.push(Publish::kIn, Packet::make<msg::Pose2D>(10, msg::Pose2D{}));
+    EXPECT_TRUE(other.run());
+    EXPECT_TRUE(other.close());
+  });
+  const Status got = sub.produce();
+  sender.join();
+  ASSERT_FALSE(got.is_ok());
+  EXPECT_NE(got.message().find("received Pose2D"), std::string::npos) << got.message();
+  EXPECT_NE(got.message().find("type is RangeBearing"), std::string::npos) << got.message();
 }
 
 double percentile(std::vector<double> v, double q) {

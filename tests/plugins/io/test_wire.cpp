@@ -33,6 +33,10 @@ T round_trip(const T& value, Timestamp stamp = 1234567890123456789LL) {
   EXPECT_EQ(got.stamp, stamp);
   EXPECT_EQ(p.stamp(), stamp);
   EXPECT_EQ(got.type, std::string(message_type_name<T>()));
+  // Decode then encode gives the same bytes: a field read into the wrong member changes them.
+  std::string again;
+  EXPECT_TRUE(encode_data(p, got, again, error)) << error;
+  EXPECT_TRUE(frame == again) << message_type_name<T>() << ": re-encoding the decoded packet differs";
   return p.get<T>();
 }
 
