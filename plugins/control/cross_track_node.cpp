@@ -70,9 +70,14 @@ Status CrossTrackNode::process(const InputSet& in, OutputSet& out) {
   const double v = seg->value;
   if (!std::isfinite(v) || v < 0) return Status::error("segment input is not a segment index");
   const int i = static_cast<int>(std::lround(v));
-  if (i >= n) {
+  if (i == n) {  // control.path_follower reports n once the pattern is done
     completed_ = true;
     return Status::ok();
+  }
+  if (i > n) {
+    return Status::error("segment " + std::to_string(i) + " is beyond this node's path (" +
+                         std::to_string(n) +
+                         " segments): give it the same path parameters as control.path_follower");
   }
   const Segment& s = path_.segments[i];
   if (!s.pass) return Status::ok();

@@ -100,6 +100,17 @@ TEST(PathFollowerNode, FollowsAPathFile) {
   fs::remove(file);
 }
 
+// A segment index past the end means the scorer plans another path than the controller.
+TEST(CrossTrackNode, SegmentBeyondItsPathIsAnError) {
+  NodeHarness<CrossTrackNode> h("start_pose: [0, 0, 0]\npasses: 2\npass_length: 4\n");
+  ASSERT_TRUE(h.open());
+  h.push(CrossTrackNode::kPose, from_seconds(0), pose(1.0, 0.0, 0));
+  h.push(CrossTrackNode::kSegment, from_seconds(0), msg::Scalar{99});
+  const Status st = h.run();
+  ASSERT_FALSE(st);
+  EXPECT_NE(st.message().find("same path parameters"), std::string::npos) << st.message();
+}
+
 TEST(CrossTrackNode, ScoresPosesOnPassesAndWritesTheSummary) {
   const fs::path summary = temp("summary") / "xt.yaml";
   NodeHarness<CrossTrackNode> h("start_pose: [0, 0, 0]\npasses: 2\npass_length: 4\n"
