@@ -60,17 +60,25 @@ std::vector<std::filesystem::path> pngs() {
   return files;
 }
 
-void BM_DecodePngs(benchmark::State& state) {
+// Decodes every PNG of the stream with `decode` per iteration; counter: wall time per frame.
+template <class Decode>
+void decode_all(benchmark::State& state, Decode decode) {
   const auto files = pngs();
   for (auto _ : state) {
     for (const auto& f : files) {
-      cv::Mat m = cv::imread(f.string(), cv::IMREAD_UNCHANGED);
+      cv::Mat m = decode(f);
       benchmark::DoNotOptimize(m.data);
     }
   }
   state.counters["us_per_frame"] = benchmark::Counter(
       static_cast<double>(state.iterations()) * static_cast<double>(files.size()),
       benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+void BM_DecodePngs(benchmark::State& state) {
+  decode_all(state, [](const std::filesystem::path& f) {
+    return cv::imread(f.string(), cv::IMREAD_UNCHANGED);
+  });
 }
 
 // The least a graph needs: the node itself behind a bare Context, each frame dropped after use as a
@@ -94,18 +102,9 @@ class BenchContext final : public furrow::Context {
 
 // The decoder capture.dataset uses (io/png_reader.hpp: libdeflate + our unfiltering), alone.
 void BM_DecodePngReader(benchmark::State& state) {
-  const auto files = pngs();
   furrow::io::PngReader reader;
-  for (auto _ : state) {
-    for (const auto& f : files) {
-      cv::Mat m = reader.read(f);
-      benchmark::DoNotOptimize(m.data);
-    }
-  }
+  decode_all(state, [&reader](const std::filesystem::path& f) { return reader.read(f); });
   if (reader.fallbacks() != 0) state.SkipWithError("PngReader fell back to OpenCV");
-  state.counters["us_per_frame"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) * static_cast<double>(files.size()),
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 double process_cpu_s() {

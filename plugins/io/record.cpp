@@ -67,9 +67,12 @@ Status Record::open(Context& ctx) {
     info_.cameras[stream] = m;
   }
   if (!p_.station.empty()) {
-    if (p_.station.size() != 5 || !(p_.station[4] > 0.0)) {
-      return Status::error("station: expected [x, y, theta, mount_height, baseline > 0], got " +
-                           std::to_string(p_.station.size()) + " numbers");
+    if (p_.station.size() != 5) {
+      return Status::error("station: expected [x, y, theta, mount_height, baseline] (5 numbers), "
+                           "got " + std::to_string(p_.station.size()));
+    }
+    if (!(p_.station[4] > 0.0)) {
+      return Status::error("station: baseline must be > 0, got " + std::to_string(p_.station[4]));
     }
     info_.station = StationInfo{p_.station[0], p_.station[1], p_.station[2], p_.station[3],
                                 p_.station[4]};

@@ -15,6 +15,11 @@ PhaseCorrelatorParams prior_params(const KltParams& p) {
   c.subpixel = SubPixelMethod::kSinc;
   return c;
 }
+
+// Level `level` of a pyramid built with derivatives (image, derivative per level), clamped.
+int clamp_level(const std::vector<cv::Mat>& pyr, int level) {
+  return std::min(level, static_cast<int>(pyr.size()) / 2 - 1);
+}
 }  // namespace
 
 KltTracker::KltTracker(KltParams params)
@@ -27,19 +32,9 @@ KltTracker::KltTracker(KltParams params)
   }
 }
 
-namespace {
-// Level `level` of a pyramid built with derivatives (image, derivative per level), clamped.
-int clamp_level(const std::vector<cv::Mat>& pyr, int level) {
-  return std::min(level, static_cast<int>(pyr.size()) / 2 - 1);
-}
-}  // namespace
-
 void KltTracker::estimate_prior() {
   prior_shift_ = PhaseShift{};
-  edge_mask_.release();
-  if (cur_pyr_.size() < 2) return;
-  if (params_.edge_mask) build_edge_mask();
-  if (!params_.motion_prior) return;
+  if (!params_.motion_prior || cur_pyr_.size() < 2) return;
   const int level = clamp_level(cur_pyr_, params_.prior_level);
   cur_pyr_[2 * level].convertTo(prior_f32_, CV_32F);
   if (params_.prior_normalize_sigma > 0.0) {
@@ -55,6 +50,8 @@ void KltTracker::estimate_prior() {
 }
 
 void KltTracker::build_edge_mask() {
+  edge_mask_.release();
+  if (!params_.edge_mask || cur_pyr_.size() < 2) return;
   const int level = clamp_level(cur_pyr_, params_.edge_mask_level);
   edge_level_used_ = level;
   cur_pyr_[2 * level].convertTo(edge_f32_, CV_32F);
@@ -161,6 +158,7 @@ FlowField KltTracker::process(const cv::Mat& frame) {
   // tryReuseInputImage = false: the pyramid owns bordered copies, never the caller's pixels.
   cv::buildOpticalFlowPyramid(grey, cur_pyr_, params_.win_size, params_.max_level, true,
                               cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, false);
+  build_edge_mask();
   estimate_prior();
   const bool use_prior = has_prev_ && prior_shift_.valid;
   const cv::Point2f prior(static_cast<float>(prior_shift_.shift.x),

@@ -233,6 +233,11 @@ TEST(IoDataset, RecordWritesMountingsAndStation) {
   EXPECT_NE(st.message().find("down_mount"), std::string::npos) << st.message();
   EXPECT_FALSE(fs::exists(root / "c"));
   EXPECT_FALSE(fs::exists(root / "c.partial"));
+  NodeHarness<Record> flat("path: '" + (root / "e").string() +
+                           "'\nstation: [0, 0, 0, 1.0, 0.0]");
+  const Status st3 = flat.open();
+  ASSERT_FALSE(st3);
+  EXPECT_NE(st3.message().find("baseline must be > 0"), std::string::npos) << st3.message();
   NodeHarness<Record> nofrom("path: '" + (root / "d").string() + "'\ninfo_from: '" +
                              (root / "nope").string() + "'");
   const Status st2 = nofrom.open();
