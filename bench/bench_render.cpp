@@ -1,5 +1,9 @@
 // Rendering speed of the synthetic cameras (goal: 640x480 downward frame under 2 ms median on one
-// core). Run: ./build-render/bin/bench_render --benchmark_repetitions=5
+// core). Run: ./build/bin/bench_render --benchmark_repetitions=5
+//
+// Instructions per frame (docs/sim_render.md; divide Ir of render() by the frames rendered):
+//   valgrind --tool=callgrind --toggle-collect='*GroundCameraRenderer::render*' ./build/bin/bench_render
+//     --benchmark_filter='BM_DownwardFrame/0' --benchmark_min_time=0.01   (one line)
 #include <memory>
 
 #include <benchmark/benchmark.h>
