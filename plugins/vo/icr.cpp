@@ -72,12 +72,50 @@ IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
   for (std::size_t i : finite) spread += (from[i] - centroid).squaredNorm();
   spread = std::sqrt(spread / finite.size());
 
+  // Scale compensation: from -> centroid + scale (from - centroid). Pairs closer than the
+  // separation floor are noise-dominated and skipped; the same seeded subset rule as below.
+  std::vector<Eigen::Vector2d> scaled;
+  const std::vector<Eigen::Vector2d>* src = &from;
+  if (params.compensate_scale && finite.size() >= 2) {
+    std::vector<double> ratios;
+    const double min_d2 = std::pow(params.min_separation * spread, 2);
+    auto add = [&](std::size_t i, std::size_t j) {
+      const double d2 = (from[i] - from[j]).squaredNorm();
+      if (d2 > min_d2 && d2 > 0.0) ratios.push_back((to[i] - to[j]).squaredNorm() / d2);
+    };
+    const std::size_t m = finite.size();
+    if (0.5 * static_cast<double>(m) * (m - 1) <= params.max_pairs) {
+      ratios.reserve(m * (m - 1) / 2);
+      for (std::size_t a = 0; a < m; ++a) {
+        for (std::size_t c = a + 1; c < m; ++c) add(finite[a], finite[c]);
+      }
+    } else {
+      std::mt19937 rng(params.seed ^ 0x5ca1eu);
+      std::uniform_int_distribution<std::size_t> pick(0, m - 1);
+      ratios.reserve(params.max_pairs);
+      for (int k = 0; k < params.max_pairs; ++k) {
+        const std::size_t a = pick(rng), c = pick(rng);
+        if (a != c) add(finite[a], finite[c]);
+      }
+    }
+    // Median of squared ratios, then the root (monotone): no sqrt per pair.
+    const double s = ratios.empty() ? 1.0 : std::sqrt(median(ratios));
+    if (std::isfinite(s) && s > 0.0) {
+      out.scale = s;
+      out.scale_centre = centroid;
+      scaled = from;
+      for (std::size_t i : finite) scaled[i] = centroid + s * (from[i] - centroid);
+      src = &scaled;
+    }
+  }
+  const std::vector<Eigen::Vector2d>& p = *src;
+
   std::vector<Bisector> b;
   for (std::size_t i : finite) {
-    const Eigen::Vector2d d = to[i] - from[i];
+    const Eigen::Vector2d d = to[i] - p[i];
     const double len = d.norm();
     if (len <= params.min_flow_fraction * std::max(spread, 1e-300) || len == 0.0) continue;
-    b.push_back({0.5 * (from[i] + to[i]), Eigen::Vector2d(-d.y(), d.x()) / len, len, from[i]});
+    b.push_back({0.5 * (p[i] + to[i]), Eigen::Vector2d(-d.y(), d.x()) / len, len, p[i]});
   }
   out.vectors = static_cast<int>(b.size());
   out.valid = true;
@@ -141,8 +179,8 @@ IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
   tx.reserve(finite.size());
   ty.reserve(finite.size());
   for (std::size_t i : finite) {
-    tx.push_back(to[i].x() - (c * from[i].x() - s * from[i].y()));
-    ty.push_back(to[i].y() - (s * from[i].x() + c * from[i].y()));
+    tx.push_back(to[i].x() - (c * p[i].x() - s * p[i].y()));
+    ty.push_back(to[i].y() - (s * p[i].x() + c * p[i].y()));
   }
   out.translation = Eigen::Vector2d(median(tx), median(ty));
 

@@ -22,6 +22,13 @@ struct IcrParams {
   // false: skip the intersection cloud, the centre and dtheta_thesis (dtheta and translation are
   // the same either way); the bisector heading does not need them and they are half the work.
   bool want_centre = true;
+  // Height change between the two frames (vibration, soil) scales the projected ground flow by
+  // h_cur / h_prev: q = s R p + t, a spiral similarity whose fixed point is on no bisector, so the
+  // bisector heading reads the scale as rotation (a 6 mm change at 0.4 m height: ~2 mrad). With
+  // this on, s is estimated first (median ratio of pair distances |q_i - q_j| / |p_i - p_j|) and
+  // the from-points are scaled by it about their centroid, which leaves a rigid motion whose
+  // rotation is the same; the bisectors then meet in one point again.
+  bool compensate_scale = false;
 };
 
 struct IcrEstimate {
@@ -36,7 +43,11 @@ struct IcrEstimate {
   double dtheta_thesis =
       0.0;  // thesis formula: median |q - p| / |p - centre|, signed; 0 if no centre
   std::vector<Eigen::Vector2d> cloud;  // intersection points (for plots, fig. 4.6 b)
-  int vectors = 0;                     // flow vectors with a bisector
+  // Estimated |q_i - q_j| / |p_i - p_j| (1 unless compensate_scale); the from-points were scaled by
+  // it about scale_centre (their centroid) before the bisectors and the translation.
+  double scale = 1.0;
+  Eigen::Vector2d scale_centre = Eigen::Vector2d::Zero();
+  int vectors = 0;     // flow vectors with a bisector
   int pairs = 0;                       // pairs that produced a heading estimate
   bool valid = false;                  // at least one usable vector
 };

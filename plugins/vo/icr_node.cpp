@@ -24,6 +24,10 @@ void IcrNode::declare(Contract<Params>& c) {
           "of the lateral displacement along the forward axis (robust fit; first-order blind to "
           "camera roll, pitch and height changes, which bend the bisectors)")
       .choices({"bisector", "thesis", "lateral_gradient"});
+  c.param(&Params::compensate_scale, "compensate_scale",
+          "estimate the flow's scale (camera height change between the frames: median ratio of "
+          "pair distances) and remove it before the bisectors, which otherwise read it as "
+          "rotation; the rotation of the rest is unchanged");
   c.param(&Params::min_tracks, "min_tracks", "fewer tracks give zero motion with confidence 0")
       .range(2, 100000);
   c.param(&Params::max_pairs, "max_pairs", "vector pairs used; beyond, a seeded random subset")
@@ -53,7 +57,8 @@ IcrNode::IcrNode(const Params& p) : p_(p) {
   icr_.min_separation = p.min_separation;
   icr_.min_crossing_sin = p.min_crossing_sin;
   icr_.min_rotation_for_centre = p.min_rotation_for_centre;
-  icr_.want_centre = p.heading == "thesis";  // only the thesis heading reads the centre
+  icr_.want_centre = p.heading == "thesis";
+  icr_.compensate_scale = p.compensate_scale;  // only the thesis heading reads the centre
 }
 
 Status IcrNode::open(Context& ctx) {
@@ -78,6 +83,10 @@ Status IcrNode::process(const InputSet& in, OutputSet& out) {
   }
   // The body motion maps current ground points onto previous ones: prev = R cur + t.
   const IcrEstimate e = estimate_icr(cur, prev, icr_);
+  if (e.scale != 1.0) {
+    // The rest of the estimate (translation, statistics) is about the scale-free motion.
+    for (Eigen::Vector2d& c : cur) c = e.scale_centre + e.scale * (c - e.scale_centre);
+  }
   double dtheta = e.dtheta;
   if (p_.heading == "thesis") dtheta = e.centre_valid ? e.dtheta_thesis : 0.0;
   bool recompute_translation = p_.heading == "thesis";

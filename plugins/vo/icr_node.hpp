@@ -27,12 +27,13 @@ class IcrNode : public Node {
  public:
   struct Params {
     std::string heading = "bisector";
+    bool compensate_scale = true;
     int min_tracks = 6;
-    int max_pairs = 20000;
-    int seed = 0x1c2;
-    double min_separation = 0.05;
-    double min_crossing_sin = 1e-3;
-    double min_rotation_for_centre = 1e-5;
+    int max_pairs = IcrParams{}.max_pairs;
+    int seed = static_cast<int>(IcrParams{}.seed);
+    double min_separation = IcrParams{}.min_separation;
+    double min_crossing_sin = IcrParams{}.min_crossing_sin;
+    double min_rotation_for_centre = IcrParams{}.min_rotation_for_centre;
     std::string variance = "of_mean";
     double min_variance = 1e-10;
   };

@@ -148,21 +148,32 @@ TEST(IcrRigid, RansacRejectsOutliersDeterministically) {
 // The lateral-gradient heading against what camera attitude does to projected ground flow: a
 // height change scales both coordinates about the footprint, a roll makes forward displacements
 // grow across y. The rigid motion itself must come back exactly; the bisector heading is bent.
-TEST(LateralGradient, BlindToHeightChangeAndRollShear) {
-  std::mt19937 rng(5);
+// 150 ground points of a downward camera's footprint (body frame, m) moved by dtheta 0.004 rad and
+// (0.043, 0.0015) m, then scaled by `scale` about `centre` (a height change: 1.01 = 6 mm lower at
+// 0.6 m) and sheared by `roll` rad (at 0.6 m height the forward displacement grows across y).
+constexpr double kAttitudeDtheta = 0.004;
+Correspondences attitude_flow(unsigned seed, double scale, Eigen::Vector2d centre, double roll) {
+  std::mt19937 rng(seed);
   std::uniform_real_distribution<double> ux(0.51, 0.99), uy(-0.32, 0.32);
-  const double dtheta = 0.004, tx = 0.043, ty = 0.0015;
-  const double c = std::cos(dtheta), s = std::sin(dtheta);
-  std::vector<Eigen::Vector2d> from, to;
+  const double tx = 0.043, ty = 0.0015;
+  const double c = std::cos(kAttitudeDtheta), s = std::sin(kAttitudeDtheta);
+  Correspondences out;
   for (int i = 0; i < 150; ++i) {
     const Eigen::Vector2d p(ux(rng), uy(rng));
     Eigen::Vector2d q(c * p.x() - s * p.y() + tx, s * p.x() + c * p.y() + ty);
-    const Eigen::Vector2d centre(0.75, 0.0);
-    q = centre + 1.01 * (q - centre);     // 6 mm lower at 0.6 m: 1 % larger
-    q.x() += 0.043 * 0.01 / 0.6 * p.y();  // 0.01 rad of roll at 0.6 m: dx grows across y
-    from.push_back(p);
-    to.push_back(q);
+    q = centre + scale * (q - centre);
+    q.x() += tx * roll / 0.6 * p.y();
+    out.from.push_back(p);
+    out.to.push_back(q);
   }
+  return out;
+}
+
+TEST(LateralGradient, BlindToHeightChangeAndRollShear) {
+  const double dtheta = kAttitudeDtheta;
+  Correspondences flow = attitude_flow(5, 1.01, Eigen::Vector2d(0.75, 0.0), 0.01);
+  const std::vector<Eigen::Vector2d>& from = flow.from;
+  std::vector<Eigen::Vector2d>& to = flow.to;
   const LateralHeading lh = heading_from_lateral_gradient(from, to, 0.01);
   ASSERT_TRUE(lh.valid);
   EXPECT_NEAR(lh.dtheta, dtheta, 1e-9);
@@ -186,6 +197,44 @@ TEST(LateralGradient, BlindToHeightChangeAndRollShear) {
     line_to.emplace_back(0.79, -0.3 + 0.03 * i);
   }
   EXPECT_FALSE(heading_from_lateral_gradient(line_from, line_to, 0.01).valid);
+}
+
+// A height change alone (the frames 1 % apart in scale about a point of the footprint) bends the
+// bisector heading; with compensate_scale the scale comes back and the rotation is exact again.
+TEST(IcrRigid, ScaleCompensationRemovesHeightChange) {
+  const double dtheta = kAttitudeDtheta, tx = 0.043, ty = 0.0015;
+  const double c = std::cos(dtheta), s = std::sin(dtheta);
+  const Correspondences flow = attitude_flow(9, 1.01, Eigen::Vector2d(0.72, 0.05), 0.0);
+  const std::vector<Eigen::Vector2d>& from = flow.from;
+  const std::vector<Eigen::Vector2d>& to = flow.to;
+  const IcrEstimate plain = estimate_icr(from, to);
+  EXPECT_GT(std::abs(plain.dtheta - dtheta), 1e-4);  // the bias this option exists for
+  EXPECT_EQ(plain.scale, 1.0);
+
+  IcrParams p;
+  p.compensate_scale = true;
+  const IcrEstimate e = estimate_icr(from, to, p);
+  ASSERT_TRUE(e.valid);
+  EXPECT_NEAR(e.scale, 1.01, 1e-9);
+  EXPECT_NEAR(e.dtheta, dtheta, 1e-9);
+  // The translation is that of the scale-free motion: q = R (centroid + s (p - centroid)) + t.
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    const Eigen::Vector2d ps = e.scale_centre + e.scale * (from[i] - e.scale_centre);
+    const Eigen::Vector2d pred(c * ps.x() - s * ps.y() + e.translation.x(),
+                               s * ps.x() + c * ps.y() + e.translation.y());
+    EXPECT_LT((pred - to[i]).norm(), 1e-9);
+  }
+
+  // A rigid motion keeps scale 1 and the same heading as without the option; a few static
+  // (zero-flow) outliers do not move the median scale.
+  std::vector<Eigen::Vector2d> rigid_to;
+  for (const auto& q : from) {
+    rigid_to.emplace_back(c * q.x() - s * q.y() + tx, s * q.x() + c * q.y() + ty);
+  }
+  for (int i = 0; i < 10; ++i) rigid_to[i] = from[i];
+  const IcrEstimate r = estimate_icr(from, rigid_to, p);
+  EXPECT_NEAR(r.scale, 1.0, 1e-3);
+  EXPECT_NEAR(r.dtheta, dtheta, 2e-5);
 }
 
 }  // namespace
