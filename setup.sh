@@ -17,7 +17,7 @@ export CCACHE_BASEDIR="$ROOT" CCACHE_NOHASHDIR=1
 PACKAGES=(build-essential cmake ccache pkg-config git dpkg-dev file
   libopencv-dev libeigen3-dev libtbb-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libzmq3-dev cppzmq-dev libdeflate-dev
+  libzmq3-dev cppzmq-dev libdeflate-dev libfftw3-dev
   python3 python3-matplotlib python3-numpy
   clang libclang-rt-14-dev)
 

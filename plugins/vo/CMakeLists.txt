@@ -1,6 +1,11 @@
 # Visual odometry algorithms (thesis chapter 4) as plain C++: no framework types, so node wrappers,
 # tools and benchmarks reuse them and tests call them directly.
+# FFTW 3 (Debian libfftw3-dev, single precision) does the phase correlator's DFTs about 2.5x faster
+# than cv::dft at 320x240 (real_fft2d.hpp). FFTW is GPL-2+: a build that must not link it sets
+# -DFURROW_WITH_FFTW=OFF and gets cv::dft (same shifts, slower).
+option(FURROW_WITH_FFTW "phase correlation DFTs by FFTW 3 (else cv::dft)" ON)
 add_library(furrow_vo_core STATIC
+  real_fft2d.cpp
   phase_correlation.cpp
   klt_tracker.cpp
   icr.cpp
@@ -11,6 +16,12 @@ add_library(furrow_vo_core STATIC
 set_target_properties(furrow_vo_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(furrow_vo_core PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
 target_link_libraries(furrow_vo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen PRIVATE furrow_warnings)
+if(FURROW_WITH_FFTW)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
+  target_link_libraries(furrow_vo_core PRIVATE PkgConfig::FFTW3F)
+  target_compile_definitions(furrow_vo_core PRIVATE FURROW_HAVE_FFTW=1)
+endif()
 
 # Node wrappers (plugin `vo`): one node per *_node.cpp; tests link furrow_vo_nodes.
 furrow_add_plugin(vo SOURCES

@@ -15,62 +15,6 @@ int even_optimal_dft_size(int n) {
   return m;
 }
 
-// Bins whose cross-power magnitude is below this carry no phase information: set to 0, never 0/0.
-constexpr float kTinyMagnitude = 1e-20f;
-
-// The purely real bins (DC and Nyquist) carry no shift phase; cv::phaseCorrelate effectively
-// zeroes them (its magSpectrums squares real bins, so they become 1/P), and so do we.
-inline void normalise_real(float, float, float& out) { out = 0.0f; }
-
-// (ar + i ai) * conj(br + i bi) / |.|
-inline void normalise_complex(float ar, float ai, float br, float bi, float& out_re,
-                              float& out_im) {
-  const float re = ar * br + ai * bi;
-  const float im = ai * br - ar * bi;
-  const float m = std::sqrt(re * re + im * im);
-  if (m > kTinyMagnitude) {
-    const float inv = 1.0f / m;
-    out_re = re * inv;
-    out_im = im * inv;
-  } else {
-    out_re = 0.0f;
-    out_im = 0.0f;
-  }
-}
-
-// Normalised cross-power spectrum (eq. 4.3) of two real 2-D DFTs in OpenCV's packed CCS layout,
-// fused into one pass (cv::phaseCorrelate needs mulSpectrums + magSpectrums + divSpectrums).
-// Layout: per row, column 0 (and N-1 for even N) are real; other columns pair as (re, im). The real
-// columns are themselves packed along the rows: row 0 (and M-1 for even M) real, others (re, im).
-void normalised_cross_power(const cv::Mat& a, const cv::Mat& b, cv::Mat& c) {
-  const int rows = a.rows;
-  const int cols = a.cols;
-  c.create(rows, cols, CV_32F);
-  const int last_pair_col = (cols % 2 == 0) ? cols - 2 : cols - 1;
-  for (int i = 0; i < rows; ++i) {
-    const float* pa = a.ptr<float>(i);
-    const float* pb = b.ptr<float>(i);
-    float* pc = c.ptr<float>(i);
-    for (int j = 1; j < last_pair_col; j += 2) {
-      normalise_complex(pa[j], pa[j + 1], pb[j], pb[j + 1], pc[j], pc[j + 1]);
-    }
-  }
-  const int real_cols[2] = {0, cols - 1};
-  const int n_real_cols = (cols % 2 == 0 && cols > 1) ? 2 : 1;
-  const int last_pair_row = (rows % 2 == 0) ? rows - 2 : rows - 1;
-  for (int k = 0; k < n_real_cols; ++k) {
-    const int j = real_cols[k];
-    normalise_real(a.at<float>(0, j), b.at<float>(0, j), c.at<float>(0, j));
-    for (int i = 1; i < last_pair_row; i += 2) {
-      normalise_complex(a.at<float>(i, j), a.at<float>(i + 1, j), b.at<float>(i, j),
-                        b.at<float>(i + 1, j), c.at<float>(i, j), c.at<float>(i + 1, j));
-    }
-    if (rows % 2 == 0 && rows > 1) {
-      normalise_real(a.at<float>(rows - 1, j), b.at<float>(rows - 1, j), c.at<float>(rows - 1, j));
-    }
-  }
-}
-
 }  // namespace
 
 PhaseCorrelator::PhaseCorrelator(PhaseCorrelatorParams params) : params_(params) {
@@ -85,7 +29,7 @@ void PhaseCorrelator::reset() {
 void PhaseCorrelator::prepare(cv::Size size) {
   frame_size_ = size;
   dft_size_ = cv::Size(even_optimal_dft_size(size.width), even_optimal_dft_size(size.height));
-  padded_ = cv::Mat::zeros(dft_size_, CV_32F);
+  fft_.prepare(dft_size_);
   if (params_.window == WindowType::kHanning) {
     cv::createHanningWindow(window_, size, CV_32F);
   } else {
@@ -94,20 +38,19 @@ void PhaseCorrelator::prepare(cv::Size size) {
   has_prev_ = false;
 }
 
-void PhaseCorrelator::transform(const cv::Mat& frame, cv::Mat& spectrum) {
-  cv::Mat roi = padded_(cv::Rect(0, 0, frame_size_.width, frame_size_.height));
+void PhaseCorrelator::transform(const cv::Mat& frame, int slot) {
+  cv::Mat roi = fft_.input()(cv::Rect(0, 0, frame_size_.width, frame_size_.height));
   if (!window_.empty()) {
     cv::multiply(frame, window_, roi, 1.0, CV_32F);
   } else {
     frame.convertTo(roi, CV_32F);
   }
   // The padding rows are zero: tell the DFT so it skips them.
-  cv::dft(padded_, spectrum, 0, frame_size_.height);
+  fft_.forward(slot, frame_size_.height);
 }
 
 PhaseShift PhaseCorrelator::peak() {
-  normalised_cross_power(prev_spectrum_, cur_spectrum_, cross_);
-  cv::dft(cross_, surface_, cv::DFT_INVERSE | cv::DFT_REAL_OUTPUT);
+  const cv::Mat& surface_ = fft_.correlate(prev_slot_, 1 - prev_slot_);
 
   cv::Point peak_loc;
   cv::minMaxLoc(surface_, nullptr, nullptr, nullptr, &peak_loc);
@@ -170,8 +113,8 @@ PhaseShift PhaseCorrelator::process(const cv::Mat& frame) {
   }
 
   PhaseShift out;
-  if (src->size() != frame_size_ || padded_.empty()) {
-    if (!padded_.empty() && !params_.reset_on_size_change) {
+  if (src->size() != frame_size_ || fft_.input().empty()) {
+    if (!fft_.input().empty() && !params_.reset_on_size_change) {
       throw std::invalid_argument("PhaseCorrelator: frame size changed mid-stream");
     }
     prepare(src->size());
@@ -182,14 +125,14 @@ PhaseShift PhaseCorrelator::process(const cv::Mat& frame) {
   cv::meanStdDev(*src, mean, stddev);
   const bool textured = std::isfinite(stddev[0]) && stddev[0] >= params_.min_texture_stddev;
 
-  transform(*src, cur_spectrum_);
+  transform(*src, 1 - prev_slot_);
   if (has_prev_ && textured && prev_textured_) {
     const PhaseShift p = peak();
     out.shift = p.shift;
     out.response = p.response;
     out.valid = p.valid;
   }
-  std::swap(prev_spectrum_, cur_spectrum_);
+  prev_slot_ = 1 - prev_slot_;
   prev_textured_ = textured;
   has_prev_ = true;
   return out;

@@ -4,6 +4,8 @@
 // of 4.1.1.
 #include <opencv2/core.hpp>
 
+#include "vo/real_fft2d.hpp"
+
 namespace furrow::vo {
 
 enum class WindowType { kNone, kHanning };
@@ -54,16 +56,16 @@ class PhaseCorrelator {
 
  private:
   void prepare(cv::Size size);
-  void transform(const cv::Mat& frame, cv::Mat& spectrum);
+  void transform(const cv::Mat& frame, int slot);
   PhaseShift peak();
 
   PhaseCorrelatorParams params_;
   cv::Size frame_size_;
   cv::Size dft_size_;
   cv::Mat window_;  // CV_32F, frame size
-  cv::Mat padded_;  // CV_32F, dft size, zero border
+  RealFft2d fft_;    // its input() is the padded buffer: CV_32F, dft size, zero border
+  int prev_slot_ = 0;  // fft_ spectrum slot of the previous frame
   cv::Mat grey_;    // conversion buffer
-  cv::Mat prev_spectrum_, cur_spectrum_, cross_, surface_;
   bool has_prev_ = false;
   bool prev_textured_ = false;
 };
