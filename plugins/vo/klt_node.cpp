@@ -26,6 +26,7 @@ KltParams KltNode::to_core(const Params& p) {
   k.grid_rows = p.grid_rows;
   k.min_occupied_fraction = p.min_occupied_fraction;
   k.fb_max_level = p.fb_max_level;
+  k.fb_win_size = p.fb_win_size;
   k.predict_motion = p.predict_motion;
   k.predicted_max_level = p.predicted_max_level;
   k.motion_prior = p.motion_prior;
@@ -86,6 +87,10 @@ void KltNode::declare(Contract<Params>& c) {
           "detect new features when fewer grid cells than this share hold one")
       .range(0, 1);
   c.param(&Params::fb_max_level, "fb_max_level", "pyramid levels of the backward check").range(0, 8);
+  c.param(&Params::fb_win_size, "fb_win_size",
+          "LK window of the backward check (0: win_size); it starts next to its answer")
+      .range(0, 101)
+      .unit("px");
   c.param(&Params::predict_motion, "predict_motion",
           "start each feature at its last flow (constant velocity) and search fewer levels");
   c.param(&Params::predicted_max_level, "predicted_max_level",

@@ -21,34 +21,35 @@ namespace furrow::vo {
 //     inputs: {image: undistort.image}
 class KltNode : public Node {
  public:
-  struct Params {
-    int max_features = 200;
-    double quality_level = 0.01;
-    double min_distance = 8.0;
-    int block_size = 3;
-    int win_size = 21;
-    int max_level = 3;
-    int max_iterations = 30;
-    double epsilon = 0.01;
-    double min_eig_threshold = 1e-4;
-    double max_fb_error = 0.5;
-    double max_residual = 12.0;
-    int border = 4;
-    double replenish_fraction = 0.7;
-    int grid_cols = 8;
-    int grid_rows = 6;
-    double min_occupied_fraction = 0.6;
-    int fb_max_level = 0;
-    bool predict_motion = true;
-    int predicted_max_level = 1;
-    bool motion_prior = true;
-    int prior_level = 2;
-    double prior_normalize_sigma = 2.0;
-    double prior_min_response = 0.05;
-    bool edge_mask = true;
-    int edge_mask_level = 1;
-    double edge_mask_sigma = 4.0;
-    double edge_mask_threshold = 0.05;
+  struct Params {  // defaults: KltParams'
+    int max_features = KltParams{}.max_features;
+    double quality_level = KltParams{}.quality_level;
+    double min_distance = KltParams{}.min_distance;
+    int block_size = KltParams{}.block_size;
+    int win_size = KltParams{}.win_size.width;
+    int max_level = KltParams{}.max_level;
+    int max_iterations = KltParams{}.max_iterations;
+    double epsilon = KltParams{}.epsilon;
+    double min_eig_threshold = KltParams{}.min_eig_threshold;
+    double max_fb_error = KltParams{}.max_fb_error;
+    double max_residual = KltParams{}.max_residual;
+    int border = KltParams{}.border;
+    double replenish_fraction = KltParams{}.replenish_fraction;
+    int grid_cols = KltParams{}.grid_cols;
+    int grid_rows = KltParams{}.grid_rows;
+    double min_occupied_fraction = KltParams{}.min_occupied_fraction;
+    int fb_max_level = KltParams{}.fb_max_level;
+    int fb_win_size = KltParams{}.fb_win_size;
+    bool predict_motion = KltParams{}.predict_motion;
+    int predicted_max_level = KltParams{}.predicted_max_level;
+    bool motion_prior = KltParams{}.motion_prior;
+    int prior_level = KltParams{}.prior_level;
+    double prior_normalize_sigma = KltParams{}.prior_normalize_sigma;
+    double prior_min_response = KltParams{}.prior_min_response;
+    bool edge_mask = KltParams{}.edge_mask;
+    int edge_mask_level = KltParams{}.edge_mask_level;
+    double edge_mask_sigma = KltParams{}.edge_mask_sigma;
+    double edge_mask_threshold = KltParams{}.edge_mask_threshold;
   };
   static constexpr Input<msg::ImageFrame> kImage{"image", "camera frames in stamp order"};
   static constexpr Output<msg::FlowField> kFlow{

@@ -27,7 +27,8 @@ KltTracker::KltTracker(KltParams params)
   if (params_.max_features <= 0 || params_.max_level < 0 || params_.win_size.width < 3 ||
       params_.win_size.height < 3 || params_.grid_cols <= 0 || params_.grid_rows <= 0 ||
       params_.prior_level < 0 || !(params_.prior_normalize_sigma >= 0.0) ||
-      params_.edge_mask_level < 0 || !(params_.edge_mask_sigma > 0.0)) {
+      params_.edge_mask_level < 0 || !(params_.edge_mask_sigma > 0.0) ||
+      (params_.fb_win_size != 0 && params_.fb_win_size < 3)) {
     throw std::invalid_argument("KltParams out of range");
   }
 }
@@ -216,8 +217,11 @@ FlowField KltTracker::process(const cv::Mat& frame) {
                                cv::OPTFLOW_USE_INITIAL_FLOW, params_.min_eig_threshold);
     }
     back_ = points_;
-    cv::calcOpticalFlowPyrLK(cur_pyr_, prev_pyr_, fwd_, back_, status_back_, err_back_,
-                             params_.win_size, std::min(params_.fb_max_level, params_.max_level),
+    const cv::Size fb_win = params_.fb_win_size > 0
+                                ? cv::Size(params_.fb_win_size, params_.fb_win_size)
+                                : params_.win_size;
+    cv::calcOpticalFlowPyrLK(cur_pyr_, prev_pyr_, fwd_, back_, status_back_, err_back_, fb_win,
+                             std::min(params_.fb_max_level, params_.max_level),
                              term, cv::OPTFLOW_USE_INITIAL_FLOW, params_.min_eig_threshold);
     const float lo = static_cast<float>(params_.border);
     const float hi_x = static_cast<float>(size_.width - 1 - params_.border);

@@ -29,11 +29,18 @@ struct KltParams {
   double min_occupied_fraction = 0.6;
   // Backward (verification) pass starts at the original position and needs fewer levels.
   int fb_max_level = 0;
+  // Window of the backward pass, px (0: win_size). It only verifies a track: it starts at the
+  // feature's previous position, within a fraction of a pixel of its answer, so it needs less
+  // support than the forward search. 11 (vs 21) cut the pass from 0.28 to 0.11 ms per frame with
+  // the same surviving tracks (docs/vo.md).
+  int fb_win_size = 11;
   // Carried features start LK at prev + their last flow (constant velocity), new features at
-  // prev + the median flow; the residual motion is small, so LK runs on predicted_max_level
-  // levels only. Features that fail are retried once over the full pyramid from zero motion.
+  // prev + the median flow; the residual motion is small, so LK runs on pyramid levels
+  // 0..predicted_max_level only (0: the full-resolution level alone, 1 was 0.25 ms more per frame;
+  // with the motion prior below the prediction lands within a pixel or two). Features that fail
+  // are retried once over the full pyramid from the prior (or zero motion).
   bool predict_motion = true;
-  int predicted_max_level = 1;
+  int predicted_max_level = 0;
   // Global motion prior: the whole frame's translation by phase correlation (thesis 4.1) of pyramid
   // level prior_level (2: 80x60 at 320x240), after dividing each pixel by its local mean
   // (Gaussian, prior_normalize_sigma px at that level) so that illumination edges fixed in the
