@@ -10,12 +10,14 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <string>
 #include <vector>
 
+#include "furrow/memory.hpp"
 #include "vo/klt_tracker.hpp"
 #include "vo/phase_correlation.hpp"
 
@@ -238,4 +240,15 @@ BENCHMARK(BM_CvPhaseCorrelate)
     ->Repetitions(5)
     ->ReportAggregatesOnly(true);
 
-BENCHMARK_MAIN();
+// One core: OpenCV would otherwise split LK over worker threads whose CPU time the per-thread clock
+// of Google Benchmark does not see (and the graph's own threads are busy on a tractor).
+// The allocator as the furrow CLI sets it (furrow/memory.hpp), so both loops run as in a graph.
+int main(int argc, char** argv) {
+  furrow::keep_freed_memory();
+  cv::setNumThreads(1);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

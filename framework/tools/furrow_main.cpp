@@ -11,14 +11,11 @@
 #include <string>
 #include <vector>
 
-#if defined(__GLIBC__)
-#include <malloc.h>
-#endif
-
 #include "cli_common.hpp"
 #include "freeze.hpp"
 #include "furrow/executor.hpp"
 #include "furrow/graph.hpp"
+#include "furrow/memory.hpp"
 #include "furrow/registry.hpp"
 #include "furrow/version.hpp"
 #ifdef FURROW_HAVE_EVAL_CLI
@@ -296,21 +293,8 @@ int cmd_graph(const Args& a) {
 
 }  // namespace
 
-// glibc hands large blocks (frames, pyramids, DFT buffers: > 128 KiB) out as fresh mmaps and gives
-// a freed heap top back to the kernel, so every frame page-faults on memory it freed a moment ago:
-// 222k page faults and 18 % more CPU on the field-test replay (docs/performance.md). Keep freed
-// memory in the heap for the next frame instead; the process then holds its peak, which a
-// streaming graph reaches in its first frames. A user's GLIBC_TUNABLES take precedence.
-static void keep_freed_memory() {
-#if defined(__GLIBC__)
-  if (std::getenv("GLIBC_TUNABLES") != nullptr) return;
-  mallopt(M_MMAP_THRESHOLD, 16 << 20);
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
-#endif
-}
-
 int main(int argc, char** argv) {
-  keep_freed_memory();
+  furrow::keep_freed_memory();
   int status = 0;
   // Verbs with their own options, implemented in their own libraries.
   if (argc >= 2) {
