@@ -23,6 +23,15 @@ target_link_libraries(furrow_core
   PRIVATE TBB::tbb yaml-cpp ${CMAKE_DL_LIBS} furrow_warnings)
 target_compile_definitions(furrow_core PRIVATE FURROW_PLUGIN_RELDIR="${FURROW_PLUGIN_INSTALL_DIR}")
 
+# furrow_headers: framework/include for the header-only helpers (furrow/angle.hpp) used by the
+# plain-C++ libraries that must not link libfurrow (furrow_eval, the plugins' *_core libraries).
+# Build tree only: it is not exported, so targets in FurrowTargets must not link it.
+add_library(furrow_headers INTERFACE)
+add_library(Furrow::headers ALIAS furrow_headers)
+target_compile_features(furrow_headers INTERFACE cxx_std_17)
+target_include_directories(furrow_headers INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/CMakeLists.txt)
   add_subdirectory(eval)
 endif()

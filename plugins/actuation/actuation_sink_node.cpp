@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "furrow/clock.hpp"
 #include "furrow/plugin.hpp"
 
 namespace furrow::actuation {
@@ -257,9 +258,7 @@ void ActuationSinkNode::send_tick(std::int64_t t, std::uint8_t extra_flags,
     if (f.flags & flag::kSafe) count("safe_frames");
     if (sent) sent->push_back(Sent{t, f.command});
     if (wall_clock_ && p_.stamp_clock == "monotonic" && !(f.flags & flag::kSafe)) {
-      const std::int64_t wire = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                    std::chrono::steady_clock::now().time_since_epoch())
-                                    .count();
+      const std::int64_t wire = monotonic_ns();
       std::lock_guard<std::mutex> lock(mu_);
       if (unsent_stamp_ >= 0) {
         constexpr std::size_t kMaxSamples = 1u << 20;

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <ctime>
 #include <exception>
 #include <fstream>
 #include <opencv2/core.hpp>
@@ -134,12 +133,6 @@ void LivePacer::pace(std::int64_t stamp_ns, double realtime_factor) {
   std::this_thread::sleep_until(wall0_ +
                                 std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                     std::chrono::duration<double>(dt)));
-}
-
-std::int64_t monotonic_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
 }  // namespace furrow::capture

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "furrow/clock.hpp"  // furrow::monotonic_ns, the stamp clock
 #include "furrow/node.hpp"
 
 namespace furrow::capture {
@@ -49,8 +50,5 @@ class LivePacer {
   std::optional<std::int64_t> first_stamp_;
   std::chrono::steady_clock::time_point wall0_;
 };
-
-// CLOCK_MONOTONIC now, ns.
-std::int64_t monotonic_ns();
 
 }  // namespace furrow::capture

@@ -7,7 +7,7 @@ add_library(furrow_control_core STATIC
 set_target_properties(furrow_control_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(furrow_control_core PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
 target_link_libraries(furrow_control_core
-  PUBLIC Eigen3::Eigen
+  PUBLIC Eigen3::Eigen furrow_headers
   PRIVATE yaml-cpp furrow_warnings)
 
 furrow_add_plugin(control SOURCES

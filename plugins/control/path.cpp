@@ -8,11 +8,6 @@
 
 namespace furrow::control {
 
-double wrap_angle(double a) {
-  a = std::remainder(a, 2.0 * M_PI);
-  return a <= -M_PI ? a + 2.0 * M_PI : a;
-}
-
 namespace {
 double sign_of(double v) { return v < 0 ? -1.0 : 1.0; }
 }  // namespace

@@ -28,10 +28,9 @@
 
 #include <Eigen/Core>
 
-namespace furrow::control {
+#include "furrow/angle.hpp"  // furrow::wrap_angle
 
-// Angle wrapped to (-pi, pi].
-double wrap_angle(double a);
+namespace furrow::control {
 
 // Where a point lies relative to a segment.
 struct Projection {

@@ -11,7 +11,7 @@ set_target_properties(furrow_fusion_core PROPERTIES POSITION_INDEPENDENT_CODE ON
 target_compile_features(furrow_fusion_core PUBLIC cxx_std_17)
 target_include_directories(furrow_fusion_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/plugins>)
-target_link_libraries(furrow_fusion_core PUBLIC Eigen3::Eigen PRIVATE furrow_warnings)
+target_link_libraries(furrow_fusion_core PUBLIC Eigen3::Eigen furrow_headers PRIVATE furrow_warnings)
 
 # Nodes around the core library: fusion.ekf, fusion.gate, fusion.fix_position (thesis ch. 6).
 furrow_add_plugin(fusion SOURCES

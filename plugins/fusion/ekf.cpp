@@ -9,9 +9,6 @@
 namespace furrow::fusion {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kTwoPi = 2.0 * kPi;
-
 bool all_finite(const Eigen::Matrix2d& m) { return m.allFinite(); }
 
 // Smallest eigenvalue of a symmetric 2x2 matrix, closed form.
@@ -32,12 +29,6 @@ void symmetrize(Eigen::Matrix<double, N, N>& m) {
 }
 
 }  // namespace
-
-double wrap_angle(double angle) {
-  double wrapped = std::remainder(angle, kTwoPi);  // [-pi, pi]
-  if (wrapped <= -kPi) wrapped += kTwoPi;
-  return wrapped;
-}
 
 std::string_view to_string(Status status) {
   switch (status) {

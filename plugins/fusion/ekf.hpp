@@ -27,15 +27,13 @@
 #include <string>
 #include <string_view>
 
+#include "furrow/angle.hpp"  // furrow::wrap_angle
 #include "fusion/gate.hpp"
 
 namespace furrow::fusion {
 
 using Matrix23d = Eigen::Matrix<double, 2, 3>;
 using Matrix32d = Eigen::Matrix<double, 3, 2>;
-
-// Wraps an angle to (-pi, pi].
-double wrap_angle(double angle);
 
 // Pose of the stereo station in the world; the bearing is measured from the station's x axis.
 // The thesis puts the station at the origin with its x axis along the world x axis.

@@ -1,10 +1,9 @@
 #include "io/capture_dataset.hpp"
 
-#include <ctime>
-
 #include <algorithm>
 #include <thread>
 
+#include "furrow/clock.hpp"
 #include "furrow/plugin.hpp"
 
 namespace fs = std::filesystem;
@@ -214,9 +213,7 @@ Status CaptureDataset::produce(OutputSet& out) {
   restamp_.reset();
   if (restamp_monotonic_) {
     // One stamp for everything recorded at this instant: streams that were in sync stay in sync.
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    restamp_ = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+    restamp_ = monotonic_ns();
   }
   for (auto& s : sources_) {
     const auto t = s.peek();

@@ -9,7 +9,6 @@
 namespace furrow::io {
 
 namespace {
-using wire::monotonic_ns;
 int to_ms(double s) { return static_cast<int>(s * 1e3 + 0.5); }
 }  // namespace
 
@@ -128,7 +127,7 @@ std::string Publish::control_frame(wire::FrameKind kind) const {
   h.kind = kind;
   h.session = session_;
   h.seq = seq_.load();  // the last data frame sent
-  h.send_ns = wire::monotonic_ns();
+  h.send_ns = monotonic_ns();
   return wire::encode_control(h);
 }
 

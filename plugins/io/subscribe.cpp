@@ -9,7 +9,6 @@
 namespace furrow::io {
 
 namespace {
-using wire::monotonic_ns;
 constexpr std::size_t kOneWayWindow = 32;
 constexpr int kPollMs = 20;
 }  // namespace

@@ -571,20 +571,12 @@ void ClockSync::add(std::int64_t t1, std::int64_t t2, std::int64_t t3, std::int6
   samples_.push_back(s);
   if (samples_.size() > window_) samples_.erase(samples_.begin());
   ++total_;
-}
-
-std::int64_t ClockSync::offset_ns() const {
-  if (samples_.empty()) return 0;
-  return std::min_element(samples_.begin(), samples_.end(),
-                          [](const Sample& a, const Sample& b) { return a.delay < b.delay; })
-      ->offset;
-}
-
-std::int64_t ClockSync::delay_ns() const {
-  if (samples_.empty()) return 0;
-  return std::min_element(samples_.begin(), samples_.end(),
-                          [](const Sample& a, const Sample& b) { return a.delay < b.delay; })
-      ->delay;
+  // Once per reply (not per packet): the first of the smallest delays, as std::min_element gives.
+  best_ = samples_.empty() ? Sample{0, 0}
+                           : *std::min_element(samples_.begin(), samples_.end(),
+                                               [](const Sample& a, const Sample& b) {
+                                                 return a.delay < b.delay;
+                                               });
 }
 
 }  // namespace furrow::io::wire

@@ -21,13 +21,13 @@
 //
 // The clock-sync request/reply (second socket) is "FRWT", version, then i64 t1 (request) or
 // i64 t1, t2, t3 (reply): NTP's four timestamps, see ClockSync.
-#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
 #include <vector>
 
+#include "furrow/clock.hpp"  // furrow::monotonic_ns: send_ns, heartbeats, clock sync
 #include "furrow/packet.hpp"
 
 namespace furrow::io::wire {
@@ -46,13 +46,6 @@ struct FrameHeader {
   Timestamp stamp = 0;
   std::string type;  // data frames: the message type name
 };
-
-// CLOCK_MONOTONIC in ns: what live cameras stamp with, and the clock of heartbeats and clock sync.
-inline std::int64_t monotonic_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
 
 // True if `type` has a codec.
 bool has_codec(std::string_view type);
@@ -80,14 +73,16 @@ bool decode_sync_reply(const void* data, std::size_t size, std::int64_t& t1, std
 // NTP-style: a request leaves at t1 (subscriber clock), is answered at t2 = t3 (publisher clock)
 // and comes back at t4. offset = ((t2 - t1) + (t3 - t4)) / 2, round-trip delay
 // d = (t4 - t1) - (t3 - t2). The error of one sample is at most d / 2 (exact when both legs take
-// equally long); the estimate is the sample with the smallest delay among the last `window`.
+// equally long); the estimate is the sample with the smallest delay among the last `window` (the
+// oldest of equal ones). add() finds it, so offset_ns() / delay_ns() (read for every received
+// packet) cost nothing.
 class ClockSync {
  public:
   explicit ClockSync(std::size_t window = 8) : window_(window) {}
   void add(std::int64_t t1, std::int64_t t2, std::int64_t t3, std::int64_t t4);
   bool valid() const { return !samples_.empty(); }
-  std::int64_t offset_ns() const;  // of the best sample; 0 if none
-  std::int64_t delay_ns() const;   // its round-trip delay (error bound = delay / 2)
+  std::int64_t offset_ns() const { return best_.offset; }  // of the best sample; 0 if none
+  std::int64_t delay_ns() const { return best_.delay; }    // its round trip (error <= delay / 2)
   std::size_t samples() const { return total_; }
 
  private:
@@ -96,6 +91,7 @@ class ClockSync {
   };
   std::size_t window_;
   std::vector<Sample> samples_;
+  Sample best_{0, 0};  // min delay of samples_; {0, 0} while it is empty
   std::size_t total_ = 0;
 };
 

@@ -6,7 +6,7 @@ if(TARGET furrow_sim_model AND TARGET furrow_sim_render)
     CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
   target_include_directories(furrow_sim_scene PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
   target_link_libraries(furrow_sim_scene
-    PUBLIC furrow_sim_model furrow_sim_render
+    PUBLIC furrow_sim_model furrow_sim_render furrow_headers
     PRIVATE furrow_warnings)
 
   furrow_add_plugin(sim SOURCES

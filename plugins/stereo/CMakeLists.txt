@@ -10,7 +10,7 @@ add_library(furrow_stereo_core STATIC
 set_target_properties(furrow_stereo_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(furrow_stereo_core PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
 target_link_libraries(furrow_stereo_core
-  PUBLIC opencv_core opencv_imgproc Eigen3::Eigen
+  PUBLIC opencv_core opencv_imgproc Eigen3::Eigen furrow_headers
   PRIVATE yaml-cpp furrow_warnings)
 
 furrow_add_plugin(stereo SOURCES

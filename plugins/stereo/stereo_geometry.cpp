@@ -15,12 +15,6 @@ bool fail(std::string* error, const std::string& msg) {
 }
 }  // namespace
 
-double wrap_angle(double a) {
-  if (!std::isfinite(a)) return 0.0;
-  a = std::remainder(a, 2.0 * M_PI);
-  return a <= -M_PI ? a + 2.0 * M_PI : a;
-}
-
 std::optional<StereoCalibration> load_stereo_calibration(const std::string& path,
                                                          std::string* error) {
   if (!std::filesystem::exists(path)) {

@@ -21,6 +21,8 @@
 
 #include <Eigen/Core>
 
+#include "furrow/angle.hpp"  // furrow::wrap_angle
+
 namespace furrow::stereo {
 
 // Rectified stereo calibration (pinhole, both cameras with focal length f).
@@ -86,8 +88,5 @@ struct RangeBearingResult {
 RangeBearingResult range_bearing(const StereoCalibration& calib, const RangeBearingInput& in,
                                  const RangeCurve* curve = nullptr, double min_depth = 0.1,
                                  double max_depth = 1e3);
-
-// Wraps an angle to (-pi, pi].
-double wrap_angle(double a);
 
 }  // namespace furrow::stereo

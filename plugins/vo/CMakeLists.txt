@@ -15,7 +15,7 @@ add_library(furrow_vo_core STATIC
   odometry.cpp)
 set_target_properties(furrow_vo_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(furrow_vo_core PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
-target_link_libraries(furrow_vo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen PRIVATE furrow_warnings)
+target_link_libraries(furrow_vo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen furrow_headers PRIVATE furrow_warnings)
 if(FURROW_WITH_FFTW)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)

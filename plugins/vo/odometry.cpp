@@ -5,12 +5,6 @@
 
 namespace furrow::vo {
 
-double wrap_angle(double a) {
-  if (!std::isfinite(a)) return 0.0;
-  a = std::remainder(a, 2.0 * M_PI);  // [-pi, pi]
-  return a <= -M_PI ? a + 2.0 * M_PI : a;
-}
-
 OdometryIntegrator::OdometryIntegrator(IntegrationModel model, const Pose2D& start,
                                        const Eigen::Matrix3d& start_covariance)
     : model_(model), pose_(start), covariance_(start_covariance) {}

@@ -3,6 +3,8 @@
 // propagation: P' = F P F^T + G Q G^T.
 #include <Eigen/Core>
 
+#include "furrow/angle.hpp"  // furrow::wrap_angle
+
 namespace furrow::vo {
 
 enum class IntegrationModel {
@@ -48,7 +50,5 @@ class OdometryIntegrator {
   Eigen::Matrix3d covariance_;
   double distance_ = 0.0;
 };
-
-double wrap_angle(double a);
 
 }  // namespace furrow::vo

@@ -50,6 +50,8 @@ furrow_add_test(test_framework_harness SOURCES test_harness.cpp LIBS Furrow::fur
 furrow_add_test(test_framework_executor SOURCES test_executor.cpp LIBS Furrow::furrow)
 furrow_add_test(test_framework_cli SOURCES test_cli.cpp LIBS Furrow::furrow)
 furrow_add_test(test_framework_typed_outputs SOURCES test_typed_outputs.cpp LIBS Furrow::furrow)
+# Header-only helpers (furrow/angle.hpp, furrow/clock.hpp): no libfurrow.
+furrow_add_test(test_framework_headers SOURCES test_angle.cpp test_clock.cpp LIBS furrow_headers)
 foreach(_t loader graph harness executor cli typed_outputs)
   target_compile_definitions(test_framework_${_t} PRIVATE ${_fw_defs})
   if(TARGET furrow_util)
@@ -84,5 +86,5 @@ endif()
 # `ctest -L framework` runs these; `furrow_framework_tests` builds them (and what they need), for
 # the sanitizer build in setup.sh.
 set(_fw_tests test_framework_loader test_framework_graph test_framework_harness
-    test_framework_executor test_framework_cli test_framework_typed_outputs)
+    test_framework_executor test_framework_cli test_framework_typed_outputs test_framework_headers)
 add_custom_target(furrow_framework_tests DEPENDS ${_fw_tests} furrow furrow_util ${_fixture_targets})

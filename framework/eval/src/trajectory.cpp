@@ -13,7 +13,6 @@
 namespace furrow::eval {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr std::int64_t kNsPerS = 1000000000;
 
 std::string location(const std::string& name, std::size_t line) {
@@ -54,13 +53,6 @@ StampedPose2 StampedPose2::planar(std::int64_t t_ns, double x, double y, double 
 
 double yaw_from_quaternion(double qx, double qy, double qz, double qw) {
   return wrap_angle(std::atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)));
-}
-
-double wrap_angle(double a) {
-  if (!std::isfinite(a)) return a;
-  double w = std::remainder(a, 2.0 * kPi);  // in [-pi, pi]
-  if (w <= -kPi) w += 2.0 * kPi;
-  return w;
 }
 
 bool parse_seconds_to_ns(const std::string& text, std::int64_t* t_ns) {

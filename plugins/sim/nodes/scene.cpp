@@ -4,12 +4,6 @@
 
 namespace furrow::sim {
 
-double wrap_angle(double a) {
-  a = std::remainder(a, 2.0 * M_PI);
-  if (a <= -M_PI) a += 2.0 * M_PI;
-  return a;
-}
-
 PlanarPose axle_pose(const PowerTillerParams& params, const State& s) {
   const double lf = params.cg_ahead_of_axle;
   return {s.x - lf * std::cos(s.theta), s.y - lf * std::sin(s.theta), wrap_angle(s.theta)};

@@ -7,15 +7,13 @@
 #include <memory>
 #include <string>
 
+#include "furrow/angle.hpp"  // furrow::wrap_angle
 #include "sim/power_tiller_model.hpp"
 #include "sim/render/camera_model.hpp"
 #include "sim/render/ground_texture.hpp"
 #include "sim/render/renderer.hpp"
 
 namespace furrow::sim {
-
-// Angle wrapped to (-pi, pi].
-double wrap_angle(double a);
 
 // Planar world_T_body of the body frame used by messages and datasets: origin at the axle
 // centre (the model integrates the centre of gravity, Lf ahead of the axle). theta wrapped.

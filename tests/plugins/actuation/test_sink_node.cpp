@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "actuation/actuation_sink_node.hpp"
+#include "furrow/clock.hpp"
 #include "furrow/testing.hpp"
 #include "pty_peer.hpp"
 
@@ -375,12 +376,6 @@ TEST(ActuationSinkLive, PortDisappearsThenComesBackWithTheSafeState) {
 
 namespace furrow::actuation {
 namespace {
-
-std::int64_t monotonic_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
 
 // send_on_command: a fresh command goes out at once, not at the next tick of a long period; with
 // stamp_clock monotonic the stamp-to-wire latency of those frames is measured and reported.

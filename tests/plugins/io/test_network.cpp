@@ -38,7 +38,7 @@ namespace fs = std::filesystem;
 using furrow::testing::NodeHarness;
 
 // CLOCK_MONOTONIC, the clock of live stamps and of the publisher's heartbeats.
-std::int64_t now_ns() { return wire::monotonic_ns(); }
+std::int64_t now_ns() { return furrow::monotonic_ns(); }
 
 // A folder for ipc:// sockets private to this process.
 fs::path ipc_dir() {
@@ -513,13 +513,15 @@ TEST(Network, LiveEkfRunsOnOdometryWhileTheLinkIsLost) {
   EXPECT_GT(late_in_gap, 1.5 * before) << "covariance did not grow on odometry alone";
   EXPECT_LT(after, late_in_gap) << "fixes after the recovery did not shrink it";
   EXPECT_NEAR(poses.back().second.x, kStartX + kSpeed * 4.0, 0.3);
-  // One clock: the estimated offset is 0 within its own error bound (half the round trip).
+  // One clock, so the true offset is 0. The estimate's own bound (half the round trip of its
+  // sample) always holds on one clock and tests nothing; a loopback round trip takes tens of
+  // microseconds, so the estimate must be 0 within 1 ms.
   const msg::Diagnostics* last = nullptr;
   for (const auto& [stamp, d] : DiagnosticsCollector::log()) {
-    const auto delay = d.values.find("clock_sync_delay_s");
-    if (delay == d.values.end()) continue;
+    if (d.values.find("clock_sync_delay_s") == d.values.end()) continue;
     last = &d;
-    EXPECT_LE(std::abs(d.values.at("clock_offset_s")), delay->second / 2 + 1e-6);
+    EXPECT_LT(std::abs(d.values.at("clock_offset_s")), 1e-3)
+        << "round trip of the best sample " << d.values.at("clock_sync_delay_s") << " s";
   }
   ASSERT_NE(last, nullptr) << "no diagnostics packet with a clock-sync estimate";
   std::printf("clock offset estimate (true 0) %.1f us, round trip of the best sample %.1f us\n",

@@ -4,10 +4,14 @@
 // length fields) are rejected or decoded without crashing. Also the NTP-style offset estimate.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "furrow/messages.hpp"
 #include "io/wire.hpp"
@@ -420,6 +424,56 @@ TEST(Wire, ClockSyncKeepsTheShortestRoundTrip) {
   ASSERT_TRUE(decode_sync_request(req.data(), req.size(), t1));
   EXPECT_EQ(t1, 77);
   EXPECT_FALSE(decode_sync_request(rep.data(), rep.size(), t1));
+}
+
+// A known offset between the two clocks (either sign; two machines' CLOCK_MONOTONIC are days
+// apart), request legs 0.1-30 ms and reply legs 0.05-5 ms drawn independently (asymmetric,
+// jittered), a jittered turnaround at the publisher. After every reply the estimate is the sample
+// with the shortest round trip of the last `window`: its delay is up + down exactly and its
+// offset error (up - down) / 2 (halved in integers: within 1 ns), so at most delay / 2. The best
+// sample leaving the window is covered too (200 replies through a window of 8).
+TEST(Wire, ClockSyncRecoversAKnownOffsetFromJitteredAsymmetricLegs) {
+  constexpr std::size_t kWindow = 8;
+  const std::int64_t offsets[] = {3 * 86'400'000'000'000LL, -1'234'567'891LL, 0};
+  for (const std::int64_t off : offsets) {
+    SCOPED_TRACE(off);
+    ClockSync s(kWindow);
+    std::mt19937_64 rng(0x5eed + static_cast<std::uint64_t>(off));
+    const auto uniform = [&](std::int64_t lo, std::int64_t hi) {
+      return lo + static_cast<std::int64_t>(rng() % static_cast<std::uint64_t>(hi - lo + 1));
+    };
+    struct Leg {
+      std::int64_t up, down;
+    };
+    std::vector<Leg> window;  // the true legs of the samples ClockSync holds, oldest first
+    std::int64_t t1 = 5'000'000'000;  // subscriber clock
+    for (int i = 0; i < 200; ++i) {
+      const Leg l{uniform(100'000, 30'000'000), uniform(50'000, 5'000'000)};
+      const std::int64_t t2 = t1 + l.up + off;           // publisher clock
+      const std::int64_t t3 = t2 + uniform(0, 200'000);  // turnaround
+      const std::int64_t t4 = t3 - off + l.down;         // subscriber clock
+      s.add(t1, t2, t3, t4);
+      window.push_back(l);
+      if (window.size() > kWindow) window.erase(window.begin());
+      const Leg best = *std::min_element(window.begin(), window.end(), [](Leg a, Leg b) {
+        return a.up + a.down < b.up + b.down;
+      });
+      const std::int64_t d = best.up + best.down;
+      ASSERT_EQ(s.delay_ns(), d) << "reply " << i;
+      const std::int64_t err = s.offset_ns() - off;
+      EXPECT_NEAR(static_cast<double>(err), 0.5 * static_cast<double>(best.up - best.down), 1.0)
+          << "reply " << i;
+      EXPECT_LE(std::abs(err), d / 2 + 1) << "reply " << i;
+      t1 += 100'000'000;
+    }
+    EXPECT_EQ(s.samples(), 200u);
+    // A reply that came back before it left (a clock jumped) is ignored.
+    const std::int64_t before = s.offset_ns(), delay = s.delay_ns();
+    s.add(t1, t1 + off, t1 + off, t1 - 1);
+    EXPECT_EQ(s.samples(), 200u);
+    EXPECT_EQ(s.offset_ns(), before);
+    EXPECT_EQ(s.delay_ns(), delay);
+  }
 }
 
 }  // namespace

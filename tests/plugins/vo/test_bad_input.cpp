@@ -118,8 +118,8 @@ TEST(BadInput, OdometryIgnoresNonFinite) {
   EXPECT_FALSE(odo.integrate(OdometryIncrement{NAN, 0.0, Eigen::Matrix2d::Zero()}));
   EXPECT_FALSE(odo.integrate(OdometryIncrement{0.1, INFINITY, Eigen::Matrix2d::Zero()}));
   EXPECT_EQ(odo.pose().x, 0.0);
+  EXPECT_EQ(odo.pose().theta, 0.0);
   EXPECT_TRUE(odo.covariance().allFinite());
-  EXPECT_EQ(wrap_angle(NAN), 0.0);
   EXPECT_NEAR(wrap_angle(3 * M_PI), M_PI, 1e-12);
 }
 

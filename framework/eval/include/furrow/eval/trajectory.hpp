@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "furrow/angle.hpp"  // furrow::wrap_angle
+
 namespace furrow::eval {
 
 // Data errors of evaluation (bad files, no overlap). what() is "file:line: message" when the error
@@ -43,9 +45,6 @@ using Trajectory = std::vector<StampedPose2>;
 
 // Heading about +z of a unit quaternion (ZYX Euler yaw), in (-pi, pi].
 double yaw_from_quaternion(double qx, double qy, double qz, double qw);
-
-// Wraps an angle to (-pi, pi].
-double wrap_angle(double a);
 
 // Parses "123.456789" (optionally signed, optional exponent) seconds into nanoseconds, exactly for
 // plain decimals with up to 9 fractional digits (more are rounded). Returns false on bad text or
