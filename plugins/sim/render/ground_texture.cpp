@@ -495,6 +495,27 @@ void sample_row_scalar(const MipView& m, const LayerAffine& a, const float* dx, 
   }
 }
 
+// Samples begin..samples-1 of sample_strided_avx2 (sample k at point min(k * stride, count - 1),
+// added to out[k]); the same values as the coordinates + lookup_scalar path of sample_layer.
+void sample_strided_scalar(const MipView& m, const LayerAffine& a, const float* dx,
+                           const float* dy, int stride, int count, int begin, int samples,
+                           float gain, float* out) {
+  for (int k = begin; k < samples; ++k) {
+    const int i = std::min(k * stride, count - 1);
+    const int ui = floor_to_int(a.f00 * dx[i] + a.f01 * dy[i] + a.fu);
+    const int vi = floor_to_int(a.f10 * dx[i] + a.f11 * dy[i] + a.fv);
+    out[k] += gain * static_cast<float>(bilinear_fixed(m, ui, vi));
+  }
+}
+
+void fill_scalar(float* a, int count, float value) {
+  for (int i = 0; i < count; ++i) a[i] = value;
+}
+
+void clamp01_scalar(float* a, int count) {
+  for (int i = 0; i < count; ++i) a[i] = std::clamp(a[i], 0.0f, 1.0f);
+}
+
 #if FURROW_SIM_HAVE_AVX2_KERNELS
 // Eight lookups: one 2 x 2 neighbourhood word each, from two 16-bit loads (one by one: faster
 // than vpgatherdd on the CPU measured), weights by pmaddwd. All partial results are integers below
@@ -562,12 +583,7 @@ FURROW_SIM_AVX2 void sample_strided_avx2(const MipView& m, const LayerAffine& a,
                                  _mm256_cvtps_epi32(_mm256_floor_ps(v)));
     _mm256_storeu_ps(out + k, _mm256_add_ps(_mm256_loadu_ps(out + k), _mm256_mul_ps(g, val)));
   }
-  for (; k < samples; ++k) {
-    const int i = std::min(k * stride, count - 1);
-    const int ui = floor_to_int(a.f00 * dx[i] + a.f01 * dy[i] + a.fu);
-    const int vi = floor_to_int(a.f10 * dx[i] + a.f11 * dy[i] + a.fv);
-    out[k] += gain * static_cast<float>(bilinear_fixed(m, ui, vi));
-  }
+  sample_strided_scalar(m, a, dx, dy, stride, count, k, samples, gain, out);
 }
 
 FURROW_SIM_AVX2 void sample_row_avx2(const MipView& m, const LayerAffine& a, const float* dx,
@@ -633,7 +649,7 @@ FURROW_SIM_AVX2 void fill_avx2(float* a, int count, float value) {
   const __m256 v = _mm256_set1_ps(value);
   int i = 0;
   for (; i + 8 <= count; i += 8) _mm256_storeu_ps(a + i, v);
-  for (; i < count; ++i) a[i] = value;
+  fill_scalar(a + i, count - i, value);
 }
 
 // std::clamp(a, 0, 1): max_ps(0, a) is (a < 0 ? 0 : a), min_ps(1, .) is (1 < . ? 1 : .).
@@ -642,19 +658,25 @@ FURROW_SIM_AVX2 void clamp01_avx2(float* a, int count) {
   int i = 0;
   for (; i + 8 <= count; i += 8)
     _mm256_storeu_ps(a + i, _mm256_min_ps(one, _mm256_max_ps(zero, _mm256_loadu_ps(a + i))));
-  for (; i < count; ++i) a[i] = std::clamp(a[i], 0.0f, 1.0f);
+  clamp01_scalar(a + i, count - i);
 }
 #else
-void sample_strided_avx2(const MipView&, const LayerAffine&, const float*, const float*, int, int,
-                         int, float, float*) {}
+// No AVX2 kernels with this compiler (cpu_has_avx2() is false, so these are not called today):
+// each one does its scalar twin's work, so a change to the dispatch cannot produce garbage.
+void sample_strided_avx2(const MipView& m, const LayerAffine& a, const float* dx, const float* dy,
+                         int stride, int count, int samples, float gain, float* out) {
+  sample_strided_scalar(m, a, dx, dy, stride, count, 0, samples, gain, out);
+}
 void sample_row_avx2(const MipView& m, const LayerAffine& a, const float* dx, const float* dy,
                      int count, float gain, float* out) {
   sample_row_scalar(m, a, dx, dy, 0, count, gain, out);
 }
+// These return the first segment they did not do: 0 leaves every segment to the scalar loop of
+// sample_layer, which runs after them.
 int interpolate_stride2_avx2(const float*, int, int, float*) { return 0; }
 int interpolate_wide_avx2(const float*, int, int, int, float*) { return 0; }
-void fill_avx2(float*, int, float) {}
-void clamp01_avx2(float*, int) {}
+void fill_avx2(float* a, int count, float value) { fill_scalar(a, count, value); }
+void clamp01_avx2(float* a, int count) { clamp01_scalar(a, count); }
 #endif
 
 }  // namespace
@@ -664,13 +686,13 @@ void ProceduralGroundTexture::sample(const GroundBatch& b, float* albedo) const 
   if (use_simd) {
     fill_avx2(albedo, b.count, mean_);
   } else {
-    for (int i = 0; i < b.count; ++i) albedo[i] = mean_;
+    fill_scalar(albedo, b.count, mean_);
   }
   for (const Layer& layer : layers_) sample_layer(layer, b, albedo);
   if (use_simd) {
     clamp01_avx2(albedo, b.count);
   } else {
-    for (int i = 0; i < b.count; ++i) albedo[i] = std::clamp(albedo[i], 0.0f, 1.0f);
+    clamp01_scalar(albedo, b.count);
   }
 }
 
