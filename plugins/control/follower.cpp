@@ -20,8 +20,19 @@ double cross_track(const Segment& s, double x, double y) {
   return s.project(Eigen::Vector2d(x, y)).cross_track;
 }
 
+namespace {
+// Ring size for a rate window: every pose of the window at kMaxPoseRateHz (floor(w * rate) + 1)
+// with a margin; at least the 64 of the former fixed ring, at most 2^16 (a 5 s window: 1002).
+int ring_size(double window_s) {
+  constexpr int kMin = 64, kMax = 1 << 16;
+  const double n = std::ceil(window_s * PathFollower::kMaxPoseRateHz) + 2.0;
+  if (!(n > kMin)) return kMin;  // also NaN
+  return n < kMax ? static_cast<int>(n) : kMax;
+}
+}  // namespace
+
 PathFollower::PathFollower(Path path, FollowerParams params)
-    : path_(std::move(path)), p_(params) {
+    : path_(std::move(path)), p_(params), ring_(ring_size(p_.rate_window_s)) {
   if (path_.segments.empty()) done_ = true;
   enter_segment(0, 0.0);
 }
@@ -38,21 +49,22 @@ void PathFollower::enter_segment(int i, double t) {
 }
 
 void PathFollower::add_sample(double t, double x, double y, double theta) {
+  const int cap = static_cast<int>(ring_.size());
   if (ring_count_ > 0) {
-    const Sample& last = ring_[(ring_head_ + kRing - 1) % kRing];
+    const Sample& last = ring_[(ring_head_ + cap - 1) % cap];
     if (!(t > last.t)) return;  // not newer: ignored for the rates
     const double dtheta = wrap_angle(theta - last.theta);
     turned_ += dtheta;
     theta = last.theta + dtheta;
   }
   ring_[ring_head_] = Sample{t, x, y, theta};
-  ring_head_ = (ring_head_ + 1) % kRing;
-  ring_count_ = std::min(ring_count_ + 1, kRing);
+  ring_head_ = (ring_head_ + 1) % cap;
+  ring_count_ = std::min(ring_count_ + 1, cap);
   // Oldest sample still within the window (at least the previous one).
-  const Sample& now = ring_[(ring_head_ + kRing - 1) % kRing];
+  const Sample& now = ring_[(ring_head_ + cap - 1) % cap];
   const Sample* from = nullptr;
   for (int k = 2; k <= ring_count_; ++k) {
-    const Sample& s = ring_[(ring_head_ + kRing - k) % kRing];
+    const Sample& s = ring_[(ring_head_ + cap - k) % cap];
     if (from && now.t - s.t > p_.rate_window_s) break;
     from = &s;
   }

@@ -27,6 +27,7 @@
 //
 // No framework types; one instance per vehicle, not thread safe.
 #include <cstdint>
+#include <vector>
 
 #include "common/actuator_command.hpp"
 #include "control/path.hpp"
@@ -87,6 +88,12 @@ class PathFollower {
   int segment() const { return seg_; }
   const Path& path() const { return path_; }
   const FollowerParams& params() const { return p_; }
+  // Speed (m/s) and yaw rate (rad/s) from the poses of the last rate_window (0 until two poses).
+  double speed() const { return speed_; }
+  double yaw_rate() const { return yaw_rate_; }
+
+  // Poses per second up to which the whole rate_window is kept (the ring is sized for it).
+  static constexpr double kMaxPoseRateHz = 200.0;
 
  private:
   bool is_pivot(const Segment& s) const;
@@ -99,13 +106,13 @@ class PathFollower {
   FollowerParams p_;
   int seg_ = 0;
   bool done_ = false;
-  // Speed and yaw rate from the good poses of the last rate_window (a fixed ring, no allocation):
+  // Speed and yaw rate from the good poses of the last rate_window (a ring sized from it at
+  // construction, rate_window x kMaxPoseRateHz poses and at least 64; no allocation per pose):
   // differences over ~0.2 s keep an estimator's step noise (fix updates) out of the rates.
   struct Sample {
     double t, x, y, theta;  // theta unwrapped
   };
-  static constexpr int kRing = 64;
-  Sample ring_[kRing] = {};
+  std::vector<Sample> ring_;
   int ring_count_ = 0, ring_head_ = 0;
   double speed_ = 0, yaw_rate_ = 0;
   void add_sample(double t, double x, double y, double theta);

@@ -51,6 +51,33 @@ TEST(Steering, TurnsTowardsThePassByReleasingThatSidesClutch) {
   EXPECT_NEAR(r.heading_error_rad, -std::atan(0.2 / 1.0), 1e-9);  // pure pursuit, lookahead 1 m
 }
 
+// rate_window up to the node's maximum (5 s) is honoured at the camera rate and up to
+// kMaxPoseRateHz: the speed is the distance over the whole window, not over the last 64 poses (the
+// former fixed ring: ~2 s at 30 Hz, which gave 0.25 m/s here).
+TEST(Steering, RateWindowSpansTheWholeWindow) {
+  for (const double rate : {30.0, 100.0, PathFollower::kMaxPoseRateHz}) {
+    FollowerParams p;
+    p.rate_window_s = 5.0;
+    PathFollower f(straight_pass(100.0), p);
+    // 1 m/s for 4 s, then 0.25 m/s; at 8 s the window [3, 8] s holds 1 m + 1 m.
+    const int n = static_cast<int>(std::lround(8.0 * rate));
+    for (int k = 0; k <= n; ++k) {
+      const double t = k / rate;
+      const double x = 0.5 + (t < 4.0 ? t : 4.0 + 0.25 * (t - 4.0));
+      f.update(t, x, 0.0, 0.0, false);
+    }
+    EXPECT_NEAR(f.speed(), 2.0 / 5.0, 0.005) << rate << " poses/s";
+    EXPECT_EQ(f.yaw_rate(), 0.0);
+  }
+  // The default window (0.2 s) is unchanged: only the last 0.25 m/s poses.
+  PathFollower f(straight_pass(100.0), FollowerParams{});
+  for (int k = 0; k <= 240; ++k) {
+    const double t = k * kDt;
+    f.update(t, 0.5 + (t < 4.0 ? t : 4.0 + 0.25 * (t - 4.0)), 0.0, 0.0, false);
+  }
+  EXPECT_NEAR(f.speed(), 0.25, 1e-9);
+}
+
 TEST(Steering, HysteresisAndMinimumTimesPreventChatter) {
   FollowerParams p;  // on 1.5 deg, off 0.3 deg, min on 0.1 s, min off 0.1 s
   PathFollower f(straight_pass(), p);
