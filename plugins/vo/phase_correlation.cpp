@@ -78,7 +78,10 @@ PhaseShift PhaseCorrelator::peak() {
     };
     auto offset = [](double c0, double cm, double cp) {
       const bool right = cp >= cm;
-      const double n = right ? cp : cm;
+      // The larger neighbour less the smaller one's positive part: what the peak's blur (the
+      // frame's rotation, motion blur) adds to both sides cancels, and for the sharp Dirichlet
+      // peak of a pure shift (the other neighbour <= 0) this is Foroosh's r(1) / (r(1) + r(0)).
+      const double n = (right ? cp : cm) - std::max(0.0, right ? cm : cp);
       if (!(c0 > 0.0) || !(n > 0.0)) return 0.0;
       const double d = n / (n + c0);  // in [0, 0.5] for a peak not exceeded by its neighbour
       return right ? d : -d;
