@@ -31,7 +31,7 @@ nodes:
     inputs: {flow: flow.flow}
   - id: motion
     type: vo.icr
-    params: {heading: bisector, compensate_scale: true}
+    params: {heading: bisector}
     inputs: {flow: project.flow}
   # --- end of method ---
   - id: odom

@@ -50,6 +50,9 @@ furrow_add_test(test_framework_harness SOURCES test_harness.cpp LIBS Furrow::fur
 furrow_add_test(test_framework_executor SOURCES test_executor.cpp LIBS Furrow::furrow)
 furrow_add_test(test_framework_cli SOURCES test_cli.cpp LIBS Furrow::furrow)
 furrow_add_test(test_framework_typed_outputs SOURCES test_typed_outputs.cpp LIBS Furrow::furrow)
+# graphs/field_test.yaml's copies (A/B variants, onboard, closed loop, tractor/station halves) keep
+# its chain's parameters; parser only, no plugin.
+furrow_add_test(test_framework_graph_chain_copies SOURCES test_graph_chain_copies.cpp LIBS Furrow::furrow)
 # Header-only helpers (furrow/angle.hpp, furrow/clock.hpp): no libfurrow.
 furrow_add_test(test_framework_headers SOURCES test_angle.cpp test_clock.cpp LIBS furrow_headers)
 foreach(_t loader graph harness executor cli typed_outputs)
@@ -86,5 +89,6 @@ endif()
 # `ctest -L framework` runs these; `furrow_framework_tests` builds them (and what they need), for
 # the sanitizer build in setup.sh.
 set(_fw_tests test_framework_loader test_framework_graph test_framework_harness
-    test_framework_executor test_framework_cli test_framework_typed_outputs test_framework_headers)
+    test_framework_executor test_framework_cli test_framework_typed_outputs test_framework_headers
+    test_framework_graph_chain_copies)
 add_custom_target(furrow_framework_tests DEPENDS ${_fw_tests} furrow furrow_util ${_fixture_targets})
