@@ -34,21 +34,22 @@ namespace furrow::control {
 
 class PathFollowerNode : public Node {
  public:
+  // Defaults: FollowerParams' (angles there in rad, here in degrees).
   struct Params : PathParams {
-    int gear = 3;
-    double throttle = 0.8;
-    double lookahead = 1.0;
-    double turn_on_deg = 1.5;
-    double turn_off_deg = 0.3;
-    double brake_on_deg = 25.0;
-    double min_on_time = 0.1;
-    double min_off_time = 0.1;
-    double anticipation = 0.05;
-    double pivot_anticipation = 0.27;
-    double pivot_radius = 0.45;
-    double pivot_stop = 0.4;
-    double braking_decel = 4.0;
-    double rate_window = 0.2;
+    int gear = FollowerParams{}.gear;
+    double throttle = FollowerParams{}.throttle;
+    double lookahead = FollowerParams{}.lookahead_m;
+    double turn_on_deg = FollowerParams{}.turn_on_rad * 180.0 / M_PI;
+    double turn_off_deg = FollowerParams{}.turn_off_rad * 180.0 / M_PI;
+    double brake_on_deg = FollowerParams{}.brake_on_rad * 180.0 / M_PI;
+    double min_on_time = FollowerParams{}.min_on_s;
+    double min_off_time = FollowerParams{}.min_off_s;
+    double anticipation = FollowerParams{}.anticipation_s;
+    double pivot_anticipation = FollowerParams{}.pivot_anticipation_s;
+    double pivot_radius = FollowerParams{}.pivot_radius_m;
+    double pivot_stop = FollowerParams{}.pivot_stop_s;
+    double braking_decel = FollowerParams{}.braking_decel_mps2;
+    double rate_window = FollowerParams{}.rate_window_s;
     double diagnostics_period = 1.0;
   };
   static constexpr Input<msg::Pose2D> kPose{"pose", "estimated world_T_body (fusion.ekf pose)"};

@@ -10,14 +10,15 @@
 
 namespace furrow::control {
 
-struct PathParams {
+struct PathParams {  // defaults: TillingSpec's
   std::string path_file;
-  std::vector<double> start_pose{1.0, 1.0, 0.0};
-  double pass_length = 8.0;
-  double pass_spacing = 1.5;
-  int passes = 6;
-  std::string turn = "left";
-  double turn_radius = 0.3;
+  std::vector<double> start_pose{TillingSpec{}.start_x, TillingSpec{}.start_y,
+                                 TillingSpec{}.start_theta};
+  double pass_length = TillingSpec{}.pass_length;
+  double pass_spacing = TillingSpec{}.pass_spacing;
+  int passes = TillingSpec{}.passes;
+  std::string turn = TillingSpec{}.first_turn > 0 ? "left" : "right";
+  double turn_radius = TillingSpec{}.turn_radius;
 };
 
 // Declares the PathParams members of P (P derives from PathParams).
