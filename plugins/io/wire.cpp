@@ -170,26 +170,106 @@ void get(Reader& r, cv::Mat& m) {
   std::memcpy(m.data, p, n);
 }
 
-void put(Writer& w, const msg::ImageFrame& f) {
-  w.str(f.camera);
-  w.i64(f.index);
-  put(w, f.image);
+// One field list per message type, read and written by the same function: `fields(s, m, Tag<T>)`
+// with s a Writer (m const) or a Reader (m mutable); `io` moves one field either way. The wire
+// format is the order of the fields: double f64, float f32, int i32, int64 i64, bool one byte,
+// string u32 length + bytes, matrices row-major f64, images as above.
+template <class T>
+struct Tag {};
+template <class T>
+void put(Writer& w, const T& m);  // the field list of T (below)
+template <class T>
+void get(Reader& r, T& m);
+
+inline void io(Writer& w, double v) { w.f64(v); }
+inline void io(Reader& r, double& v) { v = r.f64(); }
+inline void io(Writer& w, std::int32_t v) { w.i32(v); }
+inline void io(Reader& r, std::int32_t& v) { v = r.i32(); }
+inline void io(Writer& w, std::int64_t v) { w.i64(v); }
+inline void io(Reader& r, std::int64_t& v) { v = r.i64(); }
+inline void io(Writer& w, bool v) { w.boolean(v); }
+inline void io(Reader& r, bool& v) { v = r.boolean(); }
+inline void io(Writer& w, const std::string& v) { w.str(v); }
+inline void io(Reader& r, std::string& v) { v = r.str(); }
+inline void io(Writer& w, const cv::Point2d& v) {
+  w.f64(v.x);
+  w.f64(v.y);
 }
-void get(Reader& r, msg::ImageFrame& f) {
-  f.camera = r.str();
-  f.index = r.i64();
-  get(r, f.image);
+inline void io(Reader& r, cv::Point2d& v) {
+  v.x = r.f64();
+  v.y = r.f64();
+}
+template <class V>
+void io(Writer& w, const V& v) {  // matrices, images, nested messages
+  put(w, v);
+}
+template <class V>
+void io(Reader& r, V& v) {
+  get(r, v);
+}
+template <class S, class... F>
+void io_all(S& s, F&... f) {
+  (io(s, f), ...);
 }
 
-void put(Writer& w, const msg::ImagePair& p) {
-  put(w, p.left);
-  put(w, p.right);
+template <class S, class M>
+void fields(S& s, M& f, Tag<msg::ImageFrame>) {
+  io_all(s, f.camera, f.index, f.image);
 }
-void get(Reader& r, msg::ImagePair& p) {
-  get(r, p.left);
-  get(r, p.right);
+template <class S, class M>
+void fields(S& s, M& p, Tag<msg::ImagePair>) {
+  io_all(s, p.left, p.right);
+}
+template <class S, class M>
+void fields(S& s, M& d, Tag<msg::GroundDisplacement>) {
+  io_all(s, d.camera, d.dx, d.dy, d.dtheta, d.var_dx, d.var_dy, d.var_dtheta, d.confidence);
+}
+template <class S, class M>
+void fields(S& s, M& m, Tag<msg::MotionIncrement>) {
+  io_all(s, m.d_distance, m.d_theta, m.covariance, m.dt, m.confidence);
+}
+template <class S, class M>
+void fields(S& s, M& t, Tag<msg::TagObservation>) {
+  io_all(s, t.found, t.confidence, t.left_px, t.right_px, t.disparity, t.match_score,
+         t.pan_angle);
+}
+template <class S, class M>
+void fields(S& s, M& b, Tag<msg::RangeBearing>) {
+  io_all(s, b.valid, b.range, b.bearing, b.covariance, b.station_x, b.station_y, b.station_theta,
+         b.world_x, b.world_y);
+}
+template <class S, class M>
+void fields(S& s, M& p, Tag<msg::Pose2D>) {
+  io_all(s, p.x, p.y, p.theta, p.covariance, p.degraded);
+}
+template <class S, class M>
+void fields(S& s, M& v, Tag<msg::VehicleState>) {
+  io_all(s, v.x, v.y, v.theta, v.v_forward, v.v_lateral, v.yaw_rate, v.wheel_speed_left,
+         v.wheel_speed_right, v.engine_speed);
+}
+template <class S, class M>
+void fields(S& s, M& c, Tag<msg::ServoCommand>) {
+  io_all(s, c.pan_angle, c.applied_pan_angle);
+}
+template <class S, class M>
+void fields(S& s, M& a, Tag<msg::ActuatorCommand>) {
+  io_all(s, a.left_clutch, a.right_clutch, a.main_clutch, a.brake, a.throttle, a.gear);
+}
+template <class S, class M>
+void fields(S& s, M& v, Tag<msg::Scalar>) {
+  io_all(s, v.value);
 }
 
+template <class T>
+void put(Writer& w, const T& m) {
+  fields(w, m, Tag<T>{});
+}
+template <class T>
+void get(Reader& r, T& m) {
+  fields(r, m, Tag<T>{});
+}
+
+// Types whose decoder checks counts or ranges as it reads: written out by hand.
 constexpr std::size_t kTrackBytes = 5 * 4 + 8 + 4;
 void put(Writer& w, const msg::FlowField& f) {
   w.str(f.camera);
@@ -231,107 +311,6 @@ void get(Reader& r, msg::FlowField& f) {
   f.confidence = r.f64();
 }
 
-void put(Writer& w, const msg::GroundDisplacement& d) {
-  w.str(d.camera);
-  for (double v : {d.dx, d.dy, d.dtheta, d.var_dx, d.var_dy, d.var_dtheta, d.confidence}) w.f64(v);
-}
-void get(Reader& r, msg::GroundDisplacement& d) {
-  d.camera = r.str();
-  for (double* v : {&d.dx, &d.dy, &d.dtheta, &d.var_dx, &d.var_dy, &d.var_dtheta, &d.confidence})
-    *v = r.f64();
-}
-
-void put(Writer& w, const msg::MotionIncrement& m) {
-  w.f64(m.d_distance);
-  w.f64(m.d_theta);
-  put(w, m.covariance);
-  w.f64(m.dt);
-  w.f64(m.confidence);
-}
-void get(Reader& r, msg::MotionIncrement& m) {
-  m.d_distance = r.f64();
-  m.d_theta = r.f64();
-  get(r, m.covariance);
-  m.dt = r.f64();
-  m.confidence = r.f64();
-}
-
-void put(Writer& w, const msg::TagObservation& t) {
-  w.boolean(t.found);
-  w.f64(t.confidence);
-  for (double v : {t.left_px.x, t.left_px.y, t.right_px.x, t.right_px.y, t.disparity,
-                   t.match_score, t.pan_angle})
-    w.f64(v);
-}
-void get(Reader& r, msg::TagObservation& t) {
-  t.found = r.boolean();
-  t.confidence = r.f64();
-  for (double* v : {&t.left_px.x, &t.left_px.y, &t.right_px.x, &t.right_px.y, &t.disparity,
-                    &t.match_score, &t.pan_angle})
-    *v = r.f64();
-}
-
-void put(Writer& w, const msg::RangeBearing& b) {
-  w.boolean(b.valid);
-  w.f64(b.range);
-  w.f64(b.bearing);
-  put(w, b.covariance);
-  for (double v : {b.station_x, b.station_y, b.station_theta, b.world_x, b.world_y}) w.f64(v);
-}
-void get(Reader& r, msg::RangeBearing& b) {
-  b.valid = r.boolean();
-  b.range = r.f64();
-  b.bearing = r.f64();
-  get(r, b.covariance);
-  for (double* v : {&b.station_x, &b.station_y, &b.station_theta, &b.world_x, &b.world_y})
-    *v = r.f64();
-}
-
-void put(Writer& w, const msg::Pose2D& p) {
-  w.f64(p.x);
-  w.f64(p.y);
-  w.f64(p.theta);
-  put(w, p.covariance);
-  w.boolean(p.degraded);
-}
-void get(Reader& r, msg::Pose2D& p) {
-  p.x = r.f64();
-  p.y = r.f64();
-  p.theta = r.f64();
-  get(r, p.covariance);
-  p.degraded = r.boolean();
-}
-
-void put(Writer& w, const msg::VehicleState& s) {
-  for (double v : {s.x, s.y, s.theta, s.v_forward, s.v_lateral, s.yaw_rate, s.wheel_speed_left,
-                   s.wheel_speed_right, s.engine_speed})
-    w.f64(v);
-}
-void get(Reader& r, msg::VehicleState& s) {
-  for (double* v : {&s.x, &s.y, &s.theta, &s.v_forward, &s.v_lateral, &s.yaw_rate,
-                    &s.wheel_speed_left, &s.wheel_speed_right, &s.engine_speed})
-    *v = r.f64();
-}
-
-void put(Writer& w, const msg::ServoCommand& s) {
-  w.f64(s.pan_angle);
-  w.f64(s.applied_pan_angle);
-}
-void get(Reader& r, msg::ServoCommand& s) {
-  s.pan_angle = r.f64();
-  s.applied_pan_angle = r.f64();
-}
-
-void put(Writer& w, const msg::ActuatorCommand& a) {
-  for (double v : {a.left_clutch, a.right_clutch, a.main_clutch, a.brake, a.throttle}) w.f64(v);
-  w.i32(a.gear);
-}
-void get(Reader& r, msg::ActuatorCommand& a) {
-  for (double* v : {&a.left_clutch, &a.right_clutch, &a.main_clutch, &a.brake, &a.throttle})
-    *v = r.f64();
-  a.gear = r.i32();
-}
-
 void put(Writer& w, const msg::Diagnostics& d) {
   w.str(d.source);
   w.u8(static_cast<std::uint8_t>(d.level));
@@ -355,9 +334,6 @@ void get(Reader& r, msg::Diagnostics& d) {
     d.values[std::move(k)] = r.f64();
   }
 }
-
-void put(Writer& w, const msg::Scalar& s) { w.f64(s.value); }
-void get(Reader& r, msg::Scalar& s) { s.value = r.f64(); }
 
 // ---- the codec table --------------------------------------------------------------------------
 
