@@ -118,7 +118,7 @@ Status CameraNode::open(Context& ctx) {
       (p_.fps > 0 && std::abs(applied_.fps - p_.fps) > 0.01 * p_.fps)) {
     ctx.warning(path_ + ": driver applied " + applied_.describe() + " instead of the requested " +
                 std::to_string(p_.width) + "x" + std::to_string(p_.height) + " @ " +
-                std::to_string(p_.fps) + " fps");
+                format_param_value(p_.fps) + " fps");
   }
   const double fps = applied_.fps > 0 ? applied_.fps : p_.fps;
   gaps_ = std::make_unique<FrameGapDetector>(fps > 0 ? 1.0 / fps : 0.0);

@@ -81,8 +81,8 @@ void PathFollowerNode::declare(Contract<Params>& c) {
 Status PathFollowerNode::open(Context& ctx) {
   ctx_ = &ctx;
   if (!(p_.turn_off_deg < p_.turn_on_deg)) {
-    return Status::error("turn_off_deg (" + std::to_string(p_.turn_off_deg) +
-                         ") must be below turn_on_deg (" + std::to_string(p_.turn_on_deg) +
+    return Status::error("turn_off_deg (" + format_param_value(p_.turn_off_deg) +
+                         ") must be below turn_on_deg (" + format_param_value(p_.turn_on_deg) +
                          "): that is the hysteresis");
   }
   Path path;

@@ -104,9 +104,10 @@ Status ServoTrackerNode::open(Context& ctx) {
     const double a = mapping_.angle_rad(p_.min_pulse_us), b = mapping_.angle_rad(p_.max_pulse_us);
     const double lo = std::min(a, b), hi = std::max(a, b);
     if (p_.min_pan < lo - 1e-9 || p_.max_pan > hi + 1e-9) {
-      ctx.warning("pan limits [" + std::to_string(p_.min_pan) + ", " + std::to_string(p_.max_pan) +
-                  "] rad exceed what the pulse range reaches [" + std::to_string(lo) + ", " +
-                  std::to_string(hi) + "] rad; commands are clamped to the pulse range");
+      ctx.warning("pan limits [" + format_param_value(p_.min_pan) + ", " +
+                  format_param_value(p_.max_pan) + "] rad exceed what the pulse range reaches [" +
+                  format_param_value(lo) + ", " + format_param_value(hi) +
+                  "] rad; commands are clamped to the pulse range");
     }
   }
   if (!serial::is_supported_baud(p_.baud)) {

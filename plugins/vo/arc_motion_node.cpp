@@ -90,8 +90,8 @@ Status ArcMotionNode::process(const InputSet& in, OutputSet& out) {
   }
   const double offset = median_of(qx);
   if (!(offset >= p_.min_offset)) {
-    return Status::error("camera ground point is " + std::to_string(offset) +
-                         " m ahead of the axle (min_offset " + std::to_string(p_.min_offset) +
+    return Status::error("camera ground point is " + format_param_value(offset) +
+                         " m ahead of the axle (min_offset " + format_param_value(p_.min_offset) +
                          " m): heading from lateral shift needs a camera ahead of the axle; set "
                          "`ahead` of vo.ground_projection");
   }
