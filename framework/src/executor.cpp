@@ -26,8 +26,8 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
-#include <deque>
 #include <cstdio>
+#include <deque>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -211,14 +211,17 @@ class RuntimeNode final : public Context {
   // and the others put at once.
   static constexpr std::chrono::microseconds kHoldLimit{50};
   struct Outbox {
-    Outbox(RuntimeNode* n, bool b, bool bd, Token& slot) : node(n), batch(b), bounded(bd), held(&slot) {}
+    Outbox(RuntimeNode* n, bool b, bool bd, Token& slot, std::vector<Token>& extra)
+        : node(n), batch(b), bounded(bd), held(&slot), more(extra) {}
     RuntimeNode* node;
     bool batch, bounded;
     Token* held;  // the kept token (storage owned by run_chain)
     bool has = false;
     bool timing = false;
     Clock::time_point since;
-    std::vector<Token> more;  // batch mode only
+    // Batch mode only. Owned by run_chain (a per-thread vector that keeps its capacity), so a
+    // worker draining several epochs does not allocate per hop; empty between Outboxes.
+    std::vector<Token>& more;
     // Where to build the next token (all of its fields are to be set).
     Token& next() {
       if (!has) {
@@ -368,8 +371,20 @@ void RuntimeNode::run_chain(const Token& t) {
   RuntimeNode* node = this;
   const Token* cur = &t;
   Token kept[2];  // the token being handled and the one being emitted, alternately
+  // Scratch for the Outboxes' extra tokens, one vector per nesting depth on this thread: a node
+  // that waits on TBB work inside process() (OpenCV's parallel_for_) may run another chain here.
+  // (A deque: growing it keeps the outer depths' vectors where they are.)
+  thread_local std::deque<std::vector<Token>> scratch;
+  thread_local std::size_t depth = 0;
+  while (scratch.size() <= depth) scratch.emplace_back();
+  std::vector<Token>& extra = scratch[depth];
+  extra.clear();  // a chain that threw may have left tokens here
+  ++depth;
+  struct Leave {
+    ~Leave() { --depth; }
+  } leave;
   for (int k = 0;; k ^= 1) {
-    Outbox box(node, batch, bounded, kept[k]);
+    Outbox box(node, batch, bounded, kept[k], extra);
     node->on_token(*cur, box);
     const auto& succ = node->successors_;
     // Nothing emitted (parked; a sink never emits, see send()).
