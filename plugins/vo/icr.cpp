@@ -44,6 +44,26 @@ double half_tan(double num, double den) {
   return num > 0.0 ? HUGE_VAL : num < 0.0 ? -HUGE_VAL : 0.0;
 }
 
+// Calls f(i, j) for every pair i < j of n items when there are at most max_pairs of them,
+// otherwise for max_pairs pairs drawn by a std::mt19937 seeded with `seed` (i != j; order as
+// drawn). Deterministic either way.
+template <class F>
+void for_each_pair(std::size_t n, int max_pairs, std::uint32_t seed, F f) {
+  const double all_pairs = 0.5 * static_cast<double>(n) * (n > 0 ? n - 1 : 0);
+  if (all_pairs <= max_pairs) {
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t j = i + 1; j < n; ++j) f(i, j);
+    }
+    return;
+  }
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<std::size_t> pick(0, n - 1);
+  for (int k = 0; k < max_pairs; ++k) {
+    const std::size_t i = pick(rng), j = pick(rng);
+    if (i != j) f(i, j);
+  }
+}
+
 struct Bisector {
   Eigen::Vector2d mid;
   Eigen::Vector2d dir;  // unit, +90 degrees from the flow: points at the ICR of a CCW rotation
@@ -83,21 +103,10 @@ IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
       const double d2 = (from[i] - from[j]).squaredNorm();
       if (d2 > min_d2 && d2 > 0.0) ratios.push_back((to[i] - to[j]).squaredNorm() / d2);
     };
-    const std::size_t m = finite.size();
-    if (0.5 * static_cast<double>(m) * (m - 1) <= params.max_pairs) {
-      ratios.reserve(m * (m - 1) / 2);
-      for (std::size_t a = 0; a < m; ++a) {
-        for (std::size_t c = a + 1; c < m; ++c) add(finite[a], finite[c]);
-      }
-    } else {
-      std::mt19937 rng(params.seed ^ 0x5ca1eu);
-      std::uniform_int_distribution<std::size_t> pick(0, m - 1);
-      ratios.reserve(params.max_pairs);
-      for (int k = 0; k < params.max_pairs; ++k) {
-        const std::size_t a = pick(rng), c = pick(rng);
-        if (a != c) add(finite[a], finite[c]);
-      }
-    }
+    const double m = static_cast<double>(finite.size());
+    ratios.reserve(static_cast<std::size_t>(std::min(0.5 * m * (m - 1), 1.0 * params.max_pairs)));
+    for_each_pair(finite.size(), params.max_pairs, params.seed ^ 0x5ca1eu,
+                  [&](std::size_t a, std::size_t c) { add(finite[a], finite[c]); });
     // Median of squared ratios, then the root (monotone): no sqrt per pair.
     const double s = ratios.empty() ? 1.0 : std::sqrt(median(ratios));
     if (std::isfinite(s) && s > 0.0) {
@@ -158,20 +167,8 @@ IcrEstimate estimate_icr(const std::vector<Eigen::Vector2d>& from,
     out.pairs += any;
   };
 
-  const std::size_t n = b.size();
-  const double all_pairs = 0.5 * static_cast<double>(n) * (n > 0 ? n - 1 : 0);
-  if (all_pairs <= params.max_pairs) {
-    for (std::size_t i = 0; i < n; ++i) {
-      for (std::size_t j = i + 1; j < n; ++j) use_pair(b[i], b[j]);
-    }
-  } else {
-    std::mt19937 rng(params.seed);
-    std::uniform_int_distribution<std::size_t> pick(0, n - 1);
-    for (int k = 0; k < params.max_pairs; ++k) {
-      const std::size_t i = pick(rng), j = pick(rng);
-      if (i != j) use_pair(b[i], b[j]);
-    }
-  }
+  for_each_pair(b.size(), params.max_pairs, params.seed,
+                [&](std::size_t i, std::size_t j) { use_pair(b[i], b[j]); });
 
   out.dtheta = median_of(thetas, [](double t) { return 2.0 * std::atan(t); });
   const double c = std::cos(out.dtheta), s = std::sin(out.dtheta);

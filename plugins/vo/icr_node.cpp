@@ -57,8 +57,8 @@ IcrNode::IcrNode(const Params& p) : p_(p) {
   icr_.min_separation = p.min_separation;
   icr_.min_crossing_sin = p.min_crossing_sin;
   icr_.min_rotation_for_centre = p.min_rotation_for_centre;
-  icr_.want_centre = p.heading == "thesis";
-  icr_.compensate_scale = p.compensate_scale;  // only the thesis heading reads the centre
+  icr_.want_centre = p.heading == "thesis";  // only the thesis heading reads the centre
+  icr_.compensate_scale = p.compensate_scale;
 }
 
 Status IcrNode::open(Context& ctx) {

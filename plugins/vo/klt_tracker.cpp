@@ -5,6 +5,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 namespace furrow::vo {
 
@@ -24,12 +26,20 @@ int clamp_level(const std::vector<cv::Mat>& pyr, int level) {
 
 KltTracker::KltTracker(KltParams params)
     : params_(params), prior_correlator_(prior_params(params)) {
-  if (params_.max_features <= 0 || params_.max_level < 0 || params_.win_size.width < 3 ||
-      params_.win_size.height < 3 || params_.grid_cols <= 0 || params_.grid_rows <= 0 ||
-      params_.prior_level < 0 || !(params_.prior_normalize_sigma >= 0.0) ||
-      params_.edge_mask_level < 0 || !(params_.edge_mask_sigma > 0.0) ||
-      (params_.fb_win_size != 0 && params_.fb_win_size < 3)) {
-    throw std::invalid_argument("KltParams out of range");
+  const std::pair<bool, const char*> checks[] = {
+      {params_.max_features > 0, "max_features must be > 0"},
+      {params_.max_level >= 0, "max_level must be >= 0"},
+      {params_.win_size.width >= 3 && params_.win_size.height >= 3, "win_size must be >= 3"},
+      {params_.grid_cols > 0 && params_.grid_rows > 0, "grid_cols and grid_rows must be > 0"},
+      {params_.prior_level >= 0, "prior_level must be >= 0"},
+      {params_.prior_normalize_sigma >= 0.0, "prior_normalize_sigma must be >= 0"},
+      {params_.edge_mask_level >= 0, "edge_mask_level must be >= 0"},
+      {params_.edge_mask_sigma > 0.0, "edge_mask_sigma must be > 0"},
+      {params_.fb_win_size == 0 || params_.fb_win_size >= 3,
+       "fb_win_size must be 0 (win_size) or >= 3"},
+  };
+  for (const auto& [ok, why] : checks) {
+    if (!ok) throw std::invalid_argument(std::string("KltParams: ") + why);
   }
 }
 

@@ -28,6 +28,12 @@ inline void normalise_complex(float ar, float ai, float br, float bi, float& out
   out_im = im * inv;
 }
 
+void check_size(cv::Size size) {
+  if (size.width <= 0 || size.height <= 0 || size.width % 2 || size.height % 2) {
+    throw std::invalid_argument("RealFft2d: size must be positive and even");
+  }
+}
+
 }  // namespace
 
 #if FURROW_HAVE_FFTW
@@ -83,9 +89,7 @@ struct RealFft2d::Impl {
 const char* RealFft2d::backend() { return "fftw3f"; }
 
 void RealFft2d::prepare(cv::Size size) {
-  if (size.width <= 0 || size.height <= 0 || size.width % 2 || size.height % 2) {
-    throw std::invalid_argument("RealFft2d: size must be positive and even");
-  }
+  check_size(size);
   impl_ = std::make_unique<Impl>();
   impl_->plans = plans_for(size);
   impl_->half_cols = size.width / 2 + 1;
@@ -139,9 +143,7 @@ struct RealFft2d::Impl {
 const char* RealFft2d::backend() { return "opencv"; }
 
 void RealFft2d::prepare(cv::Size size) {
-  if (size.width <= 0 || size.height <= 0 || size.width % 2 || size.height % 2) {
-    throw std::invalid_argument("RealFft2d: size must be positive and even");
-  }
+  check_size(size);
   impl_ = std::make_unique<Impl>();
   size_ = size;
   input_ = cv::Mat::zeros(size, CV_32F);
