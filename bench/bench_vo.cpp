@@ -20,6 +20,7 @@
 #include "furrow/memory.hpp"
 #include "vo/klt_tracker.hpp"
 #include "vo/phase_correlation.hpp"
+#include "vo/real_fft2d.hpp"
 
 namespace {
 
@@ -173,6 +174,7 @@ const Sequence& pc_sequence(int width) {
 }
 
 void BM_PhaseCorrelator(benchmark::State& state) {
+  state.SetLabel(furrow::vo::RealFft2d::backend());  // fftw3f, or opencv (FURROW_WITH_FFTW=OFF)
   const Sequence& seq = pc_sequence(static_cast<int>(state.range(0)));
   furrow::vo::PhaseCorrelator pc;
   std::vector<double> errors;
@@ -195,6 +197,24 @@ void BM_PhaseCorrelator(benchmark::State& state) {
     }
   }
   record_accuracy(state, errors);
+}
+
+// The correlator's two transforms alone at 320x240: one forward DFT, and the cross power with its
+// inverse DFT (the back end is the label; -DFURROW_WITH_FFTW=OFF gives cv::dft's figures).
+void BM_RealFft2d(benchmark::State& state) {
+  furrow::vo::RealFft2d fft;
+  state.SetLabel(furrow::vo::RealFft2d::backend());
+  fft.prepare(cv::Size(320, 240));
+  pc_sequence(320).frames[0].convertTo(fft.input(), CV_32F);
+  fft.forward(0, 240);
+  fft.forward(1, 240);
+  for (auto _ : state) {
+    if (state.range(0) == 0) {
+      fft.forward(1, 240);
+    } else {
+      benchmark::DoNotOptimize(fft.correlate(0, 1).data);
+    }
+  }
 }
 
 // What a caller of cv::phaseCorrelate does per pair: both frames to float, window made once.
@@ -230,6 +250,13 @@ BENCHMARK(BM_NaiveDetectTrack_320x240)
 BENCHMARK(BM_PhaseCorrelator)
     ->Arg(320)
     ->Arg(640)
+    ->Unit(benchmark::kMicrosecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_RealFft2d)
+    ->ArgName("inverse")
+    ->Arg(0)
+    ->Arg(1)
     ->Unit(benchmark::kMicrosecond)
     ->Repetitions(5)
     ->ReportAggregatesOnly(true);
