@@ -4,7 +4,9 @@
 #   ./setup.sh test   install Debian packages, build, run every test (incl. ASan/UBSan, fuzzing,
 #                     an out-of-tree plugin against the installed package, the .deb)
 #   ./setup.sh package  install Debian packages, build, make build/furrow_<version>_<arch>.deb
-# Environment: JOBS (default 2), BUILD_DIR (default build), FURROW_SKIP_APT=1 to skip apt-get.
+# Environment: JOBS (default 2), BUILD_DIR (default build), FURROW_SKIP_APT=1 to skip apt-get,
+#   FURROW_WITH_FFTW=1 to build phase correlation on FFTW 3 (GPL-2+: the binaries become GPL; the
+#   default build and the .deb use OpenCV's DFT and stay Apache-2.0).
 set -euo pipefail
 cd "$(dirname "$0")"
 ROOT=$PWD
@@ -17,9 +19,14 @@ export CCACHE_BASEDIR="$ROOT" CCACHE_NOHASHDIR=1
 PACKAGES=(build-essential cmake ccache pkg-config git dpkg-dev file
   libopencv-dev libeigen3-dev libtbb-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libzmq3-dev cppzmq-dev libdeflate-dev libfftw3-dev
+  libzmq3-dev cppzmq-dev libdeflate-dev
   python3 python3-matplotlib python3-numpy
   clang libclang-rt-14-dev)
+FFTW_ARGS=(-DFURROW_WITH_FFTW=OFF)  # explicit, so an old build folder configured ON is switched back
+if [ "${FURROW_WITH_FFTW:-0}" = 1 ]; then
+  PACKAGES+=(libfftw3-dev)
+  FFTW_ARGS=(-DFURROW_WITH_FFTW=ON)
+fi
 
 log() { printf '\n== %s\n' "$*" >&2; }
 
@@ -45,7 +52,7 @@ configure_build() {  # dir, extra cmake args...
 
 build_main() {
   log "building ($BUILD_DIR, -j$JOBS)"
-  configure_build "$BUILD_DIR"
+  configure_build "$BUILD_DIR" "${FFTW_ARGS[@]}"
   cmake --build "$BUILD_DIR" -j"$JOBS"
 }
 

@@ -1,9 +1,10 @@
 # Visual odometry algorithms (thesis chapter 4) as plain C++: no framework types, so node wrappers,
 # tools and benchmarks reuse them and tests call them directly.
-# FFTW 3 (Debian libfftw3-dev, single precision) does the phase correlator's DFTs about 2.5x faster
-# than cv::dft at 320x240 (real_fft2d.hpp). FFTW is GPL-2+: a build that must not link it sets
-# -DFURROW_WITH_FFTW=OFF and gets cv::dft (same shifts, slower).
-option(FURROW_WITH_FFTW "phase correlation DFTs by FFTW 3 (else cv::dft)" ON)
+# The phase correlator's DFTs are cv::dft by default (OpenCV, Apache-2.0), so the default build and
+# the .deb stay Apache-2.0 compatible. FFTW 3 (Debian libfftw3-dev, single precision) is about 2.5x
+# faster at 320x240 (real_fft2d.hpp) but GPL-2+: -DFURROW_WITH_FFTW=ON (setup.sh: FURROW_WITH_FFTW=1)
+# links it, and the resulting binaries may then only be distributed under the GPL.
+option(FURROW_WITH_FFTW "phase correlation DFTs by FFTW 3 (GPL-2+: makes the binaries GPL)" OFF)
 add_library(furrow_vo_core STATIC
   real_fft2d.cpp
   phase_correlation.cpp
