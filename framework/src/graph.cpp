@@ -586,6 +586,44 @@ std::vector<std::string> resolve_output_types(const ContractInfo& c, const NodeS
   return types;
 }
 
+// For a type with NodeTypeInfo::specialize: fills the parameters its own contract declares (the
+// others belong to the specialized type), then asks it for the node's type. nullptr after a
+// diagnostic.
+std::shared_ptr<const RegisteredType> specialize_type(const std::shared_ptr<const RegisteredType>& t,
+                                                      const NodeSpec& n, const GraphSpec& spec,
+                                                      std::vector<Diagnostic>& diags) {
+  const ContractInfo& c = t->info->contract;
+  std::map<std::string, ParamSetting> own;
+  for (const auto& [name, s] : n.params) {
+    if (c.param(name)) own.emplace(name, s);
+  }
+  const std::size_t before = diags.size();
+  std::map<std::string, ParamValue> values;
+  fill_params(*t->info, n.id, own, n.where, diags, values);
+  if (diags.size() != before) return nullptr;
+  std::shared_ptr<const NodeTypeInfo> info;
+  try {
+    const std::filesystem::path dir = spec.file.empty()
+                                          ? std::filesystem::current_path()
+                                          : std::filesystem::absolute(spec.file).parent_path();
+    info = t->info->specialize(values, dir);
+  } catch (const std::exception& e) {
+    diags.push_back({n.type_where, "node '" + n.id + "' (" + c.type_name + "): " + e.what()});
+    return nullptr;
+  }
+  if (!info) {
+    diags.push_back({n.type_where, "node '" + n.id + "' (" + c.type_name + "): no type"});
+    return nullptr;
+  }
+  auto r = std::make_shared<RegisteredType>();
+  r->info = info.get();
+  r->owned = info;
+  r->plugin_path = t->plugin_path;
+  r->plugin_name = t->plugin_name;
+  r->library = t->library;  // the specialized type's code lives in the same library
+  return r;
+}
+
 }  // namespace
 
 GraphSpec parse_graph_file(const std::filesystem::path& file, const GraphOptions& options) {
@@ -668,6 +706,11 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
       for (const auto& p : t->also_found_in) msg += ", " + p;
       diags.push_back({n.type_where, msg + "; remove one from the plugin path"});
     } else {
+      if (t->info->specialize) t = specialize_type(t, n, spec, diags);
+      if (!t) {
+        vg.nodes.push_back(std::move(vn));
+        continue;
+      }
       vn.type = t;
       vn.input_policy = n.input_policy.value_or(t->info->contract.input_policy);
       vn.params = fill_params(*t->info, n.id, n.params, n.where, diags, vn.values);

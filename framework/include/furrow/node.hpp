@@ -34,6 +34,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -321,6 +322,15 @@ struct NodeTypeInfo {
   // Builds a node from filled Params. May throw (e.g. a file named in the params is unreadable);
   // the runtime catches and reports with the node id.
   std::function<std::unique_ptr<Node>(const void* params)> create;
+  // Optional, for a type whose ports and parameters depend on the values of its own parameters
+  // (python.node: the Python class it runs declares them). The validator fills the parameters this
+  // contract declares, calls `specialize` with their values and the graph file's folder, and
+  // validates the node against the returned type (its contract must repeat these parameters),
+  // which also makes and creates it. Throws std::exception with a message naming what is wrong;
+  // the validator reports it at the node. Empty for ordinary types.
+  std::function<std::shared_ptr<const NodeTypeInfo>(
+      const std::map<std::string, ParamValue>& values, const std::filesystem::path& graph_dir)>
+      specialize;
 };
 
 template <class N>

@@ -8,8 +8,9 @@
 //   runtime lacks).
 #define FURROW_VERSION_STRING "0.1.0"
 // 2: PortInfo::type_param (Contract::output_typed_by) changed the layout of ContractInfo.
+// 3: NodeTypeInfo::specialize (types whose ports come from their parameters, python.node).
 #ifndef FURROW_PLUGIN_ABI_MAJOR
-#define FURROW_PLUGIN_ABI_MAJOR 2
+#define FURROW_PLUGIN_ABI_MAJOR 3
 #endif
 #ifndef FURROW_PLUGIN_ABI_MINOR
 #define FURROW_PLUGIN_ABI_MINOR 0
