@@ -196,7 +196,14 @@ class RuntimeNode final : public Context {
 
   // Stats (touched by the thread that holds busy_, or under stats_mu_ for reentrant nodes).
   std::mutex stats_mu_;
-  std::int64_t calls_ = 0, emitted_ = 0;
+  // Written by one thread at a time (the busy_ holder, or under stats_mu_), read by the progress
+  // thread too: relaxed loads and stores, as cheap as plain integers.
+  std::atomic<std::int64_t> calls_{0}, emitted_{0};
+  void add_calls(std::int64_t calls, std::int64_t emitted) {
+    calls_.store(calls_.load(std::memory_order_relaxed) + calls, std::memory_order_relaxed);
+    emitted_.store(emitted_.load(std::memory_order_relaxed) + emitted, std::memory_order_relaxed);
+  }
+  std::size_t progress_seen_ = 0;  // latency samples already reported (progress thread only)
   std::vector<std::int64_t> latency_ns_;
   std::size_t max_queue_ = 0;
   std::map<std::string, std::int64_t> counters_;
@@ -339,6 +346,7 @@ class Runtime {
   void source_inbox(RuntimeNode& s);
   void write_trace();
   RunResult collect(double wall_s);
+  RunResult progress(double wall_s);
 };
 
 // ---- RuntimeNode ------------------------------------------------------------------------------
@@ -690,11 +698,9 @@ bool RuntimeNode::call_process(const Packet* slots, Timestamp stamp, Emissions& 
   if (timed) record_call(start, stamp);
   if (contract_->concurrency == Concurrency::kReentrant) {
     std::lock_guard<std::mutex> lock(stats_mu_);
-    ++calls_;
-    emitted_ += static_cast<std::int64_t>(out.size() - before);
+    add_calls(1, static_cast<std::int64_t>(out.size() - before));
   } else {
-    ++calls_;
-    emitted_ += static_cast<std::int64_t>(out.size() - before);
+    add_calls(1, static_cast<std::int64_t>(out.size() - before));
   }
   if (st.is_error()) {
     rt_.fail(*this, st.message(), stamp);
@@ -911,8 +917,7 @@ bool Runtime::produce(RuntimeNode& s, Emissions& out, bool& eos) {
   } catch (...) {
     st = Status::error("threw an unknown exception");
   }
-  ++s.calls_;
-  s.emitted_ += static_cast<std::int64_t>(out.size());
+  s.add_calls(1, static_cast<std::int64_t>(out.size()));
   if (timed) s.record_call(start, out.empty() ? 0 : out.front().packet.stamp());
   if (st.is_end_of_stream()) {
     eos = true;
@@ -1065,6 +1070,19 @@ RunResult Runtime::run() {
       finished_cv.wait_for(lock, std::chrono::milliseconds(5), [&] { return finished; });
     }
   });
+  std::thread progress_thread;
+  if (options_.on_progress) {
+    progress_thread = std::thread([&] {
+      std::unique_lock<std::mutex> lock(finished_mu);
+      const auto period = std::chrono::duration_cast<Clock::duration>(
+          std::chrono::duration<double>(std::max(options_.progress_interval_s, 0.01)));
+      while (!finished_cv.wait_for(lock, period, [&] { return finished; })) {
+        lock.unlock();
+        options_.on_progress(progress(std::chrono::duration<double>(Clock::now() - wall0).count()));
+        lock.lock();
+      }
+    });
+  }
   if (open_all()) {
     if (options_.mode == RunMode::kReplay) run_replay();
     else run_live();
@@ -1076,6 +1094,7 @@ RunResult Runtime::run() {
   }
   finished_cv.notify_all();
   watchdog.join();
+  if (progress_thread.joinable()) progress_thread.join();
   close_all();
   const double wall = std::chrono::duration<double>(Clock::now() - wall0).count();
   if (!options_.trace_file.empty()) write_trace();
@@ -1117,6 +1136,39 @@ void Runtime::write_trace() {
   f << "\n]}\n";
 }
 
+RunResult Runtime::progress(double wall_s) {
+  RunResult r;
+  r.wall_s = wall_s;
+  for (const auto& n : nodes_) {
+    NodeStats s;
+    s.id = n->node_id();
+    s.type = n->node_type();
+    s.calls = n->calls_.load(std::memory_order_relaxed);
+    s.emitted = n->emitted_.load(std::memory_order_relaxed);
+    std::vector<std::int64_t> lat;
+    {
+      std::lock_guard<std::mutex> lock(n->stats_mu_);
+      s.counters = n->counters_;
+      if (n->progress_seen_ < n->latency_ns_.size()) {
+        lat.assign(n->latency_ns_.begin() + static_cast<std::ptrdiff_t>(n->progress_seen_),
+                   n->latency_ns_.end());
+        n->progress_seen_ = n->latency_ns_.size();
+      }
+    }
+    if (!lat.empty()) {
+      std::sort(lat.begin(), lat.end());
+      auto pct = [&](double q) {
+        return lat[std::min(lat.size() - 1, static_cast<std::size_t>(q * (lat.size() - 1) + 0.5))] / 1e3;
+      };
+      s.p50_us = pct(0.5);
+      s.p99_us = pct(0.99);
+      s.max_us = lat.back() / 1e3;
+    }
+    r.nodes.push_back(std::move(s));
+  }
+  return r;
+}
+
 RunResult Runtime::collect(double wall_s) {
   RunResult r;
   r.status = error_;
@@ -1126,8 +1178,8 @@ RunResult Runtime::collect(double wall_s) {
     NodeStats s;
     s.id = n->node_id();
     s.type = n->node_type();
-    s.calls = n->calls_;
-    s.emitted = n->emitted_;
+    s.calls = n->calls_.load(std::memory_order_relaxed);
+    s.emitted = n->emitted_.load(std::memory_order_relaxed);
     s.max_queue = n->max_queue_;
     s.dropped = static_cast<std::int64_t>(n->assembler_.dropped());
     s.counters = n->counters_;

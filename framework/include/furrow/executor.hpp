@@ -2,6 +2,7 @@
 // Running a validated graph on a oneTBB flow graph. See docs/threading.md.
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -10,6 +11,8 @@
 #include "furrow/status.hpp"
 
 namespace furrow {
+
+struct RunResult;
 
 struct RunOptions {
   RunMode mode = RunMode::kReplay;
@@ -23,6 +26,13 @@ struct RunOptions {
   std::size_t replay_window = 64;
   // Live: pace dataset sources at recorded speed times this factor (0 = as fast as possible).
   double realtime_factor = 1.0;
+  // Called every progress_interval_s while the graph runs, from a thread of the executor's own,
+  // with the stats so far (the live view shows them): calls and counters since the start,
+  // p50/p99/max over the calls since the previous call (latencies need collect_stats), wall_s
+  // since the start; status, max_queue and dropped are only in the final RunResult. Must return
+  // quickly and must not throw.
+  std::function<void(const RunResult&)> on_progress;
+  double progress_interval_s = 0.5;
 };
 
 struct NodeStats {
