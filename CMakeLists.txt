@@ -7,6 +7,7 @@ option(FURROW_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
 option(FURROW_BUILD_PLUGINS "Build the node plugins" ON)
 option(FURROW_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(FURROW_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+option(FURROW_BUILD_PYTHON "Build the furrow Python module and the python.node plugin" ON)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -46,9 +47,30 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d v
 
 include(FurrowPlugin)
 
+# Python (docs/python.md): Debian's python3 (python3-dev, python3-numpy) and pybind11-dev.
+# Debian's interpreter, not one found first on PATH (pyenv, a venv): the module is for the
+# python3 that has python3-numpy, and the .deb installs it where that python3 looks.
+set(FURROW_HAVE_PYTHON OFF)
+if(FURROW_BUILD_PYTHON)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The python3 the furrow module is built for")
+  endif()
+  find_package(Python 3 COMPONENTS Interpreter Development)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 CONFIG QUIET)
+  if(Python_FOUND AND pybind11_FOUND)
+    set(FURROW_HAVE_PYTHON ON)
+  else()
+    message(WARNING "Python module and python.node skipped: install pybind11-dev and python3-dev")
+  endif()
+endif()
+
 add_subdirectory(framework)
 if(FURROW_BUILD_PLUGINS)
   add_subdirectory(plugins)
+endif()
+if(FURROW_HAVE_PYTHON)
+  add_subdirectory(python)  # after the plugins: it links their math libraries
 endif()
 # After the plugins: the CLI links the verb libraries (sim, calibrate, ab) that exist.
 add_subdirectory(framework/tools)

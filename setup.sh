@@ -20,8 +20,9 @@ PACKAGES=(build-essential cmake ccache pkg-config git dpkg-dev file
   libopencv-dev libeigen3-dev libtbb-dev libyaml-cpp-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libzmq3-dev cppzmq-dev libdeflate-dev
-  python3 python3-matplotlib python3-numpy
-  clang libclang-rt-14-dev)
+  python3 python3-matplotlib python3-numpy python3-dev pybind11-dev libboost-dev
+  clang libclang-rt-14-dev
+  chromium)  # chromium: only the live view's browser test (not in the .deb)
 FFTW_ARGS=(-DFURROW_WITH_FFTW=OFF)  # explicit, so an old build folder configured ON is switched back
 if [ "${FURROW_WITH_FFTW:-0}" = 1 ]; then
   PACKAGES+=(libfftw3-dev)
@@ -154,6 +155,13 @@ test_package() {
     [ -e "$root/$f" ] || { echo "package lacks /$f"; return 1; }
   done
   env -u FURROW_PLUGIN_PATH "$root/usr/bin/furrow" check "$root/usr/share/furrow/graphs/field_test.yaml" > /dev/null
+  # The Python module, where Debian's python3 finds it (/usr/lib/python3/dist-packages), with its
+  # plugins found from its own folder (docs/python.md).
+  ls "$root"/usr/lib/python3/dist-packages/furrow/_furrow*.so > /dev/null ||
+    { echo "package lacks the furrow Python module"; return 1; }
+  (cd "$root" && env -u FURROW_PLUGIN_PATH PYTHONPATH="$root/usr/lib/python3/dist-packages" /usr/bin/python3 -c \
+    "import furrow; t = {n['type'] for n in furrow.node_types()}; assert 'python.node' in t and 'vo.klt' in t, t") ||
+    { echo "the packaged furrow module does not import or finds no plugins"; return 1; }
   rm -rf "$root"
   echo "package: ok"
 }

@@ -28,6 +28,12 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ab/CMakeLists.txt)
   add_subdirectory(ab)
 endif()
+if(FURROW_HAVE_PYTHON AND TARGET furrow_pymodule)
+  add_subdirectory(python)
+endif()
+if(TARGET furrow_view AND FURROW_HAVE_PYTHON)
+  add_subdirectory(view)
+endif()
 
 # ---- libFuzzer target for the actuator frame decoder (clang only; tests/framework/CMakeLists.txt
 # stops with a clear message for another compiler). frame.cpp is compiled into the fuzzer itself

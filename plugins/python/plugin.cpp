@@ -1,0 +1,3 @@
+#include "furrow/plugin.hpp"
+
+FURROW_PLUGIN("python")
