@@ -41,6 +41,9 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/calibrate/CMakeLists.txt)
   add_subdirectory(calibrate)
 endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/view/CMakeLists.txt)
+  add_subdirectory(view)
+endif()
 
 # ---- install and export: find_package(Furrow) for out-of-tree plugins -----------------------
 include(CMakePackageConfigHelpers)

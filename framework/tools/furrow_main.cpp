@@ -1,5 +1,6 @@
 // furrow: the command-line front end. `furrow --help` lists the verbs.
 #include <atomic>
+#include <chrono>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
@@ -9,6 +10,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "cli_common.hpp"
@@ -29,6 +31,9 @@
 #endif
 #ifdef FURROW_HAVE_AB_CLI
 #include "ab_cli.hpp"
+#endif
+#ifdef FURROW_HAVE_VIEW_CLI
+#include "furrow/view/view.hpp"
 #endif
 
 namespace {
@@ -51,11 +56,13 @@ Verbs:
   dot GRAPH      print the graph as Graphviz DOT
   freeze GRAPH   write the graph with every ${var}, --set and default pinned (-o FILE, or stdout),
                  for deployment (docs/deploy.md)
-  nodes [TYPE]   list node types found on the plugin path, or describe one
+  nodes [TYPE]   list node types found on the plugin path, or describe one (a type whose ports
+                 come from its parameters, python.node, with them: --set module=F.py --set class=C)
   eval           compare an estimated trajectory with ground truth (furrow eval --help)
   sim            simulate a scenario into a dataset (furrow sim --help)
   calibrate      chessboard camera / stereo calibration (furrow calibrate --help)
   ab             run an A/B experiment: variants x datasets -> report (furrow ab --help)
+  view OUT       replay a finished run's output folder in the browser (furrow view --help)
 
 Graph options (run, check, dot, freeze):
   --var NAME=VALUE        set ${NAME} in the graph file (repeatable)
@@ -67,6 +74,10 @@ Run options:
   --realtime F            live mode: replay recorded sources at F x recorded speed (default 1)
   --stats                 print per-node calls, latency p50/p99, queue depth, drops
   --trace FILE            write a Chrome trace-event JSON (open it in Perfetto)
+  --view PORT             serve the live view at http://127.0.0.1:PORT/ (0: any free port);
+                          writes ${out}/view.json at the end for `furrow view` (docs/view.md)
+  --view-bind ADDR        address the view listens on (default 127.0.0.1, loopback only)
+  --view-wait             start the run once a browser has connected to the view
 
 Plugins are searched in FURROW_PLUGIN_PATH (colon-separated) and next to this binary.
 Exit status: 0 success, 1 the run failed, 2 bad usage or an invalid graph.
@@ -81,6 +92,9 @@ struct Args {
   std::string output;  // freeze -o
   std::vector<std::string> graph_args;  // the --var/--set given, as typed (freeze header)
   bool help = false;
+  int view_port = -1;  // --view: -1 = no view
+  bool view_wait = false;
+  std::string view_bind = "127.0.0.1";
 };
 
 int usage_error(const std::string& msg) {
@@ -151,6 +165,22 @@ std::optional<Args> parse_args(int argc, char** argv, int& status) {
         return std::nullopt;
       }
       a.run.realtime_factor = f;
+    } else if (s == "--view-wait") {
+      a.view_wait = true;
+    } else if (s == "--view" || s == "--view-bind") {
+      auto x = value(s.c_str());
+      if (!x) return std::nullopt;
+      if (s == "--view-bind") {
+        a.view_bind = *x;
+      } else {
+        char* end = nullptr;
+        const long p = std::strtol(x->c_str(), &end, 10);
+        if (*end != '\0' || p < 0 || p > 65535) {
+          status = usage_error("--view expects a port 0..65535, got '" + *x + "'");
+          return std::nullopt;
+        }
+        a.view_port = static_cast<int>(p);
+      }
     } else if (s == "--stats") {
       a.run.collect_stats = true;
     } else if (s == "--trace") {
@@ -226,6 +256,28 @@ int cmd_nodes(const Args& a) {
       rc = 2;
       continue;
     }
+    if (t->info->specialize && !a.graph.sets.empty()) {
+      // A type whose ports come from its parameters (python.node): describe it with those given
+      // as --set PARAM=VALUE, as a graph would make it.
+      std::string yaml;
+      for (const auto& s : a.graph.sets) {
+        const auto eq = s.find('=');
+        if (eq == std::string::npos) return usage_error("--set expects PARAM=VALUE, got '" + s + "'");
+        yaml += s.substr(0, eq) + ": " + s.substr(eq + 1) + "\n";
+      }
+      try {
+        std::map<std::string, furrow::ParamValue> values;
+        furrow::make_params_from_yaml(*t->info, yaml, "--set", &values);
+        furrow::RegisteredType special = *t;
+        const auto info = t->info->specialize(values, std::filesystem::current_path());
+        special.info = info.get();
+        std::cout << furrow::cli::describe_type(special) << "\n";
+      } catch (const std::exception& e) {
+        std::cerr << "furrow: " << name << ": " << e.what() << "\n";
+        rc = 2;
+      }
+      continue;
+    }
     std::cout << furrow::cli::describe_type(*t) << "\n";
   }
   return rc;
@@ -278,8 +330,56 @@ int cmd_graph(const Args& a) {
   std::signal(SIGTERM, on_signal);
   furrow::RunOptions options = a.run;
   options.stop_flag = &g_stop;
+#ifdef FURROW_HAVE_VIEW_CLI
+  std::unique_ptr<furrow::view::ViewServer> view;
+  if (a.view_port >= 0) {
+    // The view taps the graph with one more sink (view.tap), wired to what the page shows.
+    try {
+      furrow::view::ViewOptions vo;
+      vo.bind = a.view_bind;
+      vo.port = a.view_port;
+      view = std::make_unique<furrow::view::ViewServer>(vo);
+      registry.add(view->tap_type(), "furrow --view");
+      std::vector<std::string> taps;
+      const furrow::GraphSpec spec = furrow::view::add_taps(*graph, &taps);
+      graph = furrow::validate_graph(spec, registry);
+      view->set_info(graph->spec.name, a.positional[0], furrow::to_string(options.mode));
+      std::cerr << "furrow: view at " << view->url() << " (" << (taps.empty() ? "stats only" : "");
+      for (std::size_t i = 0; i < taps.size(); ++i) std::cerr << (i ? ", " : "") << taps[i];
+      std::cerr << ")" << std::endl;
+      if (a.view_wait) {
+        std::cerr << "furrow: waiting for a browser at " << view->url() << std::endl;
+        while (view->clients() == 0 && !g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        std::cerr << "furrow: a browser is connected, running" << std::endl;
+      }
+    } catch (const furrow::GraphError& e) {
+      std::cerr << e.what() << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "furrow: " << e.what() << "\n";
+      return 1;
+    }
+    options.collect_stats = true;  // node latencies for the page
+    options.on_progress = [&view](const furrow::RunResult& r) { view->on_progress(r); };
+  }
+#else
+  if (a.view_port >= 0) return usage_error("this furrow was built without the view (libboost-dev)");
+#endif
   const furrow::RunResult result = furrow::run_graph(*graph, options);
-  if (options.collect_stats) std::cerr << furrow::format_stats(result);
+  if (a.run.collect_stats) std::cerr << furrow::format_stats(result);
+#ifdef FURROW_HAVE_VIEW_CLI
+  if (view) {
+    view->finish(result);
+    // For `furrow view OUT` later: the run as the page showed it.
+    const auto out = graph->spec.vars.find("out");
+    if (out != graph->spec.vars.end() && std::filesystem::is_directory(out->second)) {
+      const std::filesystem::path file = std::filesystem::path(out->second) / "view.json";
+      std::ofstream f(file, std::ios::trunc);
+      f << view->history_json() << "\n";
+      if (f) std::cerr << "furrow: view history in " << file.string() << "\n";
+    }
+  }
+#endif
   if (result.status.is_error()) {
     std::cerr << "furrow: run failed: " << result.status.message() << "\n";
     return 1;
@@ -311,6 +411,9 @@ int main(int argc, char** argv) {
 #endif
 #ifdef FURROW_HAVE_AB_CLI
     if (verb == "ab") return furrow::ab::run_ab_cli(rest, std::cout, std::cerr);
+#endif
+#ifdef FURROW_HAVE_VIEW_CLI
+    if (verb == "view") return furrow::view::run_view_cli(rest, std::cout, std::cerr);
 #endif
   }
   auto args = parse_args(argc, argv, status);
