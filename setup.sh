@@ -150,7 +150,7 @@ test_package() {
   root=$(mktemp -d)
   dpkg-deb -x "$deb" "$root"
   for f in usr/bin/furrow usr/lib/systemd/system/furrow@.service usr/share/furrow/graphs/field_test.yaml \
-      usr/share/doc/furrow/deploy.md; do
+      usr/share/doc/furrow/deploy.md usr/share/doc/furrow/copyright usr/share/doc/furrow/licences.md; do
     [ -e "$root/$f" ] || { echo "package lacks /$f"; return 1; }
   done
   env -u FURROW_PLUGIN_PATH "$root/usr/bin/furrow" check "$root/usr/share/furrow/graphs/field_test.yaml" > /dev/null

@@ -13,6 +13,8 @@ install(DIRECTORY ${PROJECT_SOURCE_DIR}/scenarios/ DESTINATION ${CMAKE_INSTALL_D
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/experiments/ DESTINATION ${CMAKE_INSTALL_DATADIR}/furrow/experiments)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/docs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/furrow)
 install(FILES ${PROJECT_SOURCE_DIR}/README.md DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/furrow)
+# Debian's machine-readable copyright file (Apache-2.0), where dpkg and lintian look for it.
+install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/debian/copyright DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/furrow)
 # Relative to the prefix so a temporary-prefix install stays inside it; /usr/lib/systemd/system in
 # the package.
 install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/systemd/furrow@.service DESTINATION lib/systemd/system)
@@ -26,6 +28,7 @@ set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
+set(CPACK_RESOURCE_FILE_LICENSE ${PROJECT_SOURCE_DIR}/LICENSE)
 # Library dependencies from the binaries themselves (dpkg-shlibdeps), so the package asks for
 # exactly the OpenCV/TBB/yaml-cpp/ZeroMQ sonames it was linked against; libfurrow itself is in
 # the package.
