@@ -119,7 +119,7 @@ TEST(ViewServer, ABrowserGetsTheTrailAndTheGateDecisionsOverTheWebSocket) {
 
   std::string all;
   beast::flat_buffer buffer;
-  // Messages come 10 times a second; everything pushed arrives within a few of them.
+  // Messages come 4 times a second; everything pushed arrives within a few of them.
   for (int i = 0; i < 200 && all.find("\"fixes\"") == std::string::npos; ++i) {
     ws.read(buffer);
     all += beast::buffers_to_string(buffer.data());

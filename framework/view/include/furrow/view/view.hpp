@@ -6,7 +6,7 @@
 // to what the page shows. Its process() copies a few numbers (decimated poses, fixes, NIS) into
 // the history under a mutex, and for images only keeps a reference to the immutable packet, at
 // most image_rate_hz times per second of wall time and only while a browser is connected. The
-// server's own thread turns the history into JSON and encodes the images, 10 times a second;
+// server's own thread turns the history into JSON and encodes the images, 4 times a second;
 // a client that does not keep up gets images dropped, never the graph slowed down.
 //
 // Thread safety: every public member may be called from any thread.
@@ -25,9 +25,11 @@ namespace furrow::view {
 struct ViewOptions {
   std::string bind = "127.0.0.1";  // loopback unless told otherwise
   int port = 8080;                 // 0: any free port (see ViewServer::port())
-  double image_rate_hz = 5.0;      // downward images sent per second of wall time, at most
+  // The browser's work is the largest cost when it runs on the same small computer: few images,
+  // few messages (docs/view.md, performance.md).
+  double image_rate_hz = 2.0;      // downward images sent per second of wall time, at most
   double trail_step_s = 0.05;      // one trail point per this much dataset time
-  double flush_hz = 10.0;          // messages to each browser per second
+  double flush_hz = 4.0;           // messages to each browser per second
 };
 
 class ViewServer {
