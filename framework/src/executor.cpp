@@ -108,6 +108,7 @@ class RuntimeNode final : public Context {
   void info(const std::string& message) override;
   void warning(const std::string& message) override;
   void count(const std::string& counter, std::int64_t delta) override;
+  void degraded(std::string_view reason) override;
 
   Runtime& rt_;
   const int index_;
@@ -200,6 +201,9 @@ class RuntimeNode final : public Context {
   std::vector<std::int64_t> latency_ns_;
   std::size_t max_queue_ = 0;
   std::map<std::string, std::int64_t> counters_;
+  std::int64_t degraded_ = 0;
+  std::map<std::string, std::int64_t, std::less<>> degraded_reasons_;
+  bool degraded_warned_ = false;
   std::vector<TraceEvent> trace_;
 
   // Tokens one node's handling emits. One is kept: the thread goes on with it in a successor
@@ -361,6 +365,37 @@ void RuntimeNode::warning(const std::string& m) {
 void RuntimeNode::count(const std::string& c, std::int64_t d) {
   std::lock_guard<std::mutex> lock(stats_mu_);
   counters_[c] += d;
+}
+void RuntimeNode::degraded(std::string_view reason) {
+  std::string warn;
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    ++degraded_;
+    auto it = degraded_reasons_.find(reason);
+    if (it == degraded_reasons_.end()) it = degraded_reasons_.emplace(std::string(reason), 0).first;
+    ++it->second;
+    // calls_ counts the calls finished before this one.
+    const std::int64_t calls = calls_ + 1;
+    const double share = rt_.options_.degraded_warn_share;
+    if (!degraded_warned_ && share >= 0.0 && calls >= rt_.options_.degraded_warn_min_calls &&
+        static_cast<double>(degraded_) > share * static_cast<double>(calls)) {
+      degraded_warned_ = true;
+      ++counters_["warnings"];
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "%lld of the first %lld calls without usable output (",
+                    static_cast<long long>(degraded_), static_cast<long long>(calls));
+      warn = buf;
+      bool first = true;
+      for (const auto& [k, v] : degraded_reasons_) {
+        warn += (first ? "" : ", ") + k + " " + std::to_string(v);
+        first = false;
+      }
+      std::snprintf(buf, sizeof buf, "), more than %g %%; the end-of-run summary gives the totals",
+                    100.0 * share);
+      warn += buf;
+    }
+  }
+  if (!warn.empty()) rt_.line("[" + vn_->id + "] warning: " + warn);
 }
 
 // The body of this node's function_node. Handles `t`, then goes on in a successor with the token
@@ -1131,6 +1166,8 @@ RunResult Runtime::collect(double wall_s) {
     s.max_queue = n->max_queue_;
     s.dropped = static_cast<std::int64_t>(n->assembler_.dropped());
     s.counters = n->counters_;
+    s.degraded = n->degraded_;
+    s.degraded_reasons.insert(n->degraded_reasons_.begin(), n->degraded_reasons_.end());
     auto lat = n->latency_ns_;
     if (!lat.empty()) {
       std::sort(lat.begin(), lat.end());
@@ -1151,7 +1188,53 @@ RunResult Runtime::collect(double wall_s) {
 
 RunResult run_graph(const ValidatedGraph& graph, const RunOptions& options) {
   Runtime rt(graph, options);
-  return rt.run();
+  RunResult r = rt.run();
+  // The limit is checked once everything has run and closed: the outputs are complete, and the
+  // user sees every node's share rather than the first one over the limit.
+  const std::optional<double> limit =
+      options.max_degraded ? options.max_degraded : graph.spec.max_degraded;
+  if (limit && r.status.is_ok() && !r.stopped_by_signal) {
+    std::string over;
+    for (const NodeStats& n : r.nodes) {
+      if (n.degraded == 0 || !(degraded_share(n) > *limit)) continue;
+      char buf[128];
+      std::snprintf(buf, sizeof buf, "%s'%s' (%s) %.1f %%", over.empty() ? "" : ", ",
+                    n.id.c_str(), n.type.c_str(), 100.0 * degraded_share(n));
+      over += buf;
+    }
+    if (!over.empty()) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "%g %%", 100.0 * *limit);
+      r.status = Status::error("calls without usable output above max_degraded " +
+                               std::string(buf) + " (" +
+                               (options.max_degraded ? "--max-degraded" : "the graph's max_degraded") +
+                               "): " + over);
+    }
+  }
+  return r;
+}
+
+double degraded_share(const NodeStats& n) {
+  return n.calls > 0 ? static_cast<double>(n.degraded) / static_cast<double>(n.calls) : 0.0;
+}
+
+std::string format_degraded(const RunResult& r) {
+  std::string os;
+  for (const auto& n : r.nodes) {
+    if (n.degraded == 0) continue;
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "%s (%s): %lld of %lld calls (%.1f %%) without usable output:",
+                  n.id.c_str(), n.type.c_str(), static_cast<long long>(n.degraded),
+                  static_cast<long long>(n.calls), 100.0 * degraded_share(n));
+    os += buf;
+    bool first = true;
+    for (const auto& [k, v] : n.degraded_reasons) {
+      os += (first ? " " : ", ") + k + " " + std::to_string(v);
+      first = false;
+    }
+    os += "\n";
+  }
+  return os;
 }
 
 std::string format_stats(const RunResult& r) {
@@ -1168,6 +1251,11 @@ std::string format_stats(const RunResult& r) {
     os << buf;
     for (const auto& [k, v] : n.counters) {
       std::snprintf(buf, sizeof buf, "%-18s   %s = %lld\n", "", k.c_str(), static_cast<long long>(v));
+      os << buf;
+    }
+    for (const auto& [k, v] : n.degraded_reasons) {
+      std::snprintf(buf, sizeof buf, "%-18s   degraded.%s = %lld\n", "", k.c_str(),
+                    static_cast<long long>(v));
       os << buf;
     }
   }

@@ -67,17 +67,29 @@ class Parser {
                       "'description', 'vars'");
       throw GraphError(diags_);
     }
-    static const std::set<std::string> kTop = {"name", "description", "vars", "nodes"};
+    static const std::set<std::string> kTop = {"name", "description", "vars", "nodes",
+                                               "max_degraded"};
     for (const auto& kv : root) {
       const std::string name = key(kv.first);
       if (!kTop.count(name)) {
         error(at(kv.first), "unknown top-level key '" + name +
-                                "' (expected one of: name, description, vars, nodes)");
+                                "' (expected one of: name, description, vars, nodes, "
+                                "max_degraded)");
       }
     }
     if (root["name"]) g.name = scalar(root["name"], "name");
     if (root["description"]) g.description = scalar(root["description"], "description");
     parse_vars(root["vars"], g);
+    if (const YAML::Node m = root["max_degraded"]) {
+      const std::string text = scalar(m, "max_degraded");
+      char* end = nullptr;
+      const double v = std::strtod(text.c_str(), &end);
+      if (text.empty() || *end != '\0' || !(v >= 0.0 && v <= 1.0)) {
+        error(at(m), "'max_degraded' must be a share from 0 to 1 (e.g. 0.05), got '" + text + "'");
+      } else {
+        g.max_degraded = v;
+      }
+    }
     const YAML::Node nodes = root["nodes"];
     if (!nodes) {
       error(at(root), "missing key 'nodes': a graph needs a list of nodes");

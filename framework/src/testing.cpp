@@ -27,6 +27,8 @@ class HarnessContext final : public Context {
     ++counters["warnings"];
   }
   void count(const std::string& c, std::int64_t d) override { counters[c] += d; }
+  void degraded(std::string_view reason) override { ++degraded_reasons[std::string(reason)]; }
+  std::map<std::string, std::int64_t> degraded_reasons;
 };
 }  // namespace
 
@@ -67,6 +69,13 @@ void HarnessBase::set_input_policy(InputPolicy policy) { impl_->policy = policy;
 void HarnessBase::request_stop() { impl_->ctx.stop = true; }
 const std::map<std::string, std::int64_t>& HarnessBase::counters() const { return impl_->ctx.counters; }
 const std::vector<std::string>& HarnessBase::warnings() const { return impl_->ctx.warnings; }
+const std::map<std::string, std::int64_t>& HarnessBase::degraded() const {
+  return impl_->ctx.degraded_reasons;
+}
+std::int64_t HarnessBase::degraded(const std::string& reason) const {
+  const auto it = impl_->ctx.degraded_reasons.find(reason);
+  return it == impl_->ctx.degraded_reasons.end() ? 0 : it->second;
+}
 const std::map<std::string, ParamValue>& HarnessBase::param_values() const { return impl_->values; }
 
 Node& HarnessBase::node() {

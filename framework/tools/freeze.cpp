@@ -91,6 +91,7 @@ std::string freeze_graph(const ValidatedGraph& graph, const FreezeInfo& info) {
   if (!spec.description.empty()) {
     out << YAML::Key << "description" << YAML::Value << YAML::DoubleQuoted << spec.description;
   }
+  if (spec.max_degraded) out << YAML::Key << "max_degraded" << YAML::Value << *spec.max_degraded;
   out << YAML::Key << "nodes" << YAML::Value << YAML::BeginSeq;
   for (std::size_t k = 0; k < graph.nodes.size(); ++k) {
     const ValidatedNode& n = graph.nodes[k];

@@ -8,6 +8,7 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -67,6 +68,9 @@ Run options:
   --realtime F            live mode: replay recorded sources at F x recorded speed (default 1)
   --stats                 print per-node calls, latency p50/p99, queue depth, drops
   --trace FILE            write a Chrome trace-event JSON (open it in Perfetto)
+  --max-degraded F        fail (exit 1) when a node had no usable output on more than this share
+                          of its calls, e.g. 0.05 (overrides the graph's `max_degraded`). Every
+                          run warns once per node above 5 % and ends with a summary of them.
 
 Plugins are searched in FURROW_PLUGIN_PATH (colon-separated) and next to this binary.
 Exit status: 0 success, 1 the run failed, 2 bad usage or an invalid graph.
@@ -153,6 +157,17 @@ std::optional<Args> parse_args(int argc, char** argv, int& status) {
       a.run.realtime_factor = f;
     } else if (s == "--stats") {
       a.run.collect_stats = true;
+    } else if (s == "--max-degraded") {
+      auto x = value("--max-degraded");
+      if (!x) return std::nullopt;
+      char* end = nullptr;
+      const double f = std::strtod(x->c_str(), &end);
+      if (x->empty() || *end != '\0' || !(f >= 0.0 && f <= 1.0)) {
+        status = usage_error("--max-degraded expects a share from 0 to 1 (e.g. 0.05), got '" + *x +
+                             "'");
+        return std::nullopt;
+      }
+      a.run.max_degraded = f;
     } else if (s == "--trace") {
       auto x = value("--trace");
       if (!x) return std::nullopt;
@@ -280,6 +295,12 @@ int cmd_graph(const Args& a) {
   options.stop_flag = &g_stop;
   const furrow::RunResult result = furrow::run_graph(*graph, options);
   if (options.collect_stats) std::cerr << furrow::format_stats(result);
+  // Always, with or without --stats: a node that produced nothing usable must not go unnoticed.
+  const std::string degraded = furrow::format_degraded(result);
+  if (!degraded.empty()) {
+    std::istringstream lines(degraded);
+    for (std::string l; std::getline(lines, l);) std::cerr << "furrow: degraded: " << l << "\n";
+  }
   if (result.status.is_error()) {
     std::cerr << "furrow: run failed: " << result.status.message() << "\n";
     return 1;

@@ -84,7 +84,10 @@ Status ArcMotionNode::process(const InputSet& in, OutputSet& out) {
     qx.push_back(t.cur.x);
     qy.push_back(t.cur.y);
   }
+  const bool first = first_field_;
+  first_field_ = false;
   if (px.empty() || !(f->confidence > 0.0)) {
+    report_no_motion(*ctx_, *f, px.size(), 1, first);
     out.emit(kDisplacement, in.stamp(), no_motion(f->camera));
     return Status::ok();
   }
@@ -149,7 +152,7 @@ Status ArcMotionNode::process(const InputSet& in, OutputSet& out) {
   g.var_dtheta = g.var_dy / (offset * offset);  // dtheta ~ dy / L
   g.confidence = std::clamp(f->confidence, 0.0, 1.0);
   if (!displacement_is_finite(g)) {
-    ctx_->count("non_finite");
+    ctx_->degraded("non_finite");
     g = no_motion(f->camera);
   }
   out.emit(kDisplacement, in.stamp(), g);

@@ -51,6 +51,7 @@ class ArcMotionNode : public Node {
  private:
   Params p_;
   Context* ctx_ = nullptr;
+  bool first_field_ = true;  // the first field of a stream has no tracks by construction
 };
 
 }  // namespace furrow::vo

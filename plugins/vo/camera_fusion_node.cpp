@@ -63,9 +63,18 @@ msg::GroundDisplacement CameraFusionNode::fuse_pair(const msg::GroundDisplacemen
   return out;
 }
 
+Status CameraFusionNode::open(Context& ctx) {
+  ctx_ = &ctx;
+  return Status::ok();
+}
+
 Status CameraFusionNode::process(const InputSet& in, OutputSet& out) {
   const msg::GroundDisplacement* a = in.get(kA);
   const msg::GroundDisplacement* b = in.get(kB);
+  const bool ua = a && usable(*a), ub = b && usable(*b);
+  if (!ua && !ub && !first_) ctx_->degraded("no_usable_input");
+  if (ua != ub) ctx_->count("one_camera_only");
+  first_ = false;
   if (!a || !b) {
     // Only reachable under a non-default policy: pass the one we have.
     const msg::GroundDisplacement empty;

@@ -31,6 +31,7 @@ class CameraFusionNode : public Node {
   static void declare(Contract<Params>& c);
 
   explicit CameraFusionNode(const Params& p) : p_(p) {}
+  Status open(Context& ctx) override;
   Status process(const InputSet& in, OutputSet& out) override;
 
   static msg::GroundDisplacement fuse_pair(const msg::GroundDisplacement& a,
@@ -38,6 +39,8 @@ class CameraFusionNode : public Node {
 
  private:
   Params p_;
+  Context* ctx_ = nullptr;
+  bool first_ = true;  // the first frame of a stream has no motion on either camera
 };
 
 }  // namespace furrow::vo

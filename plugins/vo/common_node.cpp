@@ -43,6 +43,17 @@ msg::GroundDisplacement no_motion(const std::string& camera) {
   return d;
 }
 
+void report_no_motion(Context& ctx, const msg::FlowField& f, std::size_t usable,
+                      std::size_t min_tracks, bool first_field) {
+  if (f.tracks.empty() || usable == 0) {
+    if (!first_field) ctx.degraded("no_tracks");
+  } else if (usable < min_tracks) {
+    ctx.degraded("too_few_tracks");
+  } else {
+    ctx.degraded("zero_confidence");
+  }
+}
+
 MotionStatistics motion_statistics(const std::vector<Eigen::Vector2d>& prev,
                                    const std::vector<Eigen::Vector2d>& cur, double dtheta,
                                    VarianceMode mode, double min_variance, double fallback_var) {

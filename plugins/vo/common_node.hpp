@@ -44,6 +44,13 @@ class FrameGate {
 // Zero motion, zero confidence: what a motion node emits when it has nothing to say.
 msg::GroundDisplacement no_motion(const std::string& camera);
 
+// Tells the runtime (Context::degraded) why a motion node emits no motion for field `f`, of which
+// `usable` tracks were usable: "no_tracks", "too_few_tracks" (fewer than `min_tracks`) or
+// "zero_confidence". A field without tracks is not reported when it is the first the node sees
+// (`first_field`): the first frame of a stream has nothing to be tracked from.
+void report_no_motion(Context& ctx, const msg::FlowField& f, std::size_t usable,
+                      std::size_t min_tracks, bool first_field);
+
 struct MotionStatistics {
   double var_dx = 0.0, var_dy = 0.0, var_dtheta = 0.0;
 };

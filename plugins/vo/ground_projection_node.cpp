@@ -198,7 +198,11 @@ Status GroundProjectionNode::process(const InputSet& in, OutputSet& out) {
     g.tracks.push_back(m);
   }
   if (dropped > 0) ctx_->count("dropped_tracks", static_cast<std::int64_t>(dropped));
-  if (g.tracks.empty()) g.confidence = 0.0;
+  if (g.tracks.empty()) {
+    // Every track was below min_quality, off the ground or beyond max_range.
+    g.confidence = 0.0;
+    ctx_->degraded("all_tracks_dropped");
+  }
   out.emit(kFlowOut, in.stamp(), std::move(g));
   return Status::ok();
 }

@@ -76,8 +76,10 @@ Status IcrNode::process(const InputSet& in, OutputSet& out) {
     prev.emplace_back(t.prev.x, t.prev.y);
     cur.emplace_back(t.cur.x, t.cur.y);
   }
+  const bool first = first_field_;
+  first_field_ = false;
   if (static_cast<int>(prev.size()) < p_.min_tracks || !(f.confidence > 0.0)) {
-    if (!f.tracks.empty()) ctx_->count("too_few_tracks");
+    report_no_motion(*ctx_, f, prev.size(), static_cast<std::size_t>(p_.min_tracks), first);
     out.emit(kDisplacement, in.stamp(), no_motion(f.camera));
     return Status::ok();
   }
@@ -124,6 +126,8 @@ Status IcrNode::process(const InputSet& in, OutputSet& out) {
       g.confidence = f.confidence;
       g.var_dx = g.var_dy = std::max(p_.min_variance, 1e-12);
       g.var_dtheta = g.var_dx;
+    } else {
+      ctx_->degraded(e.valid ? "non_finite" : "no_estimate");
     }
     out.emit(kDisplacement, in.stamp(), g);
     return Status::ok();
@@ -138,7 +142,7 @@ Status IcrNode::process(const InputSet& in, OutputSet& out) {
   g.var_dtheta = st.var_dtheta;
   g.confidence = std::clamp(f.confidence, 0.0, 1.0);
   if (!displacement_is_finite(g)) {
-    ctx_->count("non_finite");
+    ctx_->degraded("non_finite");
     g = no_motion(f.camera);
   }
   out.emit(kDisplacement, in.stamp(), g);

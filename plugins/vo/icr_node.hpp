@@ -50,6 +50,7 @@ class IcrNode : public Node {
   Params p_;
   IcrParams icr_;
   Context* ctx_ = nullptr;
+  bool first_field_ = true;  // the first field of a stream has no tracks by construction
 };
 
 }  // namespace furrow::vo

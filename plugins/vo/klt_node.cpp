@@ -6,6 +6,13 @@
 #include "furrow/plugin.hpp"
 
 namespace furrow::vo {
+namespace {
+
+// A frame whose edge mask covers at least this share: "masked" is the reason when it ends without
+// tracks, and it is counted (mostly_masked) when some tracks survived.
+constexpr double kMostlyMasked = 0.5;
+
+}  // namespace
 
 KltParams KltNode::to_core(const Params& p) {
   KltParams k;
@@ -141,7 +148,7 @@ Status KltNode::process(const InputSet& in, OutputSet& out) {
   field.image_size = frame.image.size();
   field.dt = gate_.dt();
   if (frame.image.empty()) {
-    ctx_->count("empty_frames");
+    ctx_->degraded("empty_frame");
     out.emit(kFlow, in.stamp(), std::move(field));
     return Status::ok();
   }
@@ -165,7 +172,12 @@ Status KltNode::process(const InputSet& in, OutputSet& out) {
   }
   const double alive = static_cast<double>(field.tracks.size() + f.lost);
   field.confidence = field.tracks.empty() ? 0.0 : static_cast<double>(field.tracks.size()) / alive;
-  if (field.tracks.empty() && !f.reset) ctx_->count("no_tracks");
+  // The first frame of a sequence has nothing to track from: not a degradation.
+  if (field.tracks.empty() && !f.reset) {
+    ctx_->degraded(f.masked_fraction >= kMostlyMasked ? "masked" : "no_tracks");
+  } else if (f.masked_fraction >= kMostlyMasked) {
+    ctx_->count("mostly_masked");
+  }
   out.emit(kFlow, in.stamp(), std::move(field));
   return Status::ok();
 }

@@ -170,6 +170,10 @@ FlowField KltTracker::process(const cv::Mat& frame) {
   cv::buildOpticalFlowPyramid(grey, cur_pyr_, params_.win_size, params_.max_level, true,
                               cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, false);
   build_edge_mask();
+  if (!edge_mask_.empty()) {
+    out.masked_fraction = static_cast<double>(cv::countNonZero(edge_mask_)) /
+                          static_cast<double>(edge_mask_.total());
+  }
   estimate_prior();
   const bool use_prior = has_prev_ && prior_shift_.valid;
   const cv::Point2f prior(static_cast<float>(prior_shift_.shift.x),

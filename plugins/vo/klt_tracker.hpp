@@ -84,6 +84,9 @@ struct FlowField {
   int detected = 0;    // features added to the live set in this frame (tracked next frame)
   int lost = 0;        // live features rejected in this frame
   bool reset = false;  // this frame started a new sequence (first frame or size change)
+  // Share of the frame where the illumination-edge mask keeps features out (0: mask off or empty);
+  // the node names "masked" as the reason when a frame ends without tracks.
+  double masked_fraction = 0.0;
 };
 
 // Tracks features from frame to frame. Each frame's pyramid (with derivatives) is built once and

@@ -68,7 +68,7 @@ Status PhaseCorrelationNode::process(const InputSet& in, OutputSet& out) {
   field.image_size = frame.image.size();
   field.dt = gate_.dt();
   if (frame.image.empty()) {
-    ctx_->count("empty_frames");
+    ctx_->degraded("empty_frame");
   } else {
     const PhaseShift s = correlator_.process(frame.image);
     if (s.valid && std::isfinite(s.shift.x) && std::isfinite(s.shift.y) &&
@@ -83,7 +83,9 @@ Status PhaseCorrelationNode::process(const InputSet& in, OutputSet& out) {
       field.tracks.push_back(t);
       field.confidence = t.quality;
     } else if (!s.reset) {
-      ctx_->count("low_response");
+      // No texture in this or the previous frame gives response 0; a textured pair whose peak is
+      // below min_response is a weak peak (blur, repeated texture, too large a shift).
+      ctx_->degraded(s.response > 0.0 ? "weak_peak" : "no_texture");
     }
   }
   out.emit(kFlow, in.stamp(), std::move(field));

@@ -60,15 +60,17 @@ Status RigidMotionNode::process(const InputSet& in, OutputSet& out) {
     flow.cur.emplace_back(t.cur.x, t.cur.y);
     flow.ids.push_back(t.id);
   }
+  const bool first = first_field_;
+  first_field_ = false;
   if (static_cast<int>(flow.prev.size()) < p_.min_tracks || !(f.confidence > 0.0)) {
-    if (!f.tracks.empty()) ctx_->count("too_few_tracks");
+    report_no_motion(*ctx_, f, flow.prev.size(), static_cast<std::size_t>(p_.min_tracks), first);
     out.emit(kDisplacement, in.stamp(), no_motion(f.camera));
     return Status::ok();
   }
   const BodyMotion m = estimate_body_motion(flow, fit_);
   msg::GroundDisplacement g = no_motion(f.camera);
   if (!m.valid) {
-    ctx_->count("fit_failed");
+    ctx_->degraded("fit_failed");
     out.emit(kDisplacement, in.stamp(), g);
     return Status::ok();
   }
@@ -98,7 +100,7 @@ Status RigidMotionNode::process(const InputSet& in, OutputSet& out) {
   }
   g.confidence = std::clamp(f.confidence * m.inlier_ratio, 0.0, 1.0);
   if (!displacement_is_finite(g)) {
-    ctx_->count("non_finite");
+    ctx_->degraded("non_finite");
     g = no_motion(f.camera);
   }
   out.emit(kDisplacement, in.stamp(), g);

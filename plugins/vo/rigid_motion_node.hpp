@@ -45,6 +45,7 @@ class RigidMotionNode : public Node {
   Params p_;
   RigidFitParams fit_;
   Context* ctx_ = nullptr;
+  bool first_field_ = true;  // the first field of a stream has no tracks by construction
 };
 
 }  // namespace furrow::vo

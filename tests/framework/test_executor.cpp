@@ -450,4 +450,119 @@ TEST(Executor, StatsTableNamesEveryNode) {
   EXPECT_NE(table.find("wall time"), std::string::npos);
 }
 
+// ---- Context::degraded ---------------------------------------------------------------------
+
+// 100 packets through t.degrade into a recorder; `params` go to the t.degrade node.
+std::string degrade_graph(const std::string& params, const std::string& top = "") {
+  return top + R"(nodes:
+  - id: src
+    type: util.counter
+    params: {count: 100, rate_hz: 10}
+  - id: d
+    type: t.degrade
+    params: )" + params + R"(
+    inputs: {in: src.out}
+  - id: rec
+    type: t.record
+    params: {key: degrade}
+    inputs: {a: d.out}
+)";
+}
+
+TEST(ExecutorDegraded, CountsPerReasonWarnsOnceAndSummarises) {
+  Store::get().clear();
+  const auto g = validate(degrade_graph("{every: 2, reason: no_tracks}"));
+  furrow::RunOptions o;
+  o.threads = 2;
+  ::testing::internal::CaptureStderr();
+  const auto r = furrow::run_graph(g, o);
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+  const auto& d = stats(r, "d");
+  EXPECT_EQ(d.calls, 100);
+  EXPECT_EQ(d.degraded, 50);
+  ASSERT_EQ(d.degraded_reasons.size(), 1u);
+  EXPECT_EQ(d.degraded_reasons.at("no_tracks"), 50);
+  EXPECT_EQ(d.counters.at("warnings"), 1);
+  // One warning line, at the first degraded call from the 20th on (call 21: 11 degraded), naming
+  // node and reason.
+  const auto first = err.find("[d] warning: 11 of the first 21 calls without usable output "
+                              "(no_tracks 11), more than 5 %");
+  EXPECT_NE(first, std::string::npos) << err;
+  EXPECT_EQ(err.find("[d] warning", first + 1), std::string::npos) << err;
+  EXPECT_EQ(furrow::format_degraded(r),
+            "d (t.degrade): 50 of 100 calls (50.0 %) without usable output: no_tracks 50\n");
+  EXPECT_NE(furrow::format_stats(r).find("degraded.no_tracks = 50"), std::string::npos);
+  EXPECT_EQ(stats(r, "src").degraded, 0);
+  EXPECT_EQ(Store::get().records("degrade").size(), 100u);  // degraded calls still emit
+}
+
+TEST(ExecutorDegraded, ASmallShareIsSummarisedWithoutAWarning) {
+  Store::get().clear();
+  // Calls 29, 59, 89: 3 % at each of them, under the 5 % warning share.
+  const auto g = validate(degrade_graph("{every: 30, from: 29, reason: weak_peak}"));
+  ::testing::internal::CaptureStderr();
+  const auto r = furrow::run_graph(g, furrow::RunOptions{});
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+  EXPECT_EQ(stats(r, "d").degraded, 3);
+  EXPECT_EQ(stats(r, "d").counters.count("warnings"), 0u);
+  EXPECT_EQ(err.find("warning"), std::string::npos) << err;
+  EXPECT_EQ(furrow::format_degraded(r),
+            "d (t.degrade): 3 of 100 calls (3.0 %) without usable output: weak_peak 3\n");
+}
+
+TEST(ExecutorDegraded, TheFirstCallsDoNotWarnOnTheirOwn) {
+  Store::get().clear();
+  // Only call 0 degrades: 100 % of the first call, 1 % of the run.
+  const auto g = validate(degrade_graph("{every: 1000, from: 0}"));
+  const auto r = furrow::run_graph(g, furrow::RunOptions{});
+  ASSERT_TRUE(r.status.is_ok());
+  EXPECT_EQ(stats(r, "d").degraded, 1);
+  EXPECT_EQ(stats(r, "d").counters.count("warnings"), 0u);
+}
+
+TEST(ExecutorDegraded, MaxDegradedFailsTheRunOnlyAfterEverythingRan) {
+  Store::get().clear();
+  const auto g = validate(degrade_graph("{every: 4, reason: too_few_tracks}"));  // 25 %
+  furrow::RunOptions o;
+  o.max_degraded = 0.2;
+  const auto r = furrow::run_graph(g, o);
+  ASSERT_TRUE(r.status.is_error());
+  EXPECT_NE(r.status.message().find("'d' (t.degrade) 25.0 %"), std::string::npos)
+      << r.status.message();
+  EXPECT_NE(r.status.message().find("max_degraded 20 %"), std::string::npos) << r.status.message();
+  EXPECT_NE(r.status.message().find("--max-degraded"), std::string::npos) << r.status.message();
+  EXPECT_EQ(Store::get().records("degrade").size(), 100u);  // nothing was cut short
+  Store::get().clear();
+  o.max_degraded = 0.25;  // at the limit is fine
+  EXPECT_TRUE(furrow::run_graph(g, o).status.is_ok());
+}
+
+TEST(ExecutorDegraded, TheGraphsMaxDegradedAppliesUnlessTheOptionOverridesIt) {
+  Store::get().clear();
+  const auto g = validate(degrade_graph("{every: 2}", "max_degraded: 0.1\n"));
+  ASSERT_TRUE(g.spec.max_degraded.has_value());
+  EXPECT_DOUBLE_EQ(*g.spec.max_degraded, 0.1);
+  const auto r = furrow::run_graph(g, furrow::RunOptions{});
+  ASSERT_TRUE(r.status.is_error());
+  EXPECT_NE(r.status.message().find("the graph's max_degraded"), std::string::npos)
+      << r.status.message();
+  furrow::RunOptions o;
+  o.max_degraded = 0.6;
+  EXPECT_TRUE(furrow::run_graph(g, o).status.is_ok());
+}
+
+TEST(ExecutorDegraded, ABadGraphMaxDegradedIsAnErrorAtItsLine) {
+  for (const char* bad : {"max_degraded: 1.5\n", "max_degraded: lots\n", "max_degraded: -0.1\n"}) {
+    try {
+      validate(degrade_graph("{every: 2}", std::string("name: x\n") + bad));
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const furrow::GraphError& e) {
+      EXPECT_NE(std::string(e.what()).find("test.yaml:2:"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("max_degraded"), std::string::npos) << e.what();
+    }
+  }
+}
+
 }  // namespace

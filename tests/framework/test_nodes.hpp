@@ -10,6 +10,7 @@
 //   t.params   parameters of every kind (for validator and harness tests)
 //   t.pose     sink taking a Pose2D (port type mismatch tests)
 //   t.pair     two inputs, records each call (input policy tests in the harness)
+//   t.degrade  forwards; reports Context::degraded(reason) on every `every`-th call from `from`
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -302,6 +303,41 @@ class PoseSink : public Node {
   Status process(const InputSet&, OutputSet&) override { return Status::ok(); }
 };
 
+class Degrade : public Node {
+ public:
+  struct Params {
+    std::int64_t every = 2;
+    std::int64_t from = 0;
+    std::string reason = "bad";
+  };
+  static constexpr Input<msg::Scalar> kIn{"in", "value"};
+  static constexpr Output<msg::Scalar> kOut{"out", "the same packet"};
+  static void declare(Contract<Params>& c) {
+    c.summary("degrades on every `every`-th call");
+    c.input(kIn);
+    c.output(kOut);
+    c.param(&Params::every, "every", "period of degraded calls").min(1);
+    c.param(&Params::from, "from", "0-based first degraded call").min(0);
+    c.param(&Params::reason, "reason", "degraded() reason");
+  }
+  explicit Degrade(const Params& p) : p_(p) {}
+  Status open(Context& ctx) override {
+    ctx_ = &ctx;
+    return Status::ok();
+  }
+  Status process(const InputSet& in, OutputSet& out) override {
+    const std::int64_t k = calls_++;
+    if (k >= p_.from && (k - p_.from) % p_.every == 0) ctx_->degraded(p_.reason);
+    out.emit(kOut, *in.packet(kIn));
+    return Status::ok();
+  }
+
+ private:
+  Params p_;
+  Context* ctx_ = nullptr;
+  std::int64_t calls_ = 0;
+};
+
 // Registers the test types above (names as in the file comment).
 inline void add_test_types(NodeRegistry& r) {
   r.add(make_node_type<TestSource>("t.source"));
@@ -311,6 +347,7 @@ inline void add_test_types(NodeRegistry& r) {
   r.add(make_node_type<Slow>("t.slow"));
   r.add(make_node_type<ParamsNode>("t.params"));
   r.add(make_node_type<PoseSink>("t.pose"));
+  r.add(make_node_type<Degrade>("t.degrade"));
 }
 
 }  // namespace furrow::test

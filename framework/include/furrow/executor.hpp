@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,14 @@ struct RunOptions {
   std::size_t replay_window = 64;
   // Live: pace dataset sources at recorded speed times this factor (0 = as fast as possible).
   double realtime_factor = 1.0;
+  // Context::degraded(): one warning line per node once more than this share of its calls had no
+  // usable output, after at least degraded_warn_min_calls calls (so the first frames do not
+  // trigger it). < 0 = never warn.
+  double degraded_warn_share = 0.05;
+  std::int64_t degraded_warn_min_calls = 20;
+  // Fail the run (RunResult::status, after every node closed) when a node degraded on more than
+  // this share of its calls. Unset: the graph's `max_degraded` key, if any; otherwise no limit.
+  std::optional<double> max_degraded;
 };
 
 struct NodeStats {
@@ -33,6 +42,9 @@ struct NodeStats {
   std::size_t max_queue = 0;  // deepest input queue seen (live) or pending epochs (replay)
   std::int64_t dropped = 0;   // packets dropped by `latest` edges or sync mismatches
   std::map<std::string, std::int64_t> counters;  // from Context::count and warnings
+  // Context::degraded(): calls without usable output, in total and per reason.
+  std::int64_t degraded = 0;
+  std::map<std::string, std::int64_t> degraded_reasons;
 };
 
 struct RunResult {
@@ -49,5 +61,13 @@ RunResult run_graph(const ValidatedGraph& graph, const RunOptions& options);
 
 // The --stats table.
 std::string format_stats(const RunResult& result);
+
+// One line per node that reported degraded calls (Context::degraded), "" if none:
+//   icr (vo.icr): 452 of 1366 calls (33.1 %) without usable output: no_tracks 400, too_few_tracks 52
+// `furrow run` prints it at the end of every run.
+std::string format_degraded(const RunResult& result);
+
+// The share of `n`'s calls that were degraded (0 for a node never called).
+double degraded_share(const NodeStats& n);
 
 }  // namespace furrow

@@ -77,6 +77,9 @@ struct GraphSpec {
   std::map<std::string, std::string> vars;  // after --var overrides
   std::vector<NodeSpec> nodes;
   std::vector<EdgeSpec> edges;
+  // Top-level `max_degraded`: the run fails when a node had no usable output (Context::degraded)
+  // on more than this share of its calls; `furrow run --max-degraded` overrides it.
+  std::optional<double> max_degraded;
 };
 
 struct GraphOptions {

@@ -297,6 +297,16 @@ class Context {
   virtual void warning(const std::string& message) = 0;
   // A named counter shown in --stats (e.g. "rejected", "dropped_frames").
   virtual void count(const std::string& counter, std::int64_t delta = 1) = 0;
+  // This call produced no usable output, and why: `reason` is a short snake_case key
+  // ("no_tracks", "weak_peak"). Call it at most once per process()/produce() call, wherever the
+  // node emits a placeholder (zero motion, an empty field) instead of a result. The runtime counts
+  // it per node and reason (`degraded.<reason>` in --stats), prints one warning line when a node
+  // degrades on more than a small share of its calls (RunOptions::degraded_warn_share, 5 %), says
+  // in the end-of-run summary how many calls had no usable output and why, and fails the run when
+  // asked to (`furrow run --max-degraded`, graph key `max_degraded`). Not for the start of a
+  // stream (the first frame has nothing to compare with) nor for inputs the node drops on purpose.
+  // Appended in ABI 2.1 (docs/plugin_abi.md); the default counts it like count().
+  virtual void degraded(std::string_view reason) { count("degraded." + std::string(reason)); }
 };
 
 class Node {

@@ -35,6 +35,9 @@ class HarnessBase {
   std::vector<Packet> outputs(const std::string& output_port) const;
   const std::map<std::string, std::int64_t>& counters() const;
   const std::vector<std::string>& warnings() const;
+  // Context::degraded() calls per reason, and one reason's count (0 if never reported).
+  const std::map<std::string, std::int64_t>& degraded() const;
+  std::int64_t degraded(const std::string& reason) const;
   void set_input_policy(InputPolicy policy);
   void request_stop();
   Node& node();

@@ -11,8 +11,10 @@
 #ifndef FURROW_PLUGIN_ABI_MAJOR
 #define FURROW_PLUGIN_ABI_MAJOR 2
 #endif
+// Minor 1: Context::degraded(), appended to the Context vtable (plugins built for 2.0 never call
+// it; a 2.1 plugin is refused by a 2.0 runtime, which lacks it).
 #ifndef FURROW_PLUGIN_ABI_MINOR
-#define FURROW_PLUGIN_ABI_MINOR 0
+#define FURROW_PLUGIN_ABI_MINOR 1
 #endif
 
 // The compiler and standard library a plugin was built with: C++ types cross the plugin

@@ -19,7 +19,7 @@ furrow_add_test(test_vo_nodes_integration
   SOURCES
     test_vo_nodes_integration.cpp
   LIBS furrow_vo_nodes)
-foreach(_dep furrow furrow_vo furrow_io furrow_undistort)
+foreach(_dep furrow furrow_vo furrow_io furrow_undistort furrow_capture)
   if(TARGET ${_dep})
     add_dependencies(test_vo_nodes_integration ${_dep})
   endif()

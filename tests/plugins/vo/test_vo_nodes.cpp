@@ -276,6 +276,137 @@ TEST(VoNodes, NaNFramesNeverGiveNaN) {
   }
 }
 
+// ---- Context::degraded: every node says why it gave no usable output -------------------------
+
+using Degraded = std::map<std::string, std::int64_t>;
+
+// Runs one node over `in` and returns its degraded() reasons.
+template <class N, class TIn, class TOut>
+Degraded degraded_of(const std::string& params, const Input<TIn>& port,
+                     const std::vector<Packet>& in, const Output<TOut>& out,
+                     std::vector<Packet>* emitted = nullptr) {
+  NodeHarness<N> h(params);
+  EXPECT_TRUE(h.open());
+  for (const Packet& p : in) h.push(port, p);
+  EXPECT_TRUE(h.run());
+  if (emitted) *emitted = h.outputs(out);
+  EXPECT_TRUE(h.close());
+  return h.degraded();
+}
+
+TEST(VoNodesDegraded, UntexturedAndEmptyFramesAreReportedWithTheirReason) {
+  std::vector<Packet> frames;
+  for (int i = 0; i < 5; ++i) {
+    frames.push_back(Packet::make((i + 1) * kFrameNs,
+                                  frame(cv::Mat(kH, kW, CV_8UC1, cv::Scalar(i == 2 ? 0 : 128)))));
+  }
+  frames.push_back(Packet::make(6 * kFrameNs, frame(cv::Mat())));
+  // The first frame starts the sequence (nothing to track from): never reported.
+  std::vector<Packet> klt_flow, phase_flow, ground, phase_ground;
+  EXPECT_EQ(degraded_of<KltNode>("", KltNode::kImage, frames, KltNode::kFlow, &klt_flow),
+            (Degraded{{"no_tracks", 4}, {"empty_frame", 1}}));
+  EXPECT_EQ(degraded_of<PhaseCorrelationNode>("", PhaseCorrelationNode::kImage, frames,
+                                              PhaseCorrelationNode::kFlow, &phase_flow),
+            (Degraded{{"no_texture", 4}, {"empty_frame", 1}}));
+  // The projection passes an empty field on without blaming itself.
+  EXPECT_TRUE(degraded_of<GroundProjectionNode>(projection_params(), GroundProjectionNode::kFlowIn,
+                                                klt_flow, GroundProjectionNode::kFlowOut, &ground)
+                  .empty());
+  degraded_of<GroundProjectionNode>(projection_params(), GroundProjectionNode::kFlowIn, phase_flow,
+                                    GroundProjectionNode::kFlowOut, &phase_ground);
+  // Every motion node: 6 fields, the first is the start, 5 without motion.
+  EXPECT_EQ(degraded_of<IcrNode>("", IcrNode::kFlow, ground, IcrNode::kDisplacement),
+            (Degraded{{"no_tracks", 5}}));
+  EXPECT_EQ(degraded_of<RigidMotionNode>("", RigidMotionNode::kFlow, ground,
+                                         RigidMotionNode::kDisplacement),
+            (Degraded{{"no_tracks", 5}}));
+  EXPECT_EQ(degraded_of<ArcMotionNode>("", ArcMotionNode::kFlow, phase_ground,
+                                       ArcMotionNode::kDisplacement),
+            (Degraded{{"no_tracks", 5}}));
+}
+
+TEST(VoNodesDegraded, ATexturedRunReportsNothing) {
+  const Ground g = make_ground();
+  const std::vector<Packet> frames = frames_for(g, arc_path(8, 0.012, 0.006));
+  std::vector<Packet> flow, ground;
+  EXPECT_TRUE(degraded_of<KltNode>("", KltNode::kImage, frames, KltNode::kFlow, &flow).empty());
+  EXPECT_TRUE(degraded_of<GroundProjectionNode>(projection_params(), GroundProjectionNode::kFlowIn,
+                                                flow, GroundProjectionNode::kFlowOut, &ground)
+                  .empty());
+  EXPECT_TRUE(degraded_of<IcrNode>("", IcrNode::kFlow, ground, IcrNode::kDisplacement).empty());
+  EXPECT_TRUE(degraded_of<RigidMotionNode>("", RigidMotionNode::kFlow, ground,
+                                           RigidMotionNode::kDisplacement)
+                  .empty());
+  EXPECT_TRUE(degraded_of<PhaseCorrelationNode>("", PhaseCorrelationNode::kImage, frames,
+                                                PhaseCorrelationNode::kFlow)
+                  .empty());
+}
+
+// A ground field with `n` tracks of a 1 cm forward step.
+Packet ground_field(Timestamp t, int n) {
+  msg::FlowField f;
+  f.camera = "down";
+  f.image_size = cv::Size(0, 0);
+  f.dt = 1.0 / 30.0;
+  f.confidence = n > 0 ? 1.0 : 0.0;
+  for (int i = 0; i < n; ++i) {
+    msg::Track k;
+    k.cur = cv::Point2f(0.7f + 0.01f * static_cast<float>(i % 5), 0.05f * static_cast<float>(i) - 0.1f);
+    k.prev = k.cur + cv::Point2f(0.01f, 0.0f);
+    k.quality = 1.0f;
+    k.id = i;
+    f.tracks.push_back(k);
+  }
+  return Packet::make(t, f);
+}
+
+TEST(VoNodesDegraded, FewTracksAreTooFewTracks) {
+  const std::vector<Packet> in = {ground_field(kFrameNs, 20), ground_field(2 * kFrameNs, 3),
+                                  ground_field(3 * kFrameNs, 0), ground_field(4 * kFrameNs, 20)};
+  EXPECT_EQ(degraded_of<IcrNode>("", IcrNode::kFlow, in, IcrNode::kDisplacement),
+            (Degraded{{"too_few_tracks", 1}, {"no_tracks", 1}}));
+  EXPECT_EQ(degraded_of<RigidMotionNode>("", RigidMotionNode::kFlow, in,
+                                         RigidMotionNode::kDisplacement),
+            (Degraded{{"too_few_tracks", 1}, {"no_tracks", 1}}));
+}
+
+TEST(VoNodesDegraded, AProjectionThatDropsEveryTrackSaysSo) {
+  msg::FlowField f;
+  f.camera = "down";
+  f.image_size = cv::Size(kW, kH);
+  f.confidence = 1.0;
+  msg::Track k;
+  k.prev = cv::Point2f(100, 100);
+  k.cur = cv::Point2f(101, 100);
+  k.quality = 0.1f;
+  f.tracks = {k, k};
+  std::vector<Packet> out;
+  EXPECT_EQ(degraded_of<GroundProjectionNode>(
+                "{model: pinhole, calibration: \"" + calibration_file() +
+                    "\", height: 0.6, min_quality: 0.5}",
+                GroundProjectionNode::kFlowIn, {Packet::make(kFrameNs, f)},
+                GroundProjectionNode::kFlowOut, &out),
+            (Degraded{{"all_tracks_dropped", 1}}));
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_TRUE(out[0].get<msg::FlowField>().tracks.empty());
+}
+
+TEST(VoNodesDegraded, CameraFusionWithNeitherCameraUsable) {
+  NodeHarness<CameraFusionNode> h;
+  ASSERT_TRUE(h.open());
+  const msg::GroundDisplacement none{"down", 0, 0, 0, 0, 0, 0, 0.0};
+  const msg::GroundDisplacement good{"front", 0.01, 0, 0, 1e-6, 1e-6, 1e-6, 1.0};
+  for (Timestamp t : {100, 200}) {  // 100: the first frame of both, not reported
+    h.push(CameraFusionNode::kA, t, none);
+    h.push(CameraFusionNode::kB, t, none);
+  }
+  h.push(CameraFusionNode::kA, 300, none);
+  h.push(CameraFusionNode::kB, 300, good);
+  ASSERT_TRUE(h.run());
+  EXPECT_EQ(h.degraded(), (Degraded{{"no_usable_input", 1}}));
+  EXPECT_EQ(h.counters().at("one_camera_only"), 1);
+}
+
 template <class N>
 void check_out_of_order(const Input<msg::ImageFrame>& in, const Output<msg::FlowField>& out) {
   const Ground g = make_ground();

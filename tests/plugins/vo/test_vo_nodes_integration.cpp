@@ -21,6 +21,9 @@
 #include "furrow/executor.hpp"
 #include "furrow/graph.hpp"
 #include "furrow/registry.hpp"
+#include <opencv2/imgcodecs.hpp>
+#include <sys/wait.h>
+
 #include "test_data.hpp"
 
 namespace furrow::vo {
@@ -211,6 +214,87 @@ TEST(VoNodesIntegration, SquareLoop) {
   report("square_5m_vo_klt_icr", r);
   EXPECT_GT(r.distance, 15.0);
   EXPECT_LT(r.final_error, 0.10 * r.distance);
+}
+
+// ---- no silent degradation: `furrow run` on frames without texture ---------------------------
+
+std::string read_text(const fs::path& file) {
+  std::ifstream f(file);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+// `furrow ARGS 2> err`; returns the exit status.
+int furrow_run(const std::string& args, const fs::path& err) {
+  const std::string cmd = "\"" + kFurrow.string() + "\" " + args + " 2> \"" + err.string() + "\"";
+  const int rc = std::system(cmd.c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+TEST(VoGraphsDegraded, FurrowRunWarnsSummarisesAndFailsOnRequest) {
+  NodeRegistry registry;
+  registry.load_default_path();
+  if (!fs::exists(kFurrow) || !registry.find("capture.images") || !registry.find("vo.klt")) {
+    GTEST_SKIP() << "furrow binary or capture/vo plugins not built";
+  }
+  const fs::path dir = fs::path(::furrow::test::binary_dir()) / "test_data" / "vo_nodes" /
+                       ("blank_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "images");
+  for (int i = 0; i < 30; ++i) {  // a grey floor without texture: nothing to track
+    char name[32];
+    std::snprintf(name, sizeof name, "%03d.png", i);
+    cv::imwrite((dir / "images" / name).string(), cv::Mat(240, 320, CV_8UC1, cv::Scalar(128)));
+  }
+  auto graph = [&](const std::string& top) {
+    const fs::path g = dir / "blank.yaml";
+    std::ofstream(g) << top << R"(nodes:
+  - id: cam
+    type: capture.images
+    params: {path: ")" << (dir / "images" / "*.png").string() << R"(", fps: 30, camera: down}
+  - id: flow
+    type: vo.klt
+    inputs: {image: cam.image}
+  - id: project
+    type: vo.ground_projection
+    params: {model: pinhole, fx: 300, fy: 300, height: 0.6, ahead: 0.75}
+    inputs: {flow: flow.flow}
+  - id: motion
+    type: vo.icr
+    inputs: {flow: project.flow}
+)";
+    return g.string();
+  };
+  const fs::path err = dir / "err.txt";
+  // Default: exit 0, one warning per degrading node, and the summary (first frame excluded).
+  ASSERT_EQ(furrow_run("run \"" + graph("") + "\"", err), 0) << read_text(err);
+  std::string text = read_text(err);
+  EXPECT_NE(text.find("[flow] warning: 19 of the first 20 calls without usable output (no_tracks "
+                      "19)"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("[motion] warning:"), std::string::npos) << text;
+  EXPECT_NE(text.find("furrow: degraded: motion (vo.icr): 29 of 30 calls (96.7 %) without usable "
+                      "output: no_tracks 29"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("furrow: degraded: flow (vo.klt): 29 of 30 calls"), std::string::npos)
+      << text;
+  // --max-degraded makes it an error (exit 1) naming every node over the limit.
+  EXPECT_EQ(furrow_run("run \"" + graph("") + "\" --max-degraded 0.05", err), 1);
+  text = read_text(err);
+  EXPECT_NE(text.find("run failed: calls without usable output above max_degraded 5 % "
+                      "(--max-degraded): 'flow' (vo.klt) 96.7 %"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("'motion' (vo.icr) 96.7 %"), std::string::npos) << text;
+  // The graph's own limit, and the command line overriding it.
+  EXPECT_EQ(furrow_run("run \"" + graph("max_degraded: 0.5\n") + "\"", err), 1) << read_text(err);
+  EXPECT_NE(read_text(err).find("the graph's max_degraded"), std::string::npos) << read_text(err);
+  EXPECT_EQ(furrow_run("run \"" + graph("max_degraded: 0.5\n") + "\" --max-degraded 1", err), 0)
+      << read_text(err);
+  EXPECT_EQ(furrow_run("run \"" + graph("") + "\" --max-degraded 2", err), 2);
+  EXPECT_NE(read_text(err).find("--max-degraded expects a share from 0 to 1"), std::string::npos);
+  fs::remove_all(dir);
 }
 
 }  // namespace
