@@ -315,6 +315,93 @@ TEST(Heading, ConstantOffsetIsNotAlignedAwayWhenPositionsAgree) {
   EXPECT_NEAR(r.unaligned.final.heading_error_rad, -0.1, kTight);
 }
 
+// ---- heading increments ----
+
+TEST(HeadingIncrement, ARateErrorGivesTheRateTimesTheInterval) {
+  // Truth turns at 0.2 rad/s, the estimate at 0.21 rad/s, both sampled at 50 Hz for 10 s; the
+  // estimate also starts 0.3 rad off, which the increment ignores.
+  const auto make = [](double rate, double offset) {
+    return make_trajectory(501, 50.0, [=](std::size_t, double t, double* x, double* y, double* yaw) {
+      *x = t, *y = 0, *yaw = offset + rate * (t - 100.0);
+    });
+  };
+  const Trajectory gt = make(0.2, 0.0), est = make(0.21, 0.3);
+  const auto pairs = associate(est, gt).pairs;
+  const HeadingIncrementError h = heading_increment_error(pairs, 1.0);
+  EXPECT_EQ(h.count, 451u);  // starts 0 .. 9 s, each with a pair 1 s later
+  EXPECT_NEAR(h.rms_rad, 0.01, 1e-9);
+  EXPECT_NEAR(h.mean_rad, 0.01, 1e-9);
+  EXPECT_NEAR(h.max_abs_rad, 0.01, 1e-9);
+  const HeadingIncrementError h2 = heading_increment_error(pairs, 2.0);
+  EXPECT_NEAR(h2.rms_rad, 0.02, 1e-9);
+  EXPECT_EQ(heading_increment_error(pairs, 20.0).count, 0u);  // longer than the run
+  EXPECT_EQ(heading_increment_error(pairs, 0.0).count, 0u);
+}
+
+TEST(HeadingIncrement, OneBadFrameCountsOnlyInTheIncrementsSpanningIt) {
+  // 10 Hz for 10 s, both standing still; the estimate jumps by 0.1 rad at t = 5 s and stays.
+  const Trajectory gt = make_trajectory(101, 10.0, [](std::size_t, double, double* x, double* y,
+                                                      double* yaw) { *x = *y = *yaw = 0; });
+  Trajectory est = gt;
+  for (StampedPose2& p : est) {
+    if (p.t_ns >= ns(105.0)) p = StampedPose2::planar(p.t_ns, 0, 0, 0.1);
+  }
+  const HeadingIncrementError h = heading_increment_error(associate(est, gt).pairs, 1.0);
+  ASSERT_EQ(h.count, 91u);
+  // Starts at 4.0 .. 4.9 s span the jump (t_j = t_i + 1 s is at or past 5 s): 10 of 91.
+  EXPECT_NEAR(h.rms_rad, 0.1 * std::sqrt(10.0 / 91.0), 1e-9);
+  EXPECT_NEAR(h.max_abs_rad, 0.1, 1e-12);
+}
+
+TEST(HeadingIncrement, WrapsAroundPiAndSkipsGaps) {
+  // Truth turns through +-pi at 1 rad/s; the estimate matches. A 3 s hole in the estimate: no
+  // increment is taken across it.
+  const Trajectory gt = make_trajectory(201, 20.0, [](std::size_t, double t, double* x, double* y,
+                                                double* yaw) {
+    *x = *y = 0;
+    *yaw = 2.5 + (t - 100.0);  // wraps at t = 100.64 s
+  });
+  Trajectory est;
+  for (const StampedPose2& p : gt) {
+    if (p.t_ns < ns(103.0) || p.t_ns > ns(106.0)) est.push_back(p);
+  }
+  const HeadingIncrementError h = heading_increment_error(associate(est, gt).pairs, 1.0);
+  EXPECT_GT(h.count, 0u);
+  EXPECT_LT(h.rms_rad, 1e-9);
+  // Pairs before the hole whose 1 s partner lies in it find the next pose more than 1.5 s later.
+  std::size_t expected = 0;
+  for (std::size_t i = 0; i < est.size(); ++i) {
+    for (std::size_t j = i + 1; j < est.size(); ++j) {
+      if (est[j].t_ns - est[i].t_ns >= ns(1.0)) {
+        if (est[j].t_ns - est[i].t_ns <= ns(1.5)) ++expected;
+        break;
+      }
+    }
+  }
+  EXPECT_EQ(h.count, expected);
+}
+
+TEST(HeadingIncrement, InTheReportJsonAndText) {
+  const Trajectory gt =
+      make_trajectory(31, 10.0, [](std::size_t, double t, double* x, double* y, double* yaw) {
+        *x = t - 100.0, *y = 0, *yaw = 0.1 * (t - 100.0);
+      });
+  Trajectory est = gt;
+  for (StampedPose2& p : est) p = StampedPose2::planar(p.t_ns, p.x, p.y, 1.5 * p.yaw);
+  EvalOptions opt;
+  opt.heading_intervals_s = {1.0, 2.0};
+  const EvalResult r = evaluate(est, gt, opt);
+  ASSERT_EQ(r.heading_increments.size(), 2u);
+  EXPECT_NEAR(r.heading_increments[0].rms_rad, 0.05, 1e-9);
+  EXPECT_NEAR(r.heading_increments[1].rms_rad, 0.1, 1e-9);
+  const std::string j = to_json(r);
+  EXPECT_NE(j.find("\"heading_increments\": ["), std::string::npos) << j;
+  EXPECT_NE(j.find("\"interval_s\": 2"), std::string::npos) << j;
+  const std::string t = to_text(r);
+  EXPECT_NE(t.find("heading incr. 1 s RMS [deg]"), std::string::npos) << t;
+  EXPECT_NE(t.find("2.865"), std::string::npos) << t;  // 0.05 rad
+}
+
 TEST(Report, JsonQuoteEscapes) {
   EXPECT_EQ(json_quote("a\"b\\c\n\t\x01/é"), "\"a\\\"b\\\\c\\n\\t\\u0001/é\"");
 }

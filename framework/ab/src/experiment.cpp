@@ -54,6 +54,13 @@ std::vector<MetricDef> build_catalog() {
       [=](const R& r) { return r.aligned.heading.rmse * kDeg; });
   add("heading_unaligned_rmse_deg", "|heading error| RMSE, unaligned", "deg", true,
       [=](const R& r) { return r.unaligned.heading.rmse * kDeg; });
+  add("heading_increment_1s_rms_deg", "RMS error of the heading change over 1 s (alignment-free)",
+      "deg", true, [=](const R& r) {
+        for (const auto& h : r.heading_increments) {
+          if (h.interval_s == 1.0 && h.count > 0) return h.rms_rad * kDeg;
+        }
+        return std::numeric_limits<double>::quiet_NaN();
+      });
   add("p70_m", "70 % of the error is below (SE(2)-aligned CDF)", "m", true,
       [](const R& r) { return r.aligned.cdf.quantile(0.7); });
   add("p70_unaligned_m", "70 % of the error is below (unaligned CDF, Fig. 7.8)", "m", true,

@@ -111,6 +111,23 @@ CliArgs parse_args(const std::vector<std::string>& args) {
       }
       if (lengths.empty()) throw UsageError("--segments needs at least one length");
       a.options.segments.lengths_m = lengths;
+    } else if (opt == "--heading-intervals") {
+      const std::string v = take();
+      std::vector<double> intervals;
+      std::stringstream in(v);
+      std::string item;
+      while (std::getline(in, item, ',')) {
+        double s = 0;
+        if (!parse_number(item, &s) || s <= 0) {
+          throw UsageError(
+              "--heading-intervals must be positive durations in seconds separated by commas, "
+              "got '" +
+              v + "'");
+        }
+        intervals.push_back(s);
+      }
+      if (intervals.empty()) throw UsageError("--heading-intervals needs at least one duration");
+      a.options.heading_intervals_s = intervals;
     } else if (opt.rfind("-", 0) == 0) {
       throw UsageError("unknown option '" + opt + "'");
     } else {
@@ -235,7 +252,8 @@ std::string eval_usage() {
          "\n"
          "Compares an estimated trajectory with ground truth (both TUM: t x y z qx qy qz qw,\n"
          "t in seconds) and prints ATE, relative error per segment length, final-position\n"
-         "(loop-closure) error and heading error, unaligned and after SE(2) alignment.\n"
+         "(loop-closure) error and heading error, unaligned and after SE(2) alignment, and the\n"
+         "RMS error of the heading change over 1 s (alignment-free).\n"
          "\n"
          "options:\n"
          "  --est FILE            estimated trajectory (TUM)\n"
@@ -246,6 +264,8 @@ std::string eval_usage() {
          "                        gaps (default 0.02)\n"
          "  --segments LIST       relative-error segment lengths in metres, comma separated\n"
          "                        (default 1,2,5,10,20)\n"
+         "  --heading-intervals LIST  heading-increment RMS error over these durations in\n"
+         "                        seconds, comma separated (default 1)\n"
          "  --json FILE           also write the full report as JSON ('-': to stdout instead\n"
          "                        of the table)\n"
          "  --plots DIR           write associated.csv, the aligned estimate and trajectory.png,\n"

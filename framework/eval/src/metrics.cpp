@@ -339,6 +339,39 @@ RelativeError relative_error(const std::vector<AssociatedPair>& pairs,
 }
 
 // ---------------------------------------------------------------------------------------------
+// Heading increments
+
+HeadingIncrementError heading_increment_error(const std::vector<AssociatedPair>& pairs,
+                                              double interval_s) {
+  HeadingIncrementError out;
+  out.interval_s = interval_s;
+  if (!(interval_s > 0.0) || pairs.size() < 2) return out;
+  const auto interval_ns = static_cast<std::int64_t>(std::llround(interval_s * 1e9));
+  const auto limit_ns = static_cast<std::int64_t>(std::llround(1.5 * interval_s * 1e9));
+  double sum2 = 0.0, sum = 0.0;
+  std::size_t j = 1;
+  for (std::size_t i = 0; i + 1 < pairs.size(); ++i) {
+    const std::int64_t t0 = pairs[i].est.t_ns;
+    j = std::max(j, i + 1);
+    while (j < pairs.size() && pairs[j].est.t_ns - t0 < interval_ns) ++j;
+    if (j >= pairs.size()) break;
+    if (pairs[j].est.t_ns - t0 > limit_ns) continue;
+    const double d_est = wrap_angle(pairs[j].est.yaw - pairs[i].est.yaw);
+    const double d_gt = wrap_angle(pairs[j].gt.yaw - pairs[i].gt.yaw);
+    const double e = wrap_angle(d_est - d_gt);
+    sum2 += e * e;
+    sum += e;
+    out.max_abs_rad = std::max(out.max_abs_rad, std::fabs(e));
+    ++out.count;
+  }
+  if (out.count > 0) {
+    out.rms_rad = std::sqrt(sum2 / static_cast<double>(out.count));
+    out.mean_rad = sum / static_cast<double>(out.count);
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
 // Final position and along-path errors
 
 FinalError final_error(const std::vector<AssociatedPair>& pairs, const Se2& gt_T_est) {

@@ -174,6 +174,9 @@ EvalResult evaluate(const Trajectory& est, const Trajectory& gt, const EvalOptio
   r.unaligned = frame_metrics(a.pairs, Alignment{});
   r.aligned = frame_metrics(a.pairs, align_se2(a.pairs));
   r.relative = relative_error(a.pairs, options.segments);
+  for (double interval : options.heading_intervals_s) {
+    r.heading_increments.push_back(heading_increment_error(a.pairs, interval));
+  }
   r.along_path = error_along_path(a.pairs, r.aligned.alignment.gt_T_est);
   return r;
 }
@@ -258,6 +261,17 @@ std::string to_json(const EvalResult& r, const JsonOptions& options) {
   }
   w.end_array();
   w.end_object();
+  w.begin_array("heading_increments");
+  for (const HeadingIncrementError& h : r.heading_increments) {
+    w.begin_object();
+    w.value("interval_s", h.interval_s);
+    w.value("count", h.count);
+    w.value("rms_rad", h.rms_rad);
+    w.value("mean_rad", h.mean_rad);
+    w.value("max_abs_rad", h.max_abs_rad);
+    w.end_object();
+  }
+  w.end_array();
   if (options.include_samples) {
     std::vector<double> t, d, e_u, e_a, h_u, h_a;
     for (const PathErrorSample& s : r.along_path) {
@@ -319,6 +333,17 @@ std::string to_text(const EvalResult& r) {
   row("heading RMSE [deg]", u.heading.rmse * kRadToDeg, a.heading.rmse * kRadToDeg, "%.3f");
   row("heading mean |err| [deg]", u.heading.mean * kRadToDeg, a.heading.mean * kRadToDeg, "%.3f");
   row("heading max |err| [deg]", u.heading.max * kRadToDeg, a.heading.max * kRadToDeg, "%.3f");
+  for (const HeadingIncrementError& h : r.heading_increments) {
+    // Alignment-free: the same number in both columns.
+    const std::string label = "heading incr. " + fmt("%g", h.interval_s) + " s RMS [deg]";
+    if (h.count == 0) {
+      char buf[160];
+      std::snprintf(buf, sizeof(buf), "%-28s %14s %14s\n", label.c_str(), "-", "-");
+      o << buf;
+    } else {
+      row(label.c_str(), h.rms_rad * kRadToDeg, h.rms_rad * kRadToDeg, "%.3f");
+    }
+  }
 
   o << "\nrelative error (KITTI-style, on ground-truth distance, alignment-free)\n";
   char line[200];

@@ -161,6 +161,26 @@ RelativeError relative_error(const std::vector<AssociatedPair>& pairs,
                              const SegmentOptions& options = {});
 
 // ---------------------------------------------------------------------------------------------
+// Heading increments over a fixed time (the rotation drift per interval, alignment-free)
+
+struct HeadingIncrementError {
+  double interval_s = 0.0;
+  std::size_t count = 0;    // increments found
+  double rms_rad = 0.0;     // sqrt(mean e^2)
+  double mean_rad = 0.0;    // signed mean: > 0 when the estimate turns more than the truth
+  double max_abs_rad = 0.0;
+};
+
+// For every pair i, the first pair j with t_j - t_i >= interval; the increment is skipped when
+// t_j - t_i exceeds 1.5 x interval (a gap in the estimate or the ground truth). The error is
+// e_i = wrap(wrap(yaw_est_j - yaw_est_i) - wrap(yaw_gt_j - yaw_gt_i)): how far the estimated
+// heading change over `interval` is from the true one. Invariant to any global rigid transform of
+// either trajectory and to a heading error made before t_i, so one bad frame counts in the
+// increments that span it only, unlike the whole-run heading RMSE. interval_s <= 0 gives count 0.
+HeadingIncrementError heading_increment_error(const std::vector<AssociatedPair>& pairs,
+                                              double interval_s);
+
+// ---------------------------------------------------------------------------------------------
 // Final position (loop closure) and along-path errors
 
 struct FinalError {

@@ -15,6 +15,8 @@ struct EvalOptions {
   AssociationOptions association;
   AlignMode align = AlignMode::kSe2;  // which variant is the headline and is plotted
   SegmentOptions segments;
+  // Heading-increment errors over these intervals (heading_increment_error), s.
+  std::vector<double> heading_intervals_s = {1.0};
 };
 
 // Metrics in one frame (unaligned = as written, or after SE(2) alignment).
@@ -42,6 +44,7 @@ struct EvalResult {
   FrameMetrics unaligned;
   FrameMetrics aligned;                     // SE(2), always computed
   RelativeError relative;                   // alignment-invariant
+  std::vector<HeadingIncrementError> heading_increments;  // one per options.heading_intervals_s
   std::vector<PathErrorSample> along_path;  // aligned columns use aligned.alignment
 
   const FrameMetrics& primary() const {
