@@ -126,17 +126,122 @@ class Parser {
         error(at(vars), "'vars' must be a mapping of name: default value");
       } else {
         for (const auto& kv : vars) {
+          if (kv.second.IsMap()) {
+            parse_file_var(key(kv.first), kv.second);
+            continue;
+          }
           if (!kv.second.IsScalar()) {
-            error(at(kv.second), "variable '" + key(kv.first) + "' must be a single value");
+            error(at(kv.second), "variable '" + key(kv.first) +
+                                     "' must be a single value or {from: FILE, key: a.b.0}");
             continue;
           }
           vars_[key(kv.first)] = kv.second.Scalar();
         }
       }
     }
+    for (const auto& fv : file_vars_) vars_.erase(fv.name);
     declared_ = vars_;
+    for (const auto& fv : file_vars_) declared_[fv.name] = "";
     for (const auto& [k, v] : options_.vars) vars_[k] = v;
+    // Variables read from a file, once the plain ones (and --var) are known: `from` may name them.
+    for (const auto& fv : file_vars_) {
+      if (!options_.vars.count(fv.name)) resolve_file_var(fv, g);
+    }
     g.vars = vars_;
+  }
+
+  // A variable whose default is a value in a YAML file, e.g. the camera height in a dataset's
+  // dataset.yaml:  down_height: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.2}
+  struct FileVar {
+    std::string name, from, key, fallback;
+    bool has_fallback = false;
+    SourceLocation where;
+  };
+  void parse_file_var(const std::string& name, const YAML::Node& m) {
+    FileVar fv;
+    fv.name = name;
+    fv.where = at(m);
+    for (const auto& kv : m) {
+      const std::string k = key(kv.first);
+      if (k != "from" && k != "key" && k != "default") {
+        error(at(kv.first), "unknown key '" + k + "' in variable '" + name +
+                                "' (expected from, key, default)");
+      } else if (!kv.second.IsScalar()) {
+        error(at(kv.second), "'" + k + "' of variable '" + name + "' must be a single value");
+      }
+    }
+    vars_[name] = "";  // an error below is reported once, not again at every use
+    if (!m["from"] || !m["key"]) {
+      error(fv.where, "variable '" + name + "' read from a file needs 'from' (a YAML file) and " +
+                          "'key' (a dotted path, e.g. cameras.down.position_body.2)");
+      return;
+    }
+    if (!m["from"].IsScalar() || !m["key"].IsScalar()) return;
+    fv.from = m["from"].Scalar();
+    fv.key = m["key"].Scalar();
+    if (m["default"] && m["default"].IsScalar()) {
+      fv.fallback = m["default"].Scalar();
+      fv.has_fallback = true;
+    }
+    file_vars_.push_back(fv);
+  }
+  void resolve_file_var(const FileVar& fv, GraphSpec& g) {
+    vars_[fv.name] = "";  // an error below is reported once, not again at every use
+    const std::filesystem::path given(substitute(fv.from, fv.where));
+    // As Context::resolve_path: from the working directory if it is there, else the graph's folder.
+    std::filesystem::path path = given;
+    std::error_code ec;
+    if (!given.is_absolute() && !std::filesystem::exists(given, ec) && !file_.empty()) {
+      path = std::filesystem::path(file_).parent_path() / given;
+    }
+    const std::string hint = " (or give --var " + fv.name + "=VALUE)";
+    if (!std::filesystem::exists(path, ec)) {
+      if (fv.has_fallback) {
+        vars_[fv.name] = fv.fallback;
+        g.notes.push_back(fv.where.str() + ": note: variable '" + fv.name + "': " +
+                          given.string() + " does not exist, using the default '" + fv.fallback +
+                          "'" + hint);
+        return;
+      }
+      error(fv.where, "variable '" + fv.name + "' is read from " + given.string() +
+                          ", which does not exist" + hint);
+      return;
+    }
+    YAML::Node node;
+    try {
+      node = YAML::LoadFile(path.string());
+    } catch (const YAML::Exception& e) {
+      error(fv.where, "variable '" + fv.name + "': cannot read " + path.string() + ":" +
+                          std::to_string(e.mark.line + 1) + ": " + e.msg + hint);
+      return;
+    }
+    std::string walked;
+    std::stringstream parts(fv.key);
+    for (std::string part; std::getline(parts, part, '.');) {
+      walked += (walked.empty() ? "" : ".") + part;
+      YAML::Node next;
+      if (node.IsSequence()) {
+        char* end = nullptr;
+        const long k = std::strtol(part.c_str(), &end, 10);
+        if (!part.empty() && *end == '\0' && k >= 0 && static_cast<std::size_t>(k) < node.size()) {
+          next = node[static_cast<std::size_t>(k)];
+        }
+      } else if (node.IsMap()) {
+        next = node[part];
+      }
+      if (!next || next.IsNull()) {
+        error(fv.where, "variable '" + fv.name + "': " + path.string() + " has no '" + walked +
+                            "'" + hint);
+        return;
+      }
+      node.reset(next);  // rebinds; `node = next` would overwrite the document's node
+    }
+    if (!node.IsScalar()) {
+      error(fv.where, "variable '" + fv.name + "': '" + fv.key + "' in " + path.string() +
+                          " is not a single value" + hint);
+      return;
+    }
+    vars_[fv.name] = node.Scalar();
   }
 
   void check_unused_vars(const GraphSpec& g) {
@@ -376,6 +481,7 @@ class Parser {
   std::vector<Diagnostic> diags_;
   std::map<std::string, std::string> vars_, declared_;
   std::set<std::string> used_;
+  std::vector<FileVar> file_vars_;
 };
 
 GraphSpec parse_root(const std::string& text, const std::string& file, const GraphOptions& options) {

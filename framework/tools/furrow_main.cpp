@@ -210,6 +210,7 @@ std::optional<furrow::ValidatedGraph> load_graph(const Args& a, const furrow::No
   }
   try {
     furrow::GraphSpec spec = furrow::parse_graph_file(a.positional[0], a.graph);
+    for (const auto& note : spec.notes) std::cerr << note << "\n";
     return furrow::validate_graph(spec, registry);
   } catch (const furrow::GraphError& e) {
     std::cerr << e.what() << "\n";

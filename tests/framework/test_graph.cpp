@@ -560,4 +560,70 @@ TEST_F(GraphTest, NonScalarKeysAreGraphErrors) {
   }
 }
 
+// ---- variables read from a YAML file (the VO graphs' camera mounting from dataset.yaml) ----
+
+class FileVars : public GraphTest {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("furrow_file_vars_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    std::ofstream(dir_ / "dataset.yaml")
+        << "format: furrow-dataset\ncameras:\n  down: {position_body: [0.75, 0, 0.5], "
+           "pitch_down_rad: 1.5707963267949, yaw_rad: 0}\n";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  // A graph whose util.scale gain is the camera height read from ${dataset}/dataset.yaml.
+  std::string graph(const std::string& var_line) const {
+    return "vars:\n  dataset: " + dir_.string() + "\n" + var_line +
+           "nodes:\n  - id: c\n    type: util.counter\n  - id: s\n    type: util.scale\n"
+           "    params: {gain: \"${h}\"}\n    inputs: {in: c.out}\n";
+  }
+  fs::path dir_;
+};
+
+TEST_F(FileVars, AValueFromTheDatasetAndAVarThatOverridesIt) {
+  const std::string yaml =
+      graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.down.position_body.2}\n");
+  auto g = check(yaml);
+  EXPECT_EQ(std::get<double>(g.nodes[1].values.at("gain")), 0.5);
+  EXPECT_EQ(g.spec.vars.at("h"), "0.5");
+  EXPECT_TRUE(g.spec.notes.empty());
+  furrow::GraphOptions o;
+  o.vars["h"] = "0.6";
+  EXPECT_EQ(std::get<double>(check(yaml, o).nodes[1].values.at("gain")), 0.6);
+}
+
+TEST_F(FileVars, AMissingFileTakesTheDefaultWithANoteOrIsAnError) {
+  furrow::GraphOptions o;
+  o.vars["dataset"] = (dir_ / "nowhere").string();
+  auto g = check(graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.down.position_body.2, "
+                       "default: \"0.60\"}\n"),
+                 o);
+  EXPECT_EQ(std::get<double>(g.nodes[1].values.at("gain")), 0.6);
+  ASSERT_EQ(g.spec.notes.size(), 1u);
+  EXPECT_NE(g.spec.notes[0].find("test.yaml:3:"), std::string::npos) << g.spec.notes[0];
+  EXPECT_NE(g.spec.notes[0].find("does not exist, using the default '0.60'"), std::string::npos);
+  expect_one(graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.down.position_body.2}\n"),
+             3, {"variable 'h' is read from", "nowhere/dataset.yaml", "does not exist",
+                 "--var h=VALUE"},
+             o);
+}
+
+TEST_F(FileVars, AMissingKeyOrABadSpecIsAnErrorAtTheVariable) {
+  // The file is there but lacks the key: an error even with a default (the dataset is wrong).
+  expect_one(graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.front.position_body.2, "
+                   "default: \"1\"}\n"),
+             3, {"has no 'cameras.front'", "--var h=VALUE"});
+  expect_one(graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.down.position_body.7}\n"),
+             3, {"has no 'cameras.down.position_body.7'"});
+  expect_one(graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.down}\n"), 3,
+             {"is not a single value"});
+  expect_one(graph("  h: {from: \"${dataset}/dataset.yaml\"}\n"), 3, {"needs 'from'", "'key'"});
+  const auto d = errors(graph("  h: {from: x.yaml, key: a, units: m}\n"));
+  ASSERT_GE(d.size(), 1u);
+  EXPECT_NE(d[0].message.find("unknown key 'units'"), std::string::npos) << dump(d);
+  std::ofstream(dir_ / "broken.yaml") << "a: [1, 2\n";
+  expect_one(graph("  h: {from: \"${dataset}/broken.yaml\", key: a}\n"), 3, {"cannot read", "broken.yaml:"});
+}
+
 }  // namespace

@@ -80,6 +80,10 @@ struct GraphSpec {
   // Top-level `max_degraded`: the run fails when a node had no usable output (Context::degraded)
   // on more than this share of its calls; `furrow run --max-degraded` overrides it.
   std::optional<double> max_degraded;
+  // What the parser wants the user to know without it being an error, "file:line:col: note: ...":
+  // a variable read from a file that does not exist took its `default`. `furrow run` and
+  // `furrow check` print them.
+  std::vector<std::string> notes;
 };
 
 struct GraphOptions {
