@@ -21,6 +21,7 @@
 #include "vo/icr_node.hpp"
 #include "vo/klt_node.hpp"
 #include "vo/odometry_node.hpp"
+#include "vo/opencv_baseline_node.hpp"
 #include "vo/phase_correlation_node.hpp"
 #include "vo/rigid_motion_node.hpp"
 #include "vo_test_images.hpp"
@@ -159,12 +160,16 @@ void expect_finite(const msg::Pose2D& p) {
   EXPECT_TRUE(p.covariance.allFinite());
 }
 
-// The image chain up to displacements for a method: "icr", "rigid" (KLT) or "arc" (phase).
+// The image chain up to displacements for a method: "icr", "rigid" (KLT), "arc" (phase) or
+// "baseline" (vo.opencv_baseline + least-squares rigid fit, as graphs/vo_opencv_baseline.yaml).
 std::vector<Packet> displacements(const std::string& method, const std::vector<Packet>& frames) {
   std::vector<Packet> flow =
       method == "arc"
           ? run_node<PhaseCorrelationNode>("{subpixel: sinc}", PhaseCorrelationNode::kImage, frames,
                                            PhaseCorrelationNode::kFlow)
+      : method == "baseline"
+          ? run_node<OpenCvBaselineNode>("", OpenCvBaselineNode::kImage, frames,
+                                         OpenCvBaselineNode::kFlow)
           : run_node<KltNode>("", KltNode::kImage, frames, KltNode::kFlow);
   const std::vector<Packet> ground =
       run_node<GroundProjectionNode>(projection_params(), GroundProjectionNode::kFlowIn, flow,
@@ -174,6 +179,10 @@ std::vector<Packet> displacements(const std::string& method, const std::vector<P
   }
   if (method == "rigid") {
     return run_node<RigidMotionNode>("", RigidMotionNode::kFlow, ground,
+                                     RigidMotionNode::kDisplacement);
+  }
+  if (method == "baseline") {
+    return run_node<RigidMotionNode>("{inlier_threshold: 0.05}", RigidMotionNode::kFlow, ground,
                                      RigidMotionNode::kDisplacement);
   }
   return run_node<ArcMotionNode>("", ArcMotionNode::kFlow, ground, ArcMotionNode::kDisplacement);
@@ -228,7 +237,7 @@ TEST_P(ChainTest, StraightDrivingGivesNoRotation) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Methods, ChainTest, ::testing::Values("icr", "rigid", "arc"));
+INSTANTIATE_TEST_SUITE_P(Methods, ChainTest, ::testing::Values("icr", "rigid", "arc", "baseline"));
 
 TEST(VoNodes, UniformFramesGiveZeroMotionZeroConfidenceNoNaN) {
   std::vector<Packet> frames;
