@@ -31,6 +31,9 @@
 #ifdef FURROW_HAVE_AB_CLI
 #include "ab_cli.hpp"
 #endif
+#ifdef FURROW_HAVE_IMPORT_CLI
+#include "import_cli.hpp"
+#endif
 
 namespace {
 
@@ -57,6 +60,7 @@ Verbs:
   sim            simulate a scenario into a dataset (furrow sim --help)
   calibrate      chessboard camera / stereo calibration (furrow calibrate --help)
   ab             run an A/B experiment: variants x datasets -> report (furrow ab --help)
+  import         turn an outside recording into a dataset (furrow import --help)
 
 Graph options (run, check, dot, freeze):
   --var NAME=VALUE        set ${NAME} in the graph file (repeatable)
@@ -333,6 +337,9 @@ int main(int argc, char** argv) {
 #endif
 #ifdef FURROW_HAVE_AB_CLI
     if (verb == "ab") return furrow::ab::run_ab_cli(rest, std::cout, std::cerr);
+#endif
+#ifdef FURROW_HAVE_IMPORT_CLI
+    if (verb == "import") return furrow::importer::run_import_cli(rest, std::cout, std::cerr);
 #endif
   }
   auto args = parse_args(argc, argv, status);

@@ -35,3 +35,4 @@ furrow_add_plugin(io SOURCES
   subscribe.cpp
   plugin.cpp
   LIBS furrow_dataset furrow_wire PkgConfig::ZMQ)
+include(${CMAKE_CURRENT_SOURCE_DIR}/import/import.cmake OPTIONAL)

@@ -177,6 +177,8 @@ std::optional<DatasetInfo> read_dataset_info(const fs::path& dir, std::string* e
     if (y["scenario"]) info.scenario = y["scenario"].as<std::string>();
     if (y["seed"]) info.seed = y["seed"].as<std::uint64_t>();
     if (y["generator"]) info.generator = y["generator"].as<std::string>();
+    if (y["source"]) info.source = y["source"].as<std::string>();
+    if (y["frames"]) info.frames = y["frames"].as<std::string>();
     for (const auto& s : y["streams"]) {
       StreamInfo si;
       si.name = s["name"].as<std::string>();
@@ -465,10 +467,12 @@ Status DatasetWriter::finish(DatasetInfo info) {
   y << YAML::Key << "generator" << YAML::Value << info.generator;
   y << YAML::Key << "scenario" << YAML::Value << info.scenario;
   y << YAML::Key << "seed" << YAML::Value << info.seed;
+  if (!info.source.empty()) y << YAML::Key << "source" << YAML::Value << info.source;
   y << YAML::Key << "frames" << YAML::Value
-    << "body: x forward, y left, z up, origin at the axle centre on the ground; world: field "
-       "plane, "
-       "origin at the field corner (station)";
+    << (info.frames.empty()
+            ? std::string("body: x forward, y left, z up, origin at the axle centre on the ground; "
+                          "world: field plane, origin at the field corner (station)")
+            : info.frames);
   y << YAML::Key << "streams" << YAML::Value << YAML::BeginSeq;
   for (const auto& s : info.streams) {
     y << YAML::Flow << YAML::BeginMap;

@@ -90,6 +90,9 @@ struct DatasetInfo {
   std::string scenario;  // file the dataset was generated from, if any
   std::uint64_t seed = 0;
   std::string generator = "furrow";
+  std::string source;  // where the data came from (furrow import: the recording), free text
+  // The frames' description written to dataset.yaml; "" = Furrow's simulated field.
+  std::string frames;
   std::map<std::string, CameraMounting> cameras;  // by stream name
   std::optional<StationInfo> station;
   std::vector<StreamInfo> streams;  // filled by DatasetWriter::finish / read_dataset_info

@@ -32,3 +32,12 @@ if(TARGET furrow_io_nodes)
     endif()
   endforeach()
 endif()
+# `furrow import` (plugins/io/import/): its pieces, and the verb end to end on recordings made here.
+if(TARGET furrow_import_cli)
+  furrow_add_test(test_io_import
+    SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_import.cpp
+    LIBS furrow_import_cli)
+  furrow_add_test(test_io_import_cli
+    SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_import_cli.cpp
+    LIBS furrow_import_cli furrow_dataset)
+endif()
