@@ -2,20 +2,25 @@
 # tracked with KLT, projected to the ground (4.4.3, eq. 4.7-4.9) and turned into a body motion by
 # the ICR (4.2.2); the two motions are fused by inverse variance (4.4.4, eq. 4.10), then dead
 # reckoning -> ${out}/trajectory.tum. Same skeleton as the single-camera vo_*.yaml graphs.
-# Camera mounting (defaults: the simulator's tractor and forward presets, dataset.yaml `cameras`):
-#   --var down_height=0.60 --var down_ahead=0.75
-#   --var front_height=1.0 --var front_ahead=0.9 --var front_tilt=0.3217505544  (atan(1 / 3))
+# Camera mounting: read from the dataset's dataset.yaml (`cameras.down`, `cameras.front`), so a
+# recording replays with its own geometry; --var overrides (--var front_tilt=0.33). Only when
+# dataset.yaml does not exist are the simulator's tractor and forward presets used, with a note.
 # Needs a dataset with both `down` and `front` streams recorded at the same stamps.
 name: vo_two_camera
 description: Downward + forward-tilted KLT/ICR visual odometry fused by inverse variance
 vars:
   dataset: out/datasets/two_camera
   out: out/vo_two_camera
-  down_height: "0.60"
-  down_ahead: "0.75"
-  front_height: "1.0"
-  front_ahead: "0.9"
-  front_tilt: "0.3217505544"
+  down_height: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.2, default: "0.60"}
+  down_ahead: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.0, default: "0.75"}
+  down_lateral: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.1, default: "0"}
+  down_tilt: {from: "${dataset}/dataset.yaml", key: cameras.down.pitch_down_rad, default: "1.5707963267948966"}
+  down_yaw: {from: "${dataset}/dataset.yaml", key: cameras.down.yaw_rad, default: "0"}
+  front_height: {from: "${dataset}/dataset.yaml", key: cameras.front.position_body.2, default: "1.0"}
+  front_ahead: {from: "${dataset}/dataset.yaml", key: cameras.front.position_body.0, default: "0.9"}
+  front_lateral: {from: "${dataset}/dataset.yaml", key: cameras.front.position_body.1, default: "0"}
+  front_tilt: {from: "${dataset}/dataset.yaml", key: cameras.front.pitch_down_rad, default: "0.3217505544"}
+  front_yaw: {from: "${dataset}/dataset.yaml", key: cameras.front.yaw_rad, default: "0"}
 nodes:
   - id: data
     type: capture.dataset
@@ -35,7 +40,7 @@ nodes:
     inputs: {image: undistort.out}
   - id: project
     type: vo.ground_projection
-    params: {model: pinhole, calibration: "${dataset}/calib/down.yaml", height: "${down_height}", ahead: "${down_ahead}"}
+    params: {model: pinhole, calibration: "${dataset}/calib/down.yaml", height: "${down_height}", ahead: "${down_ahead}", lateral: "${down_lateral}", tilt: "${down_tilt}", yaw: "${down_yaw}"}
     inputs: {flow: flow.flow}
   - id: down_motion
     type: vo.icr
@@ -47,7 +52,7 @@ nodes:
     inputs: {image: front_undistort.out}
   - id: front_project
     type: vo.ground_projection
-    params: {model: pinhole, calibration: "${dataset}/calib/front.yaml", height: "${front_height}", ahead: "${front_ahead}", tilt: "${front_tilt}", max_range: 6.0}
+    params: {model: pinhole, calibration: "${dataset}/calib/front.yaml", height: "${front_height}", ahead: "${front_ahead}", lateral: "${front_lateral}", tilt: "${front_tilt}", yaw: "${front_yaw}", max_range: 6.0}
     inputs: {flow: front_flow.flow}
   - id: front_motion
     type: vo.icr

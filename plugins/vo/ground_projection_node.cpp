@@ -47,9 +47,10 @@ void GroundProjectionNode::declare(Contract<Params>& c) {
       .min(0)
       .unit("m/px");
   c.param(&Params::height, "height", "camera centre above the ground").range(0.01, 20).unit("m");
+  // The upper bound allows pi/2 as dataset.yaml writes it (1.5707963267949, rounded up).
   c.param(&Params::tilt, "tilt",
           "optical axis below the horizontal: pi/2 = looking down; eq. 4.7 tilt = atan(H / D)")
-      .range(0.01, 1.5707963267948966)
+      .range(0.01, 1.5707963268)
       .unit("rad");
   c.param(&Params::ahead, "ahead", "camera position ahead of the axle centre").range(-10, 10).unit("m");
   c.param(&Params::lateral, "lateral", "camera position left of the axle centre").range(-10, 10).unit("m");
@@ -112,7 +113,8 @@ Status GroundProjectionNode::projector_for(cv::Size size, const GroundProjector*
     return Status::ok();
   }
   double fx = p_.fx, fy = p_.fy;
-  double cx = 0.5 * size.width, cy = 0.5 * size.height;
+  // Without a calibration: the image centre in the pixel-centre convention the calibrations use.
+  double cx = 0.5 * (size.width - 1), cy = 0.5 * (size.height - 1);
   if (!calib_size_.empty()) {
     // Pixel-centre convention: (c + 0.5) * s - 0.5 keeps the principal ray through the same scene
     // point when the undistort node resizes.

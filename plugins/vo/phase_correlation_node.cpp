@@ -73,8 +73,11 @@ Status PhaseCorrelationNode::process(const InputSet& in, OutputSet& out) {
     const PhaseShift s = correlator_.process(frame.image);
     if (s.valid && std::isfinite(s.shift.x) && std::isfinite(s.shift.y) &&
         std::isfinite(s.response)) {
-      const cv::Point2f centre(0.5f * static_cast<float>(field.image_size.width),
-                               0.5f * static_cast<float>(field.image_size.height));
+      // The shift is the motion of the window's centre, pixel (w - 1) / 2, (h - 1) / 2 in the
+      // pixel-centre convention of the calibrations (the simulator's principal point): placed
+      // there, vo.ground_projection maps it to the camera's foot point exactly.
+      const cv::Point2f centre(0.5f * static_cast<float>(field.image_size.width - 1),
+                               0.5f * static_cast<float>(field.image_size.height - 1));
       msg::Track t;
       t.cur = centre;
       t.prev = centre - cv::Point2f(static_cast<float>(s.shift.x), static_cast<float>(s.shift.y));

@@ -12,7 +12,7 @@ namespace furrow::vo {
 // eq. 4.1-4.5), as a one-vector image flow field so the rest of the chain is the KLT chain's.
 //
 // Input `image` (ImageFrame, grey or BGR, undistorted). Output `flow` (FlowField, pixels): one
-// track whose `cur` is the image centre (w/2, h/2) and whose `prev` is where that ground point was
+// track whose `cur` is the image centre ((w-1)/2, (h-1)/2) and whose `prev` is where that ground point was
 // in the previous frame, centre - shift; track quality and field confidence are the peak response
 // (1 = identical frames). A response below `min_response`, a textureless frame, the first frame and
 // the first frame after a size change give a field with no tracks and confidence 0. The heading

@@ -144,7 +144,12 @@ const std::vector<Copy> kCopies = {
       {"stereo.range_bearing", "VO only"},
       {"fusion.ekf", "VO only"}},
      {{"undistort", "calibration", "dataset var default: small_default recording, not field_test"},
-      {"vo.ground_projection", "calibration", "dataset var default: small_default, not field_test"}}},
+      {"vo.ground_projection", "calibration", "dataset var default: small_default, not field_test"},
+      // The VO graphs read the whole mounting from dataset.yaml (issue 15); field_test.yaml
+      // leaves these three at the node's defaults, which are the values read without a dataset.
+      {"vo.ground_projection", "lateral", "from dataset.yaml cameras.down (default 0 = node's)"},
+      {"vo.ground_projection", "tilt", "from dataset.yaml cameras.down (default pi/2 = node's)"},
+      {"vo.ground_projection", "yaw", "from dataset.yaml cameras.down (default 0 = node's)"}}},
 };
 
 // Graphs that hold chain node types but are not copies of field_test.yaml's chain: the VO method

@@ -216,6 +216,52 @@ TEST(VoNodesIntegration, SquareLoop) {
   EXPECT_LT(r.final_error, 0.10 * r.distance);
 }
 
+// The camera mounting comes from the dataset: the rover preset's camera is 0.50 m high and 0.15 m
+// behind the axle (the graphs' fallback is the tractor's 0.60 m, 0.75 m ahead). Run without any
+// --var, the distance must come out right; with the tractor's height it would be 20 % long.
+constexpr const char* kRoverStraight = R"(name: vo_nodes_rover_straight_5m
+seed: 13
+vehicle:
+  start: {x: 1.0, y: 2.0, theta: 0.0}
+  manoeuvre: {pattern: straight, length_m: 5}
+  controller: {gear: 3, throttle: 0.8}
+sensors:
+  down: {preset: rover, rate_hz: 30, width: 320, height: 240}
+  groundtruth: {rate_hz: 30}
+texture: procedural
+)";
+
+TEST(VoNodesIntegration, TheMountingComesFromTheDataset) {
+  if (!plugins_available()) GTEST_SKIP() << "furrow binary or io/undistort/vo plugins not built";
+  const fs::path data = dataset("rover_straight_5m_320", kRoverStraight);
+  ASSERT_FALSE(data.empty()) << "furrow sim failed";
+  // What the graph reads (GraphSpec::vars after the file variables).
+  GraphOptions opt;
+  opt.vars["dataset"] = data.string();
+  const GraphSpec spec = parse_graph_file(
+      fs::path(::furrow::test::source_dir()) / "graphs" / "vo_klt_icr.yaml", opt);
+  EXPECT_DOUBLE_EQ(std::stod(spec.vars.at("down_height")), 0.5);
+  EXPECT_DOUBLE_EQ(std::stod(spec.vars.at("down_ahead")), -0.15);
+  EXPECT_TRUE(spec.notes.empty());
+  for (const char* graph : {"vo_klt_icr", "vo_klt_rigid"}) {
+    const Result r = run_vo(graph, data, "rover");
+    ASSERT_TRUE(r.ok) << graph;
+    report(std::string("rover_straight_5m_") + graph, r);
+    EXPECT_GT(r.distance, 4.5);
+    // Scale error of a wrong height shows in the final error along the path: 0.6 / 0.5 would
+    // put it at 20 % of the distance.
+    EXPECT_LT(r.final_error, 0.03 * r.distance) << graph;
+  }
+  // A --var still overrides the dataset (and so shows what ignoring the mounting costs).
+  GraphOptions wrong = opt;
+  wrong.vars["down_height"] = "0.60";
+  EXPECT_DOUBLE_EQ(std::stod(parse_graph_file(fs::path(::furrow::test::source_dir()) / "graphs" /
+                                                  "vo_klt_icr.yaml",
+                                              wrong)
+                                 .vars.at("down_height")),
+                   0.6);
+}
+
 // ---- no silent degradation: `furrow run` on frames without texture ---------------------------
 
 std::string read_text(const fs::path& file) {
