@@ -24,3 +24,19 @@ foreach(_dep furrow furrow_vo furrow_io furrow_undistort furrow_capture)
     add_dependencies(test_vo_nodes_integration ${_dep})
   endif()
 endforeach()
+
+# The real recording ../shared/data/real/opticflow_direct_dev imported with `furrow import` and run
+# through every downward VO graph and the OpenCV baseline (skips without ../shared/data). About
+# 100 s on two loaded cores (an import and four graphs over 1366 frames): labelled slow.
+if(TARGET furrow_eval)
+  furrow_add_test(test_vo_real_recording
+    SOURCES
+      test_vo_real_recording.cpp
+    LIBS furrow_eval Furrow::furrow
+    LABELS slow)
+  foreach(_dep furrow furrow_vo furrow_io furrow_undistort)
+    if(TARGET ${_dep})
+      add_dependencies(test_vo_real_recording ${_dep})
+    endif()
+  endforeach()
+endif()
