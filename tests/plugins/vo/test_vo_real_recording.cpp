@@ -100,7 +100,8 @@ Figures run(const std::string& graph, const std::string& motion_node = "motion")
   const eval::Trajectory est = eval::read_tum(out / "trajectory.tum");
   const eval::Trajectory gt = eval::read_tum(data / "groundtruth.tum");
   f.poses = static_cast<std::int64_t>(est.size());
-  const eval::EvalResult e = eval::evaluate(est, gt);
+  const eval::EvalOptions options;  // 1 s heading increments; a named object keeps GCC 12 quiet
+  const eval::EvalResult e = eval::evaluate(est, gt, options);
   f.incr_1s_rms_deg = e.heading_increments.at(0).rms_rad * kDeg;
   f.heading_rms_deg = e.unaligned.heading.rmse * kDeg;  // VO starts at the true pose
   f.ran = true;
