@@ -9,6 +9,7 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -34,6 +35,9 @@
 #endif
 #ifdef FURROW_HAVE_VIEW_CLI
 #include "furrow/view/view.hpp"
+#endif
+#ifdef FURROW_HAVE_IMPORT_CLI
+#include "import_cli.hpp"
 #endif
 
 namespace {
@@ -63,6 +67,7 @@ Verbs:
   calibrate      chessboard camera / stereo calibration (furrow calibrate --help)
   ab             run an A/B experiment: variants x datasets -> report (furrow ab --help)
   view OUT       replay a finished run's output folder in the browser (furrow view --help)
+  import         turn an outside recording into a dataset (furrow import --help)
 
 Graph options (run, check, dot, freeze):
   --var NAME=VALUE        set ${NAME} in the graph file (repeatable)
@@ -78,6 +83,9 @@ Run options:
                           writes ${out}/view.json at the end for `furrow view` (docs/view.md)
   --view-bind ADDR        address the view listens on (default 127.0.0.1, loopback only)
   --view-wait             start the run once a browser has connected to the view
+  --max-degraded F        fail (exit 1) when a node had no usable output on more than this share
+                          of its calls, e.g. 0.05 (overrides the graph's `max_degraded`). Every
+                          run warns once per node above 5 % and ends with a summary of them.
 
 Plugins are searched in FURROW_PLUGIN_PATH (colon-separated) and next to this binary.
 Exit status: 0 success, 1 the run failed, 2 bad usage or an invalid graph.
@@ -183,6 +191,17 @@ std::optional<Args> parse_args(int argc, char** argv, int& status) {
       }
     } else if (s == "--stats") {
       a.run.collect_stats = true;
+    } else if (s == "--max-degraded") {
+      auto x = value("--max-degraded");
+      if (!x) return std::nullopt;
+      char* end = nullptr;
+      const double f = std::strtod(x->c_str(), &end);
+      if (x->empty() || *end != '\0' || !(f >= 0.0 && f <= 1.0)) {
+        status = usage_error("--max-degraded expects a share from 0 to 1 (e.g. 0.05), got '" + *x +
+                             "'");
+        return std::nullopt;
+      }
+      a.run.max_degraded = f;
     } else if (s == "--trace") {
       auto x = value("--trace");
       if (!x) return std::nullopt;
@@ -225,6 +244,7 @@ std::optional<furrow::ValidatedGraph> load_graph(const Args& a, const furrow::No
   }
   try {
     furrow::GraphSpec spec = furrow::parse_graph_file(a.positional[0], a.graph);
+    for (const auto& note : spec.notes) std::cerr << note << "\n";
     return furrow::validate_graph(spec, registry);
   } catch (const furrow::GraphError& e) {
     std::cerr << e.what() << "\n";
@@ -380,6 +400,12 @@ int cmd_graph(const Args& a) {
     }
   }
 #endif
+  // Always, with or without --stats: a node that produced nothing usable must not go unnoticed.
+  const std::string degraded = furrow::format_degraded(result);
+  if (!degraded.empty()) {
+    std::istringstream lines(degraded);
+    for (std::string l; std::getline(lines, l);) std::cerr << "furrow: degraded: " << l << "\n";
+  }
   if (result.status.is_error()) {
     std::cerr << "furrow: run failed: " << result.status.message() << "\n";
     return 1;
@@ -414,6 +440,9 @@ int main(int argc, char** argv) {
 #endif
 #ifdef FURROW_HAVE_VIEW_CLI
     if (verb == "view") return furrow::view::run_view_cli(rest, std::cout, std::cerr);
+#endif
+#ifdef FURROW_HAVE_IMPORT_CLI
+    if (verb == "import") return furrow::importer::run_import_cli(rest, std::cout, std::cerr);
 #endif
   }
   auto args = parse_args(argc, argv, status);

@@ -68,13 +68,16 @@ Status PhaseCorrelationNode::process(const InputSet& in, OutputSet& out) {
   field.image_size = frame.image.size();
   field.dt = gate_.dt();
   if (frame.image.empty()) {
-    ctx_->count("empty_frames");
+    ctx_->degraded("empty_frame");
   } else {
     const PhaseShift s = correlator_.process(frame.image);
     if (s.valid && std::isfinite(s.shift.x) && std::isfinite(s.shift.y) &&
         std::isfinite(s.response)) {
-      const cv::Point2f centre(0.5f * static_cast<float>(field.image_size.width),
-                               0.5f * static_cast<float>(field.image_size.height));
+      // The shift is the motion of the window's centre, pixel (w - 1) / 2, (h - 1) / 2 in the
+      // pixel-centre convention of the calibrations (the simulator's principal point): placed
+      // there, vo.ground_projection maps it to the camera's foot point exactly.
+      const cv::Point2f centre(0.5f * static_cast<float>(field.image_size.width - 1),
+                               0.5f * static_cast<float>(field.image_size.height - 1));
       msg::Track t;
       t.cur = centre;
       t.prev = centre - cv::Point2f(static_cast<float>(s.shift.x), static_cast<float>(s.shift.y));
@@ -83,7 +86,9 @@ Status PhaseCorrelationNode::process(const InputSet& in, OutputSet& out) {
       field.tracks.push_back(t);
       field.confidence = t.quality;
     } else if (!s.reset) {
-      ctx_->count("low_response");
+      // No texture in this or the previous frame gives response 0; a textured pair whose peak is
+      // below min_response is a weak peak (blur, repeated texture, too large a shift).
+      ctx_->degraded(s.response > 0.0 ? "weak_peak" : "no_texture");
     }
   }
   out.emit(kFlow, in.stamp(), std::move(field));
