@@ -5,8 +5,11 @@ project(Furrow VERSION 0.1.0 LANGUAGES CXX
 option(FURROW_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FURROW_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ON)
 option(FURROW_BUILD_PLUGINS "Build the node plugins" ON)
-option(FURROW_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
-option(FURROW_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+# FURROW_SANITIZE: OFF, address (AddressSanitizer + UndefinedBehaviorSanitizer; ON means the
+# same, as it did when this was a bool) or thread (ThreadSanitizer). docs/testing.md.
+set(FURROW_SANITIZE OFF CACHE STRING "Sanitizer build: OFF, address (ASan+UBSan, also ON) or thread (TSan)")
+set_property(CACHE FURROW_SANITIZE PROPERTY STRINGS OFF address thread)
+option(FURROW_FUZZ "Build libFuzzer targets (needs clang; instruments every library for ASan+UBSan)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -30,12 +33,33 @@ set(FURROW_PLUGIN_INSTALL_DIR ${CMAKE_INSTALL_LIBDIR}/furrow/plugins)
 set(FURROW_PLUGIN_OUTPUT_DIR ${CMAKE_BINARY_DIR}/${FURROW_PLUGIN_INSTALL_DIR})
 set(FURROW_SHARED_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared/data)
 
-if(FURROW_SANITIZE)
+string(TOLOWER "${FURROW_SANITIZE}" _furrow_sanitize)
+if(_furrow_sanitize MATCHES "^(address|on|yes|true|1)$" OR FURROW_FUZZ)
   # vptr is off: oneTBB's flow-graph headers downcast in destruct_and_deallocate in a way UBSan's
   # vptr check rejects (a false positive inside the library, not in Furrow's code).
   add_compile_options(-fsanitize=address,undefined -fno-sanitize=vptr -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined -fno-sanitize=vptr)
+elseif(_furrow_sanitize STREQUAL "thread")
+  # oneTBB's scheduler (libtbb.so) is not instrumented: tests/tsan.supp says which of its reports
+  # are benign, and setup.sh's test_tsan runs with it.
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC warns about every std::atomic_thread_fence in oneTBB's headers (TSan ignores fences);
+    # Furrow's own code uses none.
+    add_compile_options(-Wno-tsan)
+  endif()
+elseif(NOT _furrow_sanitize MATCHES "^(off|no|false|0|)$")
+  message(FATAL_ERROR "FURROW_SANITIZE=${FURROW_SANITIZE}: expected OFF, address (or ON) or thread")
+endif()
+if(FURROW_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "FURROW_FUZZ needs clang++ (CXX=clang++), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  # Coverage feedback from every library a fuzzer links, not only from its own file; the fuzzers
+  # link libFuzzer's main (furrow_add_fuzzer in cmake/FurrowTesting.cmake).
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(Threads REQUIRED)

@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # Furrow: one script, two jobs (see README.md).
 #   ./setup.sh run    install Debian packages, build, make the default dataset, run the main job
-#   ./setup.sh test   install Debian packages, build, run every test (incl. ASan/UBSan, fuzzing,
-#                     an out-of-tree plugin against the installed package, the .deb)
+#   ./setup.sh test [STAGE...]  install Debian packages, build, run every test stage (or the named
+#                     ones): ctest, install (an out-of-tree plugin against the installed package),
+#                     package (the .deb), asan (plugin + framework tests under ASan/UBSan), tsan
+#                     (executor and live-mode tests under ThreadSanitizer), fuzz (every parser's
+#                     libFuzzer target for FUZZ_SECONDS each); docs/testing.md
 #   ./setup.sh package  install Debian packages, build, make build/furrow_<version>_<arch>.deb
 # Environment: JOBS (default 2), BUILD_DIR (default build), FURROW_SKIP_APT=1 to skip apt-get,
+#   FUZZ_SECONDS (default 15: time per fuzz target in `test`),
 #   FURROW_WITH_FFTW=1 to build phase correlation on FFTW 3 (GPL-2+: the binaries become GPL; the
 #   default build and the .deb use OpenCV's DFT and stay Apache-2.0).
 set -euo pipefail
@@ -29,6 +33,17 @@ if [ "${FURROW_WITH_FFTW:-0}" = 1 ]; then
 fi
 
 log() { printf '\n== %s\n' "$*" >&2; }
+
+# Runs a stage and logs how long it took (the end of `./setup.sh test` lists them all).
+STAGE_TIMES=()
+timed() {
+  local name=$1 t0=$SECONDS
+  shift
+  "$@"
+  local took=$((SECONDS - t0))
+  STAGE_TIMES+=("$name=${took}s")
+  log "stage $name passed in $took s"
+}
 
 install_packages() {
   [ "${FURROW_SKIP_APT:-0}" = 1 ] && return 0
@@ -57,6 +72,11 @@ build_main() {
 }
 
 # The main job: the thesis's field test on a small simulated dataset made by the repository.
+test_ctest() {
+  log "unit, plugin and integration tests (ctest, $BUILD_DIR)"
+  (cd "$BUILD_DIR" && ctest --output-on-failure -j"$JOBS" --timeout 600)
+}
+
 main_job() {
   local furrow="$BUILD_DIR/bin/furrow"
   local dataset=${DATASET:-data/default}
@@ -78,31 +98,74 @@ main_job() {
   log "done: results in $out"
 }
 
-test_sanitized() {
-  log "framework tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan)"
-  # Only the util plugin: the framework tests need nothing else, and this keeps the stage short.
-  configure_build build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFURROW_SANITIZE=ON \
-    -DFURROW_BUILD_BENCHMARKS=OFF -DFURROW_PLUGINS=util
-  cmake --build build-asan -j"$JOBS" --target furrow_framework_tests
-  (cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    ctest -L framework --output-on-failure -j"$JOBS")
+# The sanitizer trees build at -O1 (-O2/-O3 take longer to compile and hide less, -O0 runs the
+# image-heavy tests several times slower) and only what their tests need.
+SAN_BUILD=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g -DNDEBUG"
+  -DFURROW_BUILD_BENCHMARKS=OFF)
+
+# Every framework, plugin, eval, ab and calibrate test under ASan + UBSan, except label `slow`
+# (test_control_closed_loop: the whole closed-loop system, 30-40 s of CPU in Release, several
+# minutes under ASan; its parts run here in test_control and test_control_model_loop).
+test_asan() {
+  log "framework, plugin and tool tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan, all but label slow)"
+  configure_build build-asan "${SAN_BUILD[@]}" -DFURROW_SANITIZE=address -DFURROW_PLUGINS=all
+  cmake --build build-asan -j"$JOBS"
+  (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest -LE '^slow$' --output-on-failure -j"$JOBS" --timeout 900)
 }
 
+# The executor's lock-free parts and the live mode under ThreadSanitizer: the framework executor
+# tests (replay and live, 1/2/8 threads), io.publish/io.subscribe and a live EKF graph
+# (test_io_network), the station/tractor split as three `furrow` processes (test_io_split_graphs),
+# and the actuation sink's sender thread and live graphs (test_actuation). oneTBB's scheduler is a
+# prebuilt, uninstrumented libtbb: tests/tsan.supp lists what TSan cannot see there, with why.
+TSAN_TESTS=(test_framework_executor test_io_network test_io_split_graphs test_actuation)
+TSAN_FILTER='^((Threads|Modes)/)?(Executor[A-Za-z]*|Network|SplitGraphs|ActuationSink[A-Za-z]*)\.'
+test_tsan() {
+  log "executor, live-mode and actuation tests under ThreadSanitizer (build-tsan)"
+  configure_build build-tsan "${SAN_BUILD[@]}" -DFURROW_SANITIZE=thread \
+    "-DFURROW_PLUGINS=util;io;vo;undistort;stereo;fusion;sim;actuation"
+  cmake --build build-tsan -j"$JOBS" --target "${TSAN_TESTS[@]}"
+  # halt_on_error: the first report fails the test (and a `furrow` child exits non-zero), so no
+  # race goes by as a warning in a passing log.
+  (cd build-tsan && TSAN_OPTIONS="suppressions=$ROOT/tests/tsan.supp halt_on_error=1 second_deadlock_stack=1 history_size=4" \
+    ctest -R "$TSAN_FILTER" --output-on-failure -j"$JOBS" --timeout 900)
+}
+
+# Each parser of outside input, FUZZ_SECONDS (default 15) per target on a copy of its committed
+# seeds (libFuzzer adds what it finds to the first corpus folder): fuzzer name, seeds, dictionary.
+FUZZERS=(
+  "fuzz_graph_loader tests/framework/fuzz_corpus tests/framework/fuzz_graph.dict"
+  "fuzz_frame_decoder tests/plugins/actuation/fuzz_corpus -"
+  "fuzz_png_reader tests/plugins/io/fuzz_corpus/png_reader -"
+  "fuzz_wire tests/plugins/io/fuzz_corpus/wire tests/plugins/io/fuzz_wire.dict"
+  "fuzz_dataset tests/plugins/io/fuzz_corpus/dataset -"
+  "fuzz_tum tests/eval/fuzz_corpus -"
+  "fuzz_scenario tests/plugins/sim/fuzz_corpus tests/plugins/sim/fuzz_scenario.dict"
+  "fuzz_experiment tests/ab/fuzz_corpus tests/ab/fuzz_experiment.dict"
+)
 test_fuzz() {
-  log "fuzzing the graph loader and the actuator frame decoder, 30 s each (build-fuzz, clang + libFuzzer)"
+  local seconds=${FUZZ_SECONDS:-15}
+  log "fuzzing every parser of outside input, $seconds s each (build-fuzz, clang + libFuzzer + ASan/UBSan)"
   CXX=clang++ CC=clang configure_build build-fuzz -DFURROW_FUZZ=ON -DFURROW_BUILD_TESTS=ON \
-    -DFURROW_BUILD_BENCHMARKS=OFF -DFURROW_PLUGINS=util
-  cmake --build build-fuzz -j"$JOBS" --target fuzz_graph_loader fuzz_frame_decoder
-  local corpus
-  # On copies of the seeds: libFuzzer adds what it finds to the first corpus folder.
-  corpus=$(mktemp -d)
-  cp tests/framework/fuzz_corpus/* "$corpus"/
-  ./build-fuzz/tests/fuzz_graph_loader -max_total_time=30 -print_final_stats=1 "$corpus"
-  rm -rf "$corpus"
-  corpus=$(mktemp -d)
-  cp tests/plugins/actuation/fuzz_corpus/* "$corpus"/
-  ./build-fuzz/tests/fuzz_frame_decoder -max_total_time=30 -print_final_stats=1 "$corpus"
-  rm -rf "$corpus"
+    -DFURROW_BUILD_BENCHMARKS=OFF "-DFURROW_PLUGINS=util;io;sim"
+  cmake --build build-fuzz -j"$JOBS" --target furrow_fuzzers
+  local entry name seeds dict corpus
+  for entry in "${FUZZERS[@]}"; do
+    read -r name seeds dict <<< "$entry"
+    corpus=$(mktemp -d)
+    cp "$seeds"/* "$corpus"/
+    local args=(-max_total_time="$seconds" -print_final_stats=1 -timeout=10 -rss_limit_mb=2048)
+    [ "$dict" != - ] && args+=(-dict="$dict")
+    echo "-- $name: $seconds s on $(ls "$seeds" | wc -l) seeds"
+    # A crash leaves crash-<sha1> in build-fuzz/ (docs/testing.md: reproduce, then add it to the
+    # seeds with a unit test).
+    ./build-fuzz/tests/"$name" "${args[@]}" -artifact_prefix=build-fuzz/ "$corpus" 2> "build-fuzz/$name.log" ||
+      { tail -60 "build-fuzz/$name.log"; rm -rf "$corpus"; return 1; }
+    grep -E "^stat::number_of_executed_units|Done [0-9]+ runs" "build-fuzz/$name.log" | tail -1
+    rm -rf "$corpus"
+  done
 }
 
 test_install() {
@@ -165,15 +228,30 @@ case "${1:-}" in
     main_job
     ;;
   test)
+    shift
+    stages=("$@")
+    [ ${#stages[@]} -eq 0 ] && stages=(ctest install package asan tsan fuzz)
+    for stage in "${stages[@]}"; do
+      case "$stage" in
+        ctest | install | package | asan | tsan | fuzz) ;;
+        *) echo "unknown test stage '$stage' (ctest install package asan tsan fuzz)" >&2; exit 2 ;;
+      esac
+    done
     install_packages
-    build_main
-    log "unit, plugin and integration tests (ctest)"
-    (cd "$BUILD_DIR" && ctest --output-on-failure -j"$JOBS" --timeout 600)
-    test_install
-    test_package
-    test_sanitized
-    test_fuzz
-    log "all tests passed"
+    case " ${stages[*]} " in
+      *" ctest "* | *" install "* | *" package "*) timed build build_main ;;
+    esac
+    for stage in "${stages[@]}"; do
+      case "$stage" in
+        ctest) timed ctest test_ctest ;;
+        install) timed install test_install ;;
+        package) timed package test_package ;;
+        asan) timed asan test_asan ;;
+        tsan) timed tsan test_tsan ;;
+        fuzz) timed fuzz test_fuzz ;;
+      esac
+    done
+    log "all tests passed; stage times: ${STAGE_TIMES[*]}"
     ;;
   package)
     install_packages

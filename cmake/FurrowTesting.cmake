@@ -24,3 +24,18 @@ function(furrow_add_test name)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${_props})
 endfunction()
+
+# furrow_add_fuzzer(NAME SOURCES src... [LIBS lib...]): a libFuzzer target in build/tests/ (only
+# with FURROW_FUZZ=ON and clang, which instruments every library of the tree for coverage, ASan
+# and UBSan; the top-level CMakeLists.txt). setup.sh's test_fuzz runs each one on a copy of its
+# seeds, for a fixed time; docs/testing.md says how to run one alone and replay a crash.
+function(furrow_add_fuzzer name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_compile_features(${name} PRIVATE cxx_std_17)
+  target_compile_options(${name} PRIVATE -g)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} furrow_warnings)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  set_property(GLOBAL APPEND PROPERTY FURROW_FUZZERS ${name})
+endfunction()

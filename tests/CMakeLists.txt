@@ -29,22 +29,32 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ab/CMakeLists.txt)
   add_subdirectory(ab)
 endif()
 
-# ---- libFuzzer target for the actuator frame decoder (clang only; tests/framework/CMakeLists.txt
-# stops with a clear message for another compiler). frame.cpp is compiled into the fuzzer itself
-# (coverage + sanitizers, no plugin needed), so it builds whatever FURROW_PLUGINS selects.
-# Run it on a copy of the seeds (libFuzzer adds what it finds to the first corpus folder):
-#   corpus=$(mktemp -d) && cp tests/plugins/actuation/fuzz_corpus/* "$corpus"/
-#   build-fuzz/tests/fuzz_frame_decoder -max_total_time=60 "$corpus"
+# ---- libFuzzer targets (FURROW_FUZZ=ON, clang; cmake/FurrowTesting.cmake furrow_add_fuzzer). One
+# per parser of outside input, next to the tests of its area, seeds in the area's fuzz_corpus/;
+# setup.sh's test_fuzz runs every one (docs/testing.md). The graph loader's is in
+# tests/framework/CMakeLists.txt. The frame decoder compiles frame.cpp in, so it builds whatever
+# FURROW_PLUGINS selects.
 if(FURROW_FUZZ)
-  add_executable(fuzz_frame_decoder
+  furrow_add_fuzzer(fuzz_frame_decoder SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/plugins/actuation/fuzz_frame_decoder.cpp
     ${PROJECT_SOURCE_DIR}/plugins/actuation/frame.cpp)
   target_include_directories(fuzz_frame_decoder PRIVATE ${PROJECT_SOURCE_DIR}/plugins)
-  target_compile_features(fuzz_frame_decoder PRIVATE cxx_std_17)
-  target_compile_options(fuzz_frame_decoder PRIVATE
-    -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer -g)
-  target_link_options(fuzz_frame_decoder PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(fuzz_frame_decoder PRIVATE furrow_warnings)
-  set_target_properties(fuzz_frame_decoder PROPERTIES
-    RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  if(TARGET furrow_dataset)
+    furrow_add_fuzzer(fuzz_png_reader SOURCES plugins/io/fuzz_png_reader.cpp LIBS furrow_dataset)
+    furrow_add_fuzzer(fuzz_dataset SOURCES plugins/io/fuzz_dataset.cpp LIBS furrow_dataset)
+  endif()
+  if(TARGET furrow_wire)
+    furrow_add_fuzzer(fuzz_wire SOURCES plugins/io/fuzz_wire.cpp LIBS furrow_wire)
+  endif()
+  if(TARGET furrow_sim_cli)
+    furrow_add_fuzzer(fuzz_scenario SOURCES plugins/sim/fuzz_scenario.cpp LIBS furrow_sim_cli)
+  endif()
+  if(TARGET furrow_eval)
+    furrow_add_fuzzer(fuzz_tum SOURCES eval/fuzz_tum.cpp LIBS furrow_eval)
+  endif()
+  if(TARGET furrow_ab_cli)
+    furrow_add_fuzzer(fuzz_experiment SOURCES ab/fuzz_experiment.cpp LIBS furrow_ab_cli)
+  endif()
+  get_property(_fuzzers GLOBAL PROPERTY FURROW_FUZZERS)
+  add_custom_target(furrow_fuzzers DEPENDS ${_fuzzers})
 endif()

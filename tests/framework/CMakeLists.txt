@@ -64,26 +64,16 @@ endforeach()
 add_dependencies(test_framework_loader ${_fixture_targets})
 add_dependencies(test_framework_cli furrow)
 
-# ---- libFuzzer target (clang only). The parser and validator sources are compiled into the
-# fuzzer itself so that they carry the coverage and sanitizer instrumentation; no dlopen.
+# ---- libFuzzer target (FURROW_FUZZ, clang). The parser and validator sources are compiled into the
+# fuzzer itself; no dlopen.
 if(FURROW_FUZZ)
-  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-    message(FATAL_ERROR "FURROW_FUZZ needs clang++ (CXX=clang++), not ${CMAKE_CXX_COMPILER_ID}")
-  endif()
   set(_src ${PROJECT_SOURCE_DIR}/framework/src)
-  add_executable(fuzz_graph_loader fuzz_graph_loader.cpp
-    ${_src}/graph.cpp ${_src}/params.cpp ${_src}/node.cpp ${_src}/registry.cpp)
+  furrow_add_fuzzer(fuzz_graph_loader SOURCES fuzz_graph_loader.cpp
+    ${_src}/graph.cpp ${_src}/params.cpp ${_src}/node.cpp ${_src}/registry.cpp
+    LIBS yaml-cpp opencv_core Eigen3::Eigen Threads::Threads ${CMAKE_DL_LIBS})
   target_include_directories(fuzz_graph_loader PRIVATE ${PROJECT_SOURCE_DIR}/framework/include)
-  target_compile_features(fuzz_graph_loader PRIVATE cxx_std_17)
   target_compile_definitions(fuzz_graph_loader PRIVATE
     FURROW_PLUGIN_RELDIR="${FURROW_PLUGIN_INSTALL_DIR}")
-  target_compile_options(fuzz_graph_loader PRIVATE
-    -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer -g)
-  target_link_options(fuzz_graph_loader PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(fuzz_graph_loader PRIVATE yaml-cpp opencv_core Eigen3::Eigen
-                        Threads::Threads ${CMAKE_DL_LIBS} furrow_warnings)
-  set_target_properties(fuzz_graph_loader PROPERTIES
-    RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 endif()
 
 # `ctest -L framework` runs these; `furrow_framework_tests` builds them (and what they need), for
