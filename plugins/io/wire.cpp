@@ -541,8 +541,15 @@ bool decode_sync_reply(const void* data, std::size_t size, std::int64_t& t1, std
 
 void ClockSync::add(std::int64_t t1, std::int64_t t2, std::int64_t t3, std::int64_t t4) {
   Sample s;
-  s.offset = ((t2 - t1) + (t3 - t4)) / 2;
-  s.delay = (t4 - t1) - (t3 - t2);
+  // t1, t2 and t3 come from the peer's reply: a sample whose arithmetic leaves int64 is garbage
+  // (and the overflow itself undefined), not a sample.
+  std::int64_t up, back, round, turn;
+  if (__builtin_sub_overflow(t2, t1, &up) || __builtin_sub_overflow(t3, t4, &back) ||
+      __builtin_add_overflow(up, back, &s.offset) || __builtin_sub_overflow(t4, t1, &round) ||
+      __builtin_sub_overflow(t3, t2, &turn) || __builtin_sub_overflow(round, turn, &s.delay)) {
+    return;
+  }
+  s.offset /= 2;
   if (s.delay < 0) return;  // impossible unless a clock jumped: ignore
   samples_.push_back(s);
   if (samples_.size() > window_) samples_.erase(samples_.begin());

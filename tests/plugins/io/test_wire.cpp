@@ -426,6 +426,23 @@ TEST(Wire, ClockSyncKeepsTheShortestRoundTrip) {
   EXPECT_FALSE(decode_sync_request(rep.data(), rep.size(), t1));
 }
 
+// Every stamp of a reply but t4 is the peer's word: stamps whose differences leave int64 (found by
+// fuzz_wire) are no sample. Here t3 - t2 wraps to -101 in two's complement, which used to give a
+// "valid" sample with a round trip of 201 ns and a made-up offset.
+TEST(Wire, ClockSyncIgnoresStampsWhoseDifferencesOverflow) {
+  constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+  constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+  ClockSync s;
+  s.add(0, kMin + 50, kMax - 50, 100);
+  s.add(kMin + 1'500'000, 1'000'000, 1'000'100, 3'185'092'868'158);
+  s.add(kMax, kMin, kMin, 0);
+  EXPECT_FALSE(s.valid());
+  EXPECT_EQ(s.samples(), 0u);
+  s.add(1000, 2000, 2100, 3100);  // a sane reply still counts
+  EXPECT_TRUE(s.valid());
+  EXPECT_EQ(s.delay_ns(), 2000);
+}
+
 // A known offset between the two clocks (either sign; two machines' CLOCK_MONOTONIC are days
 // apart), request legs 0.1-30 ms and reply legs 0.05-5 ms drawn independently (asymmetric,
 // jittered), a jittered turnaround at the publisher. After every reply the estimate is the sample
