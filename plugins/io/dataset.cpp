@@ -345,6 +345,9 @@ std::string format_tum_time(std::int64_t stamp_ns) {
 }
 
 std::optional<std::int64_t> parse_tum_time(const std::string& text) {
+  // |t| up to 4.6e9 s (146 years): sec * 1e9 + ns must stay inside int64 (it overflowed, found by
+  // fuzz_dataset), with room left for a stamp plus a duration.
+  constexpr double kMaxSeconds = 4.6e9;
   std::string s = text;
   bool neg = false;
   if (!s.empty() && (s[0] == '-' || s[0] == '+')) {
@@ -358,7 +361,7 @@ std::optional<std::int64_t> parse_tum_time(const std::string& text) {
     if (c < '0' || c > '9') {
       // Not plain decimal (e.g. 1e9): fall back to double seconds.
       double d = 0;
-      if (!parse_double(text, d)) return std::nullopt;
+      if (!parse_double(text, d) || std::fabs(d) > kMaxSeconds) return std::nullopt;
       return from_seconds(d);
     }
   }
@@ -367,6 +370,7 @@ std::optional<std::int64_t> parse_tum_time(const std::string& text) {
   std::int64_t sec = 0, ns = 0;
   if (!ip.empty() && !parse_int64(ip, sec)) return std::nullopt;
   if (!parse_int64(fp, ns)) return std::nullopt;
+  if (static_cast<double>(sec) > kMaxSeconds) return std::nullopt;
   const std::int64_t v = sec * 1000000000LL + ns;
   return neg ? -v : v;
 }

@@ -128,6 +128,27 @@ TEST(IoDataset, TumTimeIsExact) {
   EXPECT_EQ(furrow::io::format_tum_time(1'500'000'000LL), "1.500000000");
 }
 
+// Stamps beyond int64 nanoseconds are errors naming the file and line, not wrapped values (the
+// seconds-to-ns arithmetic overflowed; found by fuzz_dataset).
+TEST(IoDataset, TumTimeOutOfRangeIsAnErrorNotAWrappedStamp) {
+  for (const char* t : {"99999999999.5", "-9223372036.854775808", "1e300", "-1e11"}) {
+    EXPECT_FALSE(furrow::io::parse_tum_time(t)) << t;
+  }
+  EXPECT_EQ(furrow::io::parse_tum_time("4000000000.000000001"), 4'000'000'000'000'000'001LL);
+  const fs::path dir = fs::temp_directory_path() / ("furrow_tum_range_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "groundtruth.tum") << "0.5 0 0 0 0 0 0 1\n99999999999.5 0 0 0 0 0 0 1\n";
+  furrow::io::RecordStreamReader r;
+  ASSERT_TRUE(r.open(dir / "groundtruth.tum", furrow::io::RecordStreamReader::Kind::kGroundtruth));
+  std::int64_t stamp = 0;
+  furrow::msg::Pose2D pose;
+  ASSERT_TRUE(r.next(stamp, &pose, nullptr, nullptr));
+  const furrow::Status s = r.next(stamp, &pose, nullptr, nullptr);
+  EXPECT_FALSE(s.is_ok());
+  EXPECT_NE(s.message().find("groundtruth.tum:2"), std::string::npos) << s.message();
+  fs::remove_all(dir);
+}
+
 TEST(IoDataset, RecordThenReplayIsBitExact) {
   const fs::path root = temp_dir("roundtrip");
   const fs::path dir = root / "ds";
