@@ -112,6 +112,13 @@ bool PngReader::decode_fast(const std::uint8_t* f, std::size_t size, cv::Mat& ou
   }
   if (!header || !end || depth != 8 || (colour != 0 && colour != 2)) return false;
   if (width == 0 || height == 0 || width > (1u << 16) || height > (1u << 16)) return false;
+  // No more output than the compressed data can hold (zlib: about 1032:1 at best), so that a small
+  // file claiming a huge image is refused before raw_ is allocated (fuzz_png_reader ran out of
+  // memory on a 126-byte file claiming 32262 x 54021 pixels).
+  if ((static_cast<std::uint64_t>(width) * (colour == 0 ? 1 : 3) + 1) * height >
+      static_cast<std::uint64_t>(idat_.size()) * 1032 + 4096) {
+    return false;
+  }
   const std::size_t bpp = colour == 0 ? 1 : 3;
   const std::size_t stride = static_cast<std::size_t>(width) * bpp;
   raw_.resize((stride + 1) * height);

@@ -1,6 +1,7 @@
 // PngReader (plugins/io/png_reader.hpp): the fast path must give exactly what cv::imread gives, and
 // everything it does not handle must still decode through OpenCV.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <filesystem>
 #include <fstream>
@@ -110,6 +111,51 @@ TEST(PngReader, OtherPngsGoThroughOpenCv) {
   }
   EXPECT_TRUE(reader.read(dir / "absent.png").empty());
   fs::remove_all(dir);
+}
+
+// A small, well-formed file (valid CRCs and zlib stream) whose header claims 32262 x 54021 grey
+// pixels: the fast path must refuse it from the sizes alone, before it allocates the 1.7 GB the
+// header asks for (found by fuzz_png_reader, which ran out of memory on it). Peak RSS is the
+// witness: the allocation is zero-filled, so it would be resident.
+TEST(PngReader, HeaderClaimingAHugeImageIsRefusedBeforeAllocating) {
+  const auto crc32 = [](const std::vector<std::uint8_t>& v, std::size_t from) {
+    std::uint32_t c = 0xffffffffu;
+    for (std::size_t i = from; i < v.size(); ++i) {
+      c ^= v[i];
+      for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+    }
+    return ~c;
+  };
+  const auto be32 = [](std::vector<std::uint8_t>& v, std::uint32_t x) {
+    for (int s = 24; s >= 0; s -= 8) v.push_back(static_cast<std::uint8_t>(x >> s));
+  };
+  std::vector<std::uint8_t> png = {137, 80, 78, 71, 13, 10, 26, 10};
+  const auto chunk = [&](const char* type, const std::vector<std::uint8_t>& data) {
+    be32(png, static_cast<std::uint32_t>(data.size()));
+    const std::size_t from = png.size();
+    png.insert(png.end(), type, type + 4);
+    png.insert(png.end(), data.begin(), data.end());
+    std::vector<std::uint8_t> typed(png.begin() + static_cast<long>(from), png.end());
+    be32(png, crc32(typed, 0));
+  };
+  std::vector<std::uint8_t> ihdr;
+  be32(ihdr, 32262);
+  be32(ihdr, 54021);
+  ihdr.insert(ihdr.end(), {8, 0, 0, 0, 0});
+  // zlib, one stored block of 8 zero bytes, Adler-32 of them (= 0x00080001).
+  const std::vector<std::uint8_t> idat = {0x78, 0x01, 0x01, 8, 0, 0xf7, 0xff, 0, 0, 0, 0,
+                                          0,    0,    0,    0, 0, 0x00, 0x08, 0, 1};
+  chunk("IHDR", ihdr);
+  chunk("IDAT", idat);
+  chunk("IEND", {});
+  rusage before{}, after{};
+  getrusage(RUSAGE_SELF, &before);
+  PngReader reader;
+  cv::Mat out;
+  EXPECT_FALSE(reader.decode_fast(png.data(), png.size(), out));
+  EXPECT_TRUE(out.empty());
+  getrusage(RUSAGE_SELF, &after);
+  EXPECT_LT(after.ru_maxrss - before.ru_maxrss, 256 * 1024) << "peak RSS grew (KiB)";
 }
 
 // The dataset writer's PNGs: any reader gets the pixels back (OpenCV's libpng and our fast path),
