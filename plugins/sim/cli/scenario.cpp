@@ -304,18 +304,28 @@ ScenarioLoad parse_scenario(const std::string& text, const std::string& source,
                 } catch (const std::exception&) {
                   c.error(f, "'field_m' must hold two numbers");
                 }
-                if (!(fx > 0) || !(fy > 0)) c.error(f, "'field_m' sizes must be > 0");
+                // Bounded like length_m and side_m: a huge field made the pass loop below run
+                // (and allocate) for ever (found by fuzz_scenario).
+                if (!(fx > 0 && fx <= 1e4) || !(fy > 0 && fy <= 1e4)) {
+                  c.error(f, "'field_m' sizes must be > 0 and <= 10000 m");
+                  fx = fy = 10;
+                }
               }
             }
             const double margin = c.number(m, "margin_m", 1.0, 0.0, 1e3);
             const double spacing = c.number(m, "pass_spacing_m", 1.0, 0.0, 1e3, true);
             if (2 * margin >= std::min(fx, fy))
               c.error(m, "'margin_m' leaves no room inside the field");
+            const bool too_many = (fy - 2 * margin) / spacing > 10000;
+            if (too_many) {
+              c.error(m["pass_spacing_m"] ? m["pass_spacing_m"] : m,
+                      "'pass_spacing_m' gives more than 10000 passes across the field");
+            }
             // Passes along world x inside [0, fx] x [0, fy] (the field's corner is the world
             // origin, where the station stands), headland turns at both ends.
             std::vector<Eigen::Vector2d> path;
             bool forward = true;
-            for (double y = margin; y <= fy - margin + 1e-9; y += spacing) {
+            for (double y = margin; !too_many && y <= fy - margin + 1e-9; y += spacing) {
               const double xa = forward ? margin : fx - margin, xb = forward ? fx - margin : margin;
               path.push_back({xa, y});
               path.push_back({xb, y});

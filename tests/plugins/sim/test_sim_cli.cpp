@@ -146,6 +146,30 @@ TEST(SimCli, BadScenariosNameFileAndLineAndWriteNothing) {
   fs::remove_all(root);
 }
 
+// A tilling field or pass spacing that would make billions of passes is an error, not a loop that
+// runs until memory is gone (found by fuzz_scenario: field_m [1e7, 1e7], spacing 1 mm).
+TEST(SimCli, TillingPatternIsBoundedBeforeThePathIsBuilt) {
+  const std::string sensors = "sensors:\n  down: {preset: tractor, rate_hz: 30}\n";
+  const auto huge = parse_scenario(
+      "vehicle:\n  manoeuvre: {pattern: tilling, field_m: [1e7, 1e7], pass_spacing_m: 0.001}\n" +
+          sensors,
+      "huge.yaml", ".");
+  ASSERT_FALSE(huge.ok());
+  EXPECT_NE(huge.errors.front().find("huge.yaml:2:"), std::string::npos) << huge.errors.front();
+  EXPECT_NE(huge.errors.front().find("10000 m"), std::string::npos) << huge.errors.front();
+  const auto fine = parse_scenario(
+      "vehicle:\n  manoeuvre: {pattern: tilling, field_m: [100, 50], pass_spacing_m: 0.000001}\n" +
+          sensors,
+      "fine_spacing.yaml", ".");
+  ASSERT_FALSE(fine.ok());
+  EXPECT_NE(fine.errors.front().find("more than 10000 passes"), std::string::npos)
+      << fine.errors.front();
+  EXPECT_TRUE(parse_scenario(
+                  "vehicle:\n  manoeuvre: {pattern: tilling, field_m: [100, 50]}\n" + sensors,
+                  "ok.yaml", ".")
+                  .ok());
+}
+
 TEST(SimCli, PathFollowerDrivesASquare) {
   Scenario sc;
   std::vector<Eigen::Vector2d> path{{0, 0}, {10, 0}, {10, 10}, {0, 10}, {0, 0}};
