@@ -41,8 +41,8 @@ if(_furrow_sanitize MATCHES "^(address|on|yes|true|1)$" OR FURROW_FUZZ)
                       -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined -fno-sanitize=vptr)
 elseif(_furrow_sanitize STREQUAL "thread")
-  # oneTBB's scheduler (libtbb.so) is not instrumented: tests/tsan.supp says which of its reports
-  # are benign, and setup.sh's test_tsan runs with it.
+  # oneTBB's scheduler (Debian's libtbb.so) is not instrumented, so TSan cannot see its task
+  # hand-offs: docs/testing.md ("Status") says what that means for setup.sh's test_tsan.
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")

@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Furrow: one script, two jobs (see README.md).
 #   ./setup.sh run    install Debian packages, build, make the default dataset, run the main job
-#   ./setup.sh test [STAGE...]  install Debian packages, build, run every test stage (or the named
-#                     ones): ctest, install (an out-of-tree plugin against the installed package),
-#                     package (the .deb), asan (plugin + framework tests under ASan/UBSan), tsan
-#                     (executor and live-mode tests under ThreadSanitizer), fuzz (every parser's
-#                     libFuzzer target for FUZZ_SECONDS each); docs/testing.md
+#   ./setup.sh test [STAGE...]  install Debian packages, build, run the default test stages (or the
+#                     named ones): ctest, install (an out-of-tree plugin against the installed
+#                     package), package (the .deb), asan_framework (framework tests under
+#                     ASan/UBSan), fuzz (every parser's libFuzzer target for FUZZ_SECONDS each);
+#                     not yet by default: asan (every test under ASan/UBSan), tsan (executor and
+#                     live-mode tests under ThreadSanitizer); docs/testing.md
 #   ./setup.sh package  install Debian packages, build, make build/furrow_<version>_<arch>.deb
 # Environment: JOBS (default 2), BUILD_DIR (default build), FURROW_SKIP_APT=1 to skip apt-get,
 #   FUZZ_SECONDS (default 15: time per fuzz target in `test`),
@@ -99,20 +100,37 @@ main_job() {
 }
 
 # The sanitizer trees build at -O1 (-O2/-O3 take longer to compile and hide less, -O0 runs the
-# image-heavy tests several times slower) and only what their tests need.
-SAN_BUILD=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g -DNDEBUG"
-  -DFURROW_BUILD_BENCHMARKS=OFF)
+# image-heavy tests several times slower) and only what their tests need. The ASan tree, which
+# builds everything, keeps line tables only (-g1: all its reports need, and cheaper to compile).
+SAN_BUILD=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DFURROW_BUILD_BENCHMARKS=OFF)
+
+# What CI ran before issue 17, still in the default list until `asan` has had its first full run
+# (docs/testing.md): the framework tests under ASan + UBSan with the util plugin only.
+test_asan_framework() {
+  log "framework tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan-framework)"
+  configure_build build-asan-framework -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFURROW_SANITIZE=address \
+    -DFURROW_BUILD_BENCHMARKS=OFF -DFURROW_PLUGINS=util
+  cmake --build build-asan-framework -j"$JOBS" --target furrow_framework_tests
+  (cd build-asan-framework && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+    ctest -L framework --output-on-failure -j"$JOBS")
+}
 
 # Every framework, plugin, eval, ab and calibrate test under ASan + UBSan, except label `slow`
 # (test_control_closed_loop: the whole closed-loop system, 30-40 s of CPU in Release, several
-# minutes under ASan; its parts run here in test_control and test_control_model_loop).
+# minutes under ASan; its parts run here in test_control and test_control_model_loop) and the
+# end-to-end runs whose time goes into rendering simulated views, each several minutes under
+# ASan: their renderer, nodes and graphs are exercised here by smaller tests (SimRender*,
+# SimStereoStation.*, SimCli.SameSeedGivesIdenticalFiles, VoNodes*, Network.*), and SplitGraphs.*
+# runs in test_tsan.
+ASAN_EXCLUDE='^(TrackerSim\.FollowsMovingBallAndReacquiresAfterOcclusion|SimCli\.SmallDefaultTwiceIsBitIdentical|SplitGraphs\..*|VoNodesIntegration\.(SquareLoop|StraightTenMetres))$'
 test_asan() {
   log "framework, plugin and tool tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan, all but label slow)"
-  configure_build build-asan "${SAN_BUILD[@]}" -DFURROW_SANITIZE=address -DFURROW_PLUGINS=all
+  configure_build build-asan "${SAN_BUILD[@]}" "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
+    -DFURROW_SANITIZE=address -DFURROW_PLUGINS=all
   cmake --build build-asan -j"$JOBS"
   (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest -LE '^slow$' --output-on-failure -j"$JOBS" --timeout 900)
+    ctest -LE '^slow$' -E "$ASAN_EXCLUDE" --output-on-failure -j"$JOBS" --timeout 900)
 }
 
 # The executor's lock-free parts and the live mode under ThreadSanitizer: the framework executor
@@ -124,7 +142,8 @@ TSAN_TESTS=(test_framework_executor test_io_network test_io_split_graphs test_ac
 TSAN_FILTER='^((Threads|Modes)/)?(Executor[A-Za-z]*|Network|SplitGraphs|ActuationSink[A-Za-z]*)\.'
 test_tsan() {
   log "executor, live-mode and actuation tests under ThreadSanitizer (build-tsan)"
-  configure_build build-tsan "${SAN_BUILD[@]}" -DFURROW_SANITIZE=thread \
+  configure_build build-tsan "${SAN_BUILD[@]}" "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g -DNDEBUG" \
+    -DFURROW_SANITIZE=thread \
     "-DFURROW_PLUGINS=util;io;vo;undistort;stereo;fusion;sim;actuation"
   cmake --build build-tsan -j"$JOBS" --target "${TSAN_TESTS[@]}"
   # halt_on_error: the first report fails the test (and a `furrow` child exits non-zero), so no
@@ -230,11 +249,13 @@ case "${1:-}" in
   test)
     shift
     stages=("$@")
-    [ ${#stages[@]} -eq 0 ] && stages=(ctest install package asan tsan fuzz)
+    # asan and tsan are not in the default list yet (docs/testing.md, "Status"): asan has not had
+    # its first full run, and tsan's reports inside oneTBB are not resolved.
+    [ ${#stages[@]} -eq 0 ] && stages=(ctest install package asan_framework fuzz)
     for stage in "${stages[@]}"; do
       case "$stage" in
-        ctest | install | package | asan | tsan | fuzz) ;;
-        *) echo "unknown test stage '$stage' (ctest install package asan tsan fuzz)" >&2; exit 2 ;;
+        ctest | install | package | asan_framework | asan | tsan | fuzz) ;;
+        *) echo "unknown test stage '$stage' (ctest install package asan_framework asan tsan fuzz)" >&2; exit 2 ;;
       esac
     done
     install_packages
@@ -246,6 +267,7 @@ case "${1:-}" in
         ctest) timed ctest test_ctest ;;
         install) timed install test_install ;;
         package) timed package test_package ;;
+        asan_framework) timed asan_framework test_asan_framework ;;
         asan) timed asan test_asan ;;
         tsan) timed tsan test_tsan ;;
         fuzz) timed fuzz test_fuzz ;;
