@@ -182,7 +182,7 @@ test_fuzz() {
     # seeds with a unit test).
     ./build-fuzz/tests/"$name" "${args[@]}" -artifact_prefix=build-fuzz/ "$corpus" 2> "build-fuzz/$name.log" ||
       { tail -60 "build-fuzz/$name.log"; rm -rf "$corpus"; return 1; }
-    grep -E "^stat::number_of_executed_units|Done [0-9]+ runs" "build-fuzz/$name.log" | tail -1
+    grep -E "^stat::number_of_executed_units" "build-fuzz/$name.log" || true
     rm -rf "$corpus"
   done
 }
