@@ -37,6 +37,12 @@ KltParams KltNode::to_core(const Params& p) {
   k.edge_mask_level = p.edge_mask_level;
   k.edge_mask_sigma = p.edge_mask_sigma;
   k.edge_mask_threshold = p.edge_mask_threshold;
+  k.edge_mask_mode = p.edge_mask_mode == "gradient" ? KltParams::EdgeMaskMode::kGradient
+                                                    : KltParams::EdgeMaskMode::kStationary;
+  k.edge_mask_change = p.edge_mask_change;
+  k.edge_mask_min_motion = p.edge_mask_min_motion;
+  k.residual_mode = p.residual == "absolute" ? KltParams::ResidualMode::kAbsolute
+                                             : KltParams::ResidualMode::kGainBias;
   k.reset_on_size_change = true;
   return k;
 }
@@ -72,7 +78,8 @@ void KltNode::declare(Contract<Params>& c) {
       .range(1e-3, 100)
       .unit("px");
   c.param(&Params::max_residual, "max_residual",
-          "mean absolute grey-level difference over the window allowed")
+          "mean absolute grey-level difference over the window allowed (residual gain_bias: "
+          "after removing the window's gain and bias when the raw one is larger)")
       .range(1e-3, 255)
       .unit("grey levels");
   c.param(&Params::border, "border", "tracks ending closer to the image border are dropped")
@@ -108,9 +115,27 @@ void KltNode::declare(Contract<Params>& c) {
   c.param(&Params::prior_min_response, "prior_min_response",
           "correlation peak below which the prior is not used (constant velocity instead)")
       .range(0, 1);
+  c.param(&Params::residual, "residual",
+          "gain_bias: a track over max_residual is measured again with the window's gain and "
+          "bias removed (survives auto-exposure steps); absolute: the raw LK residual only")
+      .choices({"gain_bias", "absolute"});
   c.param(&Params::edge_mask, "edge_mask",
           "no features where an illumination edge fixed in the image (the vehicle's shadow rim) "
           "would reach into the LK window");
+  c.param(&Params::edge_mask_mode, "edge_mask_mode",
+          "stationary: edges whose brightness the ground's motion does not explain, measured "
+          "over two frames (leaves high-contrast texture alone); gradient: the earlier "
+          "single-frame relative-gradient rule (masks real high-contrast floors)")
+      .choices({"stationary", "gradient"});
+  c.param(&Params::edge_mask_change, "edge_mask_change",
+          "stationary: log-brightness change the ground's motion does not explain that marks a "
+          "static edge")
+      .range(0.001, 10);
+  c.param(&Params::edge_mask_min_motion, "edge_mask_min_motion",
+          "stationary: median flow below which static and moving cannot be told apart (the last "
+          "mask is kept)")
+      .range(0, 1000)
+      .unit("px");
   c.param(&Params::edge_mask_level, "edge_mask_level", "pyramid level the edge mask is computed on")
       .range(0, 8);
   c.param(&Params::edge_mask_sigma, "edge_mask_sigma",
@@ -118,7 +143,7 @@ void KltNode::declare(Contract<Params>& c) {
       .range(0.1, 100)
       .unit("px");
   c.param(&Params::edge_mask_threshold, "edge_mask_threshold",
-          "relative brightness gradient of the smoothed level that marks an illumination edge, "
+          "relative brightness gradient (|grad log|) of the smoothed level that an edge must have, "
           "per pixel of that level")
       .range(0, 10);
 }
@@ -166,6 +191,7 @@ Status KltNode::process(const InputSet& in, OutputSet& out) {
   const double alive = static_cast<double>(field.tracks.size() + f.lost);
   field.confidence = field.tracks.empty() ? 0.0 : static_cast<double>(field.tracks.size()) / alive;
   if (field.tracks.empty() && !f.reset) ctx_->count("no_tracks");
+  if (tracker_.masked_fraction() > 0.5) ctx_->count("mostly_masked");
   out.emit(kFlow, in.stamp(), std::move(field));
   return Status::ok();
 }

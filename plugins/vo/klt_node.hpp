@@ -1,4 +1,6 @@
 #pragma once
+#include <string>
+
 #include "furrow/messages.hpp"
 #include "furrow/node.hpp"
 #include "vo/common_node.hpp"
@@ -47,6 +49,10 @@ class KltNode : public Node {
     double prior_normalize_sigma = KltParams{}.prior_normalize_sigma;
     double prior_min_response = KltParams{}.prior_min_response;
     bool edge_mask = KltParams{}.edge_mask;
+    std::string edge_mask_mode = "stationary";
+    double edge_mask_change = KltParams{}.edge_mask_change;
+    double edge_mask_min_motion = KltParams{}.edge_mask_min_motion;
+    std::string residual = "gain_bias";
     int edge_mask_level = KltParams{}.edge_mask_level;
     double edge_mask_sigma = KltParams{}.edge_mask_sigma;
     double edge_mask_threshold = KltParams{}.edge_mask_threshold;

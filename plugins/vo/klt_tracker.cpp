@@ -6,6 +6,7 @@
 #include <opencv2/video/tracking.hpp>
 #include <stdexcept>
 #include <string>
+#include <limits>
 #include <utility>
 
 namespace furrow::vo {
@@ -60,8 +61,95 @@ void KltTracker::estimate_prior() {
   prior_shift_ = s;
 }
 
-void KltTracker::build_edge_mask() {
+namespace {
+
+// Image motion as a map from current-frame to previous-frame pixels, quadratic in the position
+// (x, y normalised to about [-1, 1] by `centre` and `scale`): a frame pair's flow on a lens that
+// was not undistorted, or under perspective, is not affine to the half pixel the static-edge test
+// needs (the lab floor's recording: affine residual median 0.47 px, p90 0.88 px at 14 px/frame).
+struct FlowModel {
+  cv::Point2d centre{0.0, 0.0};
+  double scale = 1.0;
+  cv::Vec6d cx{0, 1, 0, 0, 0, 0}, cy{0, 0, 1, 0, 0, 0};  // terms 1, x, y, x^2, xy, y^2 (normalised)
+  int terms = 3;
+  double sigma = 0.0;  // robust residual scale of the fit (1.4826 MAD), px of the fitted points
+  cv::Point2d operator()(double x, double y) const {
+    const double u = (x - centre.x) * scale, v = (y - centre.y) * scale;
+    const double t[6] = {1.0, u, v, u * u, u * v, v * v};
+    double px = 0.0, py = 0.0;
+    for (int k = 0; k < terms; ++k) {
+      px += cx[k] * t[k];
+      py += cy[k] * t[k];
+    }
+    return {centre.x + px / scale, centre.y + py / scale};
+  }
+};
+
+// Least squares from -> to (quadratic with at least 24 points, affine with at least 6), then once
+// more over the points within three robust sigmas (1.4826 MAD, at least 0.15 px) of the first fit.
+bool fit_flow_model(const std::vector<cv::Point2f>& from, const std::vector<cv::Point2f>& to,
+                    cv::Size size, FlowModel& model) {
+  const std::size_t n = from.size();
+  if (n < 6) return false;
+  model.centre = cv::Point2d(0.5 * (size.width - 1), 0.5 * (size.height - 1));
+  model.scale = 2.0 / std::max(size.width, size.height);
+  model.terms = n >= 24 ? 6 : 3;
+  const int m = model.terms;
+  std::vector<unsigned char> use(n, 1);
+  std::vector<double> res(n);
+  for (int round = 0; round < 2; ++round) {
+    cv::Mat ata = cv::Mat::zeros(m, m, CV_64F), atx = cv::Mat::zeros(m, 1, CV_64F),
+            aty = cv::Mat::zeros(m, 1, CV_64F);
+    int used = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!use[i]) continue;
+      const double u = (from[i].x - model.centre.x) * model.scale;
+      const double v = (from[i].y - model.centre.y) * model.scale;
+      const double t[6] = {1.0, u, v, u * u, u * v, v * v};
+      const double tx = (to[i].x - model.centre.x) * model.scale;
+      const double ty = (to[i].y - model.centre.y) * model.scale;
+      for (int r = 0; r < m; ++r) {
+        double* row = ata.ptr<double>(r);
+        for (int c = 0; c < m; ++c) row[c] += t[r] * t[c];
+        atx.at<double>(r) += t[r] * tx;
+        aty.at<double>(r) += t[r] * ty;
+      }
+      ++used;
+    }
+    if (used < 2 * m) return false;
+    cv::Mat sx, sy;
+    if (!cv::solve(ata, atx, sx, cv::DECOMP_CHOLESKY) ||
+        !cv::solve(ata, aty, sy, cv::DECOMP_CHOLESKY)) {
+      return false;
+    }
+    model.cx = cv::Vec6d::all(0.0);
+    model.cy = cv::Vec6d::all(0.0);
+    for (int k = 0; k < m; ++k) {
+      model.cx[k] = sx.at<double>(k);
+      model.cy[k] = sy.at<double>(k);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      const cv::Point2d p = model(from[i].x, from[i].y);
+      res[i] = std::hypot(p.x - to[i].x, p.y - to[i].y);
+    }
+    std::vector<double> sorted = res;
+    std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.end());
+    model.sigma = 1.4826 * sorted[n / 2];
+    if (round == 1) break;
+    const double limit = std::max(0.15, 3.0 * model.sigma);
+    for (std::size_t i = 0; i < n; ++i) use[i] = res[i] <= limit;
+  }
+  for (int k = 0; k < 6; ++k) {
+    if (!std::isfinite(model.cx[k]) || !std::isfinite(model.cy[k])) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+void KltTracker::build_gradient_edge_mask() {
   edge_mask_.release();
+  edge_core_.release();
   if (!params_.edge_mask || cur_pyr_.size() < 2) return;
   const int level = clamp_level(cur_pyr_, params_.edge_mask_level);
   edge_level_used_ = level;
@@ -72,16 +160,131 @@ void KltTracker::build_edge_mask() {
   cv::Sobel(edge_mean_, edge_gy_, CV_32F, 0, 1, 3, 1.0 / 8.0);
   cv::magnitude(edge_gx_, edge_gy_, edge_mag_);
   cv::divide(edge_mag_, edge_mean_, edge_mag_);
-  cv::compare(edge_mag_, params_.edge_mask_threshold, edge_mask_, cv::CMP_GT);
-  if (cv::countNonZero(edge_mask_) == 0) {
+  cv::compare(edge_mag_, params_.edge_mask_threshold, edge_core_, cv::CMP_GT);
+  grow_edge_mask();
+}
+
+void KltTracker::grow_edge_mask() {
+  edge_mask_.release();
+  if (edge_core_.empty() || cv::countNonZero(edge_core_) == 0) return;
+  // Grow by the LK half window (in this level's pixels) so no window overlaps the edge.
+  const double half = 0.5 * std::max(params_.win_size.width, params_.win_size.height);
+  const int r = static_cast<int>(std::ceil(half / static_cast<double>(1 << edge_level_used_))) + 1;
+  cv::dilate(edge_core_, edge_mask_,
+             cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+}
+
+void KltTracker::build_stationary_edge_mask(const std::vector<cv::Point2f>& from,
+                                            const std::vector<cv::Point2f>& to) {
+  if (log_prev_.empty() || log_prev_.size() != log_cur_.size() ||
+      edge_plx_.size() != log_cur_.size()) {
+    edge_core_.release();
     edge_mask_.release();
     return;
   }
-  // Grow by the LK half window (in this level's pixels) so no window overlaps the edge.
-  const double half = 0.5 * std::max(params_.win_size.width, params_.win_size.height);
-  const int r = static_cast<int>(std::ceil(half / static_cast<double>(1 << level))) + 1;
-  cv::dilate(edge_mask_, edge_mask_,
-             cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+  const float thr = static_cast<float>(params_.edge_mask_threshold);
+  const cv::Size sz = log_cur_.size();
+
+  // The frame's own image motion, from current-frame to previous-frame pixels of this level: a
+  // fit of the tracks, or the prior's translation.
+  const double s = 1.0 / static_cast<double>(1 << edge_level_used_);
+  const double c = 0.5 * ((1 << edge_level_used_) - 1);
+  FlowModel model;
+  double motion = 0.0;
+  bool have = false;
+  if (from.size() >= 6) {
+    level_from_.resize(from.size());
+    level_to_.resize(from.size());
+    std::vector<float> mag(from.size());
+    for (std::size_t i = 0; i < from.size(); ++i) {
+      level_from_[i] = cv::Point2f(static_cast<float>(s * (to[i].x - c)),
+                                   static_cast<float>(s * (to[i].y - c)));
+      level_to_[i] = cv::Point2f(static_cast<float>(s * (from[i].x - c)),
+                                 static_cast<float>(s * (from[i].y - c)));
+      mag[i] = static_cast<float>(cv::norm(to[i] - from[i]));
+    }
+    have = fit_flow_model(level_from_, level_to_, sz, model);
+    std::nth_element(mag.begin(), mag.begin() + mag.size() / 2, mag.end());
+    motion = mag[mag.size() / 2];
+  }
+  if (!have && prior_shift_.valid) {
+    model = FlowModel{};
+    model.cx[0] = -s * prior_shift_.shift.x;
+    model.cy[0] = -s * prior_shift_.shift.y;
+    motion = std::hypot(prior_shift_.shift.x, prior_shift_.shift.y);
+    have = true;
+  }
+  if (!have || motion < params_.edge_mask_min_motion) {
+    // Static and moving look alike: keep the last static edges where this frame still has an
+    // edge at the same place (as a static rim does).
+    if (!edge_core_.empty() && edge_core_.size() == sz) {
+      for (int y = 0; y < sz.height; ++y) {
+        unsigned char* core = edge_core_.ptr<unsigned char>(y);
+        const float* lx = edge_lx_.ptr<float>(y);
+        const float* ly = edge_ly_.ptr<float>(y);
+        for (int x = 0; x < sz.width; ++x) {
+          if (core[x] && lx[x] * lx[x] + ly[x] * ly[x] <= thr * thr) core[x] = 0;
+        }
+      }
+    }
+    grow_edge_mask();
+    return;
+  }
+  // Warp the previous frame's L into this frame; where it came from outside itself, r is unknown.
+  map_x_.create(sz, CV_32F);
+  map_y_.create(sz, CV_32F);
+  const double lo = 1.0, hx = sz.width - 2.0, hy = sz.height - 2.0;
+  for (int y = 0; y < sz.height; ++y) {
+    float* mx = map_x_.ptr<float>(y);
+    float* my = map_y_.ptr<float>(y);
+    for (int x = 0; x < sz.width; ++x) {
+      const cv::Point2d p = model(x, y);
+      const bool inside = p.x >= lo && p.y >= lo && p.x <= hx && p.y <= hy;
+      mx[x] = inside ? static_cast<float>(p.x) : -1000.0f;
+      my[x] = inside ? static_cast<float>(p.y) : -1000.0f;
+    }
+  }
+  cv::remap(log_prev_, log_warped_, map_x_, map_y_, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+            cv::Scalar(std::nan("")));
+  cv::Mat r = log_cur_ - log_warped_;
+  edge_core_.create(sz, CV_8U);
+  // A global gain change (auto exposure) shifts r by a constant: measure from its median.
+  sample_.clear();
+  for (int y = 0; y < sz.height; y += 2) {
+    const float* rr = r.ptr<float>(y);
+    for (int x = 0; x < sz.width; x += 2) {
+      if (!std::isnan(rr[x])) sample_.push_back(rr[x]);
+    }
+  }
+  if (sample_.empty()) {
+    edge_core_.release();
+    edge_mask_.release();
+    return;
+  }
+  std::nth_element(sample_.begin(), sample_.begin() + sample_.size() / 2, sample_.end());
+  const float offset = sample_[sample_.size() / 2];
+  const float change = static_cast<float>(params_.edge_mask_change);
+  // Where the motion model misses by sigma px, a texture edge of gradient g leaves |r| ~ g sigma:
+  // the threshold grows with it (blurred, rolling-shutter frames), so only what the model cannot
+  // explain at all is taken for a static edge.
+  const float slack = static_cast<float>(2.0 * model.sigma);
+  for (int y = 0; y < sz.height; ++y) {
+    unsigned char* core = edge_core_.ptr<unsigned char>(y);
+    const float* rr = r.ptr<float>(y);
+    const float* lx = edge_lx_.ptr<float>(y);
+    const float* ly = edge_ly_.ptr<float>(y);
+    const float* px = edge_plx_.ptr<float>(y);
+    const float* py = edge_ply_.ptr<float>(y);
+    for (int x = 0; x < sz.width; ++x) {
+      // An edge of this frame whose brightness the ground's motion does not explain, and that the
+      // previous frame had at the same place (so it is not a texture edge whose blur changed).
+      const bool edge = lx[x] * lx[x] + ly[x] * ly[x] > thr * thr;
+      const bool was_here = px[x] * lx[x] + py[x] * ly[x] > 0.5f * thr * thr;
+      const float g = std::sqrt(lx[x] * lx[x] + ly[x] * ly[x]);
+      core[x] = (edge && was_here && std::fabs(rr[x] - offset) > change + slack * g) ? 255 : 0;
+    }
+  }
+  grow_edge_mask();
 }
 
 bool KltTracker::in_edge_mask(const cv::Point2f& p) const {
@@ -91,6 +294,41 @@ bool KltTracker::in_edge_mask(const cv::Point2f& p) const {
   const int y = static_cast<int>(p.y * s + 0.5f);
   if (x < 0 || y < 0 || x >= edge_mask_.cols || y >= edge_mask_.rows) return false;
   return edge_mask_.at<unsigned char>(y, x) != 0;
+}
+
+double KltTracker::masked_fraction() const {
+  if (edge_mask_.empty()) return 0.0;
+  return static_cast<double>(cv::countNonZero(edge_mask_)) /
+         static_cast<double>(edge_mask_.total());
+}
+
+bool KltTracker::residual_ok(std::size_t i) {
+  if (err_fwd_[i] <= params_.max_residual) return true;
+  if (params_.residual_mode != KltParams::ResidualMode::kGainBias) return false;
+  if (gain_residual_[i] < 0.0f) {
+    // Gain and bias of the window removed: I1 ~ a I0 + b with a = std1 / std0.
+    const cv::Size win = params_.win_size;
+    cv::getRectSubPix(prev_pyr_[0], win, points_[i], patch0_, CV_32F);
+    cv::getRectSubPix(cur_pyr_[0], win, fwd_[i], patch1_, CV_32F);
+    cv::Scalar m0, s0, m1, s1;
+    cv::meanStdDev(patch0_, m0, s0);
+    cv::meanStdDev(patch1_, m1, s1);
+    float res = std::numeric_limits<float>::max();
+    if (s0[0] > 1e-3 && std::isfinite(s1[0])) {
+      const double g = s1[0] / s0[0];
+      double sum = 0.0;
+      for (int y = 0; y < win.height; ++y) {
+        const float* p0 = patch0_.ptr<float>(y);
+        const float* p1 = patch1_.ptr<float>(y);
+        for (int x = 0; x < win.width; ++x) {
+          sum += std::fabs((p1[x] - m1[0]) - g * (p0[x] - m0[0]));
+        }
+      }
+      res = static_cast<float>(sum / win.area());
+    }
+    gain_residual_[i] = res;
+  }
+  return gain_residual_[i] <= params_.max_residual;
 }
 
 void KltTracker::reset() {
@@ -103,6 +341,9 @@ void KltTracker::reset() {
   prev_pyr_.clear();
   prior_correlator_.reset();
   prior_shift_ = PhaseShift{};
+  log_prev_.release();
+  edge_core_.release();
+  edge_mask_.release();
 }
 
 bool KltTracker::needs_replenish() const {
@@ -169,18 +410,35 @@ FlowField KltTracker::process(const cv::Mat& frame) {
   // tryReuseInputImage = false: the pyramid owns bordered copies, never the caller's pixels.
   cv::buildOpticalFlowPyramid(grey, cur_pyr_, params_.win_size, params_.max_level, true,
                               cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT, false);
-  build_edge_mask();
+  const bool stationary_mask =
+      params_.edge_mask && params_.edge_mask_mode == KltParams::EdgeMaskMode::kStationary;
+  if (params_.edge_mask && !stationary_mask) {
+    build_gradient_edge_mask();
+  } else if (stationary_mask && cur_pyr_.size() >= 2) {
+    const int level = clamp_level(cur_pyr_, params_.edge_mask_level);
+    edge_level_used_ = level;
+    cur_pyr_[2 * level].convertTo(edge_f32_, CV_32F);
+    cv::GaussianBlur(edge_f32_, log_cur_, cv::Size(0, 0), params_.edge_mask_sigma);
+    log_cur_ += 1.0;
+    cv::log(log_cur_, log_cur_);
+    cv::Sobel(log_cur_, edge_lx_, CV_32F, 1, 0, 3, 1.0 / 8.0);
+    cv::Sobel(log_cur_, edge_ly_, CV_32F, 0, 1, 3, 1.0 / 8.0);
+  } else {
+    edge_mask_.release();
+  }
   estimate_prior();
   const bool use_prior = has_prev_ && prior_shift_.valid;
   const cv::Point2f prior(static_cast<float>(prior_shift_.shift.x),
                           static_cast<float>(prior_shift_.shift.y));
 
-  if (has_prev_ && !points_.empty()) {
+  const bool tracking = has_prev_ && !points_.empty();
+  if (tracking) {
     const cv::TermCriteria term(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                                 params_.max_iterations, params_.epsilon);
     const float lo_in = static_cast<float>(params_.border);
     const float hx = static_cast<float>(size_.width - 1 - params_.border);
     const float hy = static_cast<float>(size_.height - 1 - params_.border);
+    gain_residual_.assign(points_.size(), -1.0f);
     if (params_.predict_motion) {
       fwd_.resize(points_.size());
       for (std::size_t i = 0; i < points_.size(); ++i) {
@@ -195,7 +453,7 @@ FlowField KltTracker::process(const cv::Mat& frame) {
       for (std::size_t i = 0; i < points_.size(); ++i) {
         const cv::Point2f& c = fwd_[i];
         if (!status_fwd_[i] || !(c.x >= lo_in && c.y >= lo_in && c.x <= hx && c.y <= hy) ||
-            err_fwd_[i] > params_.max_residual) {
+            !residual_ok(i)) {
           retry.push_back(i);
         }
       }
@@ -215,6 +473,7 @@ FlowField KltTracker::process(const cv::Mat& frame) {
           fwd_[retry[k]] = retry_cur_[k];
           status_fwd_[retry[k]] = retry_status_[k];
           err_fwd_[retry[k]] = retry_err_[k];
+          gain_residual_[retry[k]] = -1.0f;
         }
       }
     } else {
@@ -236,21 +495,34 @@ FlowField KltTracker::process(const cv::Mat& frame) {
     const float lo = static_cast<float>(params_.border);
     const float hi_x = static_cast<float>(size_.width - 1 - params_.border);
     const float hi_y = static_cast<float>(size_.height - 1 - params_.border);
+    accepted_.assign(points_.size(), 0);
+    mask_from_.clear();
+    mask_to_.clear();
+    for (std::size_t i = 0; i < points_.size(); ++i) {
+      const cv::Point2f& c = fwd_[i];
+      const float fb = static_cast<float>(cv::norm(back_[i] - points_[i]));
+      accepted_[i] = status_fwd_[i] && status_back_[i] && std::isfinite(c.x) &&
+                     std::isfinite(c.y) && c.x >= lo && c.y >= lo && c.x <= hi_x &&
+                     c.y <= hi_y && fb <= params_.max_fb_error && residual_ok(i);
+      if (accepted_[i]) {
+        mask_from_.push_back(points_[i]);
+        mask_to_.push_back(c);
+      }
+    }
+    if (stationary_mask) build_stationary_edge_mask(mask_from_, mask_to_);
     std::size_t keep = 0;
     out.tracks.reserve(points_.size());
     for (std::size_t i = 0; i < points_.size(); ++i) {
       const cv::Point2f& c = fwd_[i];
       const float fb = static_cast<float>(cv::norm(back_[i] - points_[i]));
-      const bool ok = status_fwd_[i] && status_back_[i] && std::isfinite(c.x) &&
-                      std::isfinite(c.y) && c.x >= lo && c.y >= lo && c.x <= hi_x && c.y <= hi_y &&
-                      fb <= params_.max_fb_error && err_fwd_[i] <= params_.max_residual &&
-                      !in_edge_mask(c);
+      const bool ok = accepted_[i] && !in_edge_mask(c);
       if (!ok) continue;
       Track t;
       t.prev_pt = points_[i];
       t.cur_pt = c;
       t.fb_error = fb;
-      t.residual = err_fwd_[i];
+      // The residual the track passed on (gain and bias removed when the raw one was too high).
+      t.residual = err_fwd_[i] <= params_.max_residual ? err_fwd_[i] : gain_residual_[i];
       t.id = ids_[i];
       t.age = ages_[i] + 1;
       out.tracks.push_back(t);
@@ -277,8 +549,19 @@ FlowField KltTracker::process(const cv::Mat& frame) {
     }
   }
 
+  if (stationary_mask && !tracking) {
+    // No tracks to measure the motion with: the prior's translation, or the last mask.
+    mask_from_.clear();
+    mask_to_.clear();
+    build_stationary_edge_mask(mask_from_, mask_to_);
+  }
   if (needs_replenish()) replenish(grey, out);
 
+  if (stationary_mask) {
+    std::swap(log_prev_, log_cur_);
+    std::swap(edge_plx_, edge_lx_);
+    std::swap(edge_ply_, edge_ly_);
+  }
   std::swap(prev_pyr_, cur_pyr_);
   has_prev_ = true;
   return out;

@@ -54,18 +54,37 @@ struct KltParams {
   int prior_level = 2;
   double prior_normalize_sigma = 2.0;
   double prior_min_response = 0.05;
-  // Illumination-edge mask: pixels of pyramid level edge_mask_level whose smoothed brightness
-  // (Gaussian of edge_mask_sigma px at that level) changes by more than edge_mask_threshold
-  // (relative, per pixel of that level: |grad mean| / mean) mark an illumination edge, e.g. the
-  // rim of the vehicle's shadow, which stays put in the image while the ground moves under it.
-  // Features whose LK window reaches into it are not detected there and tracks ending in it are
-  // dropped (they are dragged towards zero flow and bend the heading). The shadow rim of the
-  // rendered tractor reaches 0.06-0.1; the rendered soil stays below 0.025, but real photos do
-  // not (gravel, grass, brick: 10-16 % of pixels above 0.03, 0-2.7 % above 0.05).
+  // Illumination-edge mask: no features where an illumination edge that stays put in the image
+  // (the rim of the vehicle's own shadow, a glare spot) reaches into the LK window; tracks ending
+  // there are dropped (they are dragged towards zero flow and bend the heading).
+  //  - kStationary (default) measures that property over two frames. On pyramid level
+  //    edge_mask_level, L = log(Gaussian(edge_mask_sigma) * I + 1). The previous frame's L is
+  //    warped by the frame's own image motion (a robust affine fit of this frame's tracks), so the
+  //    moving ground cancels in r = L_cur - warp(L_prev): what is left is illumination that did
+  //    not move with the ground (a global gain change is a constant, taken out as r's median). A
+  //    pixel is on a static edge where the current frame has an edge (|grad L| >
+  //    edge_mask_threshold) and |r - median r| > edge_mask_change. High-contrast texture moves
+  //    with the ground and leaves r near 0. Frames whose median flow is below
+  //    edge_mask_min_motion px cannot tell static from moving: the last mask is kept where the
+  //    current frame still has an edge at the same place, as a static rim does.
+  //  - kGradient: the earlier rule, |grad Gaussian(I)| / Gaussian(I) > edge_mask_threshold on the
+  //    current frame alone. It reads real high-contrast texture as shadow (a lab floor: 42 % of
+  //    pixels above 0.05, 89 % of the frame masked); kept for A/B runs.
+  enum class EdgeMaskMode { kStationary, kGradient };
   bool edge_mask = true;
+  EdgeMaskMode edge_mask_mode = EdgeMaskMode::kStationary;
   int edge_mask_level = 1;
   double edge_mask_sigma = 4.0;
   double edge_mask_threshold = 0.05;
+  double edge_mask_change = 0.08;     // |r - median r| (log brightness) the ground does not explain
+  double edge_mask_min_motion = 2.0;  // px (full resolution), median flow needed to decide
+  // Photometric check. kGainBias (default): a track whose mean |I1 - I0| over the window exceeds
+  // max_residual is measured again with the window's gain and bias removed (I1 ~ a I0 + b by the
+  // windows' means and standard deviations), and kept if that residual is within max_residual:
+  // an auto-exposure step (11.7 % brighter) otherwise rejects every track of the frame.
+  // kAbsolute: the raw LK residual only (the earlier rule).
+  enum class ResidualMode { kGainBias, kAbsolute };
+  ResidualMode residual_mode = ResidualMode::kGainBias;
   bool reset_on_size_change = true;  // false: a size change is a precondition violation (throws)
 };
 
@@ -102,13 +121,22 @@ class KltTracker {
   std::size_t live_features() const { return points_.size(); }
   // The last frame's motion prior (full-resolution px), valid when the correlation peak was strong.
   const PhaseShift& last_prior() const { return prior_shift_; }
+  // Share of the frame inside the (grown) illumination-edge mask after the last process().
+  double masked_fraction() const;
+  // The grown mask (CV_8U, 255 = masked) on pyramid level edge_mask_level; empty when none.
+  const cv::Mat& edge_mask() const { return edge_mask_; }
 
  private:
   bool needs_replenish() const;
   void replenish(const cv::Mat& grey, FlowField& out);
   void estimate_prior();
-  void build_edge_mask();
+  void build_gradient_edge_mask();
+  // Stationarity mask from this frame's accepted tracks (prev -> cur, full-resolution px).
+  void build_stationary_edge_mask(const std::vector<cv::Point2f>& from,
+                                  const std::vector<cv::Point2f>& to);
+  void grow_edge_mask();
   bool in_edge_mask(const cv::Point2f& p) const;
+  bool residual_ok(std::size_t i);
 
   KltParams params_;
   cv::Size size_;
@@ -124,7 +152,17 @@ class KltTracker {
   cv::Mat prior_f32_, prior_mean_, prior_norm_;
   int edge_level_used_ = 0;
   cv::Mat edge_f32_, edge_mean_, edge_gx_, edge_gy_, edge_mag_;
-  cv::Mat edge_mask_;  // CV_8U at edge_level_used_; empty: no edge in this frame
+  cv::Mat edge_mask_;  // CV_8U at edge_level_used_, grown by the LK half window; empty: none
+  cv::Mat edge_core_;  // the static-edge pixels before growing (kept across frames)
+  cv::Mat log_cur_, log_prev_, log_warped_, edge_lx_, edge_ly_;
+  cv::Mat edge_plx_, edge_ply_;  // the previous frame's gradient of L (swapped with edge_lx_/ly_)
+  std::vector<float> sample_;
+  std::vector<cv::Point2f> level_from_, level_to_;
+  cv::Mat map_x_, map_y_;
+  std::vector<float> gain_residual_;  // per live feature: -1 not computed yet
+  cv::Mat patch0_, patch1_;
+  std::vector<cv::Point2f> mask_from_, mask_to_;
+  std::vector<unsigned char> accepted_;
   std::int64_t next_id_ = 0;
   bool has_prev_ = false;
   // Scratch buffers reused across frames.

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
 
@@ -96,10 +97,29 @@ RigidMotion2D fit_rigid_motion(const std::vector<Eigen::Vector2d>& from,
     return best;  // one point fixes translation only: not a valid rigid fit
   }
 
-  const double thr2 = params.inlier_threshold * params.inlier_threshold;
   std::mt19937 rng(params.seed);
   std::uniform_int_distribution<int> pick(0, static_cast<int>(usable.size()) - 1);
+  std::vector<double> r2(usable.size());
+  // Squared residuals of the usable points to (angle, t), into r2; returns their median.
+  auto residuals = [&](double angle, const Eigen::Vector2d& t) {
+    const Eigen::Matrix2d r = rot(angle);
+    for (std::size_t k = 0; k < usable.size(); ++k) {
+      const int i = usable[k];
+      r2[k] = (to[i] - (r * from[i] + t)).squaredNorm();
+    }
+    std::vector<double> sorted = r2;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    return sorted[sorted.size() / 2];
+  };
+  // The robust threshold for a fit whose median squared residual is med2.
+  auto robust_threshold2 = [&](double med2) {
+    const double sigma = std::sqrt(med2) / 1.1774;
+    const double thr = std::max(params.robust_k * sigma, params.min_inlier_threshold);
+    return thr * thr;
+  };
+  double thr2 = params.inlier_threshold * params.inlier_threshold;
   int best_count = -1;
+  double best_med = std::numeric_limits<double>::infinity();
   double best_angle = 0.0;
   Eigen::Vector2d best_t = Eigen::Vector2d::Zero();
   int needed = params.max_iterations;
@@ -113,8 +133,20 @@ RigidMotion2D fit_rigid_motion(const std::vector<Eigen::Vector2d>& from,
     const Eigen::Matrix2d r = rot(angle);
     const Eigen::Vector2d t = 0.5 * (to[a] + to[b]) - r * (0.5 * (from[a] + from[b]));
     int count = 0;
-    for (int i : usable) count += (to[i] - (r * from[i] + t)).squaredNorm() <= thr2;
-    if (count > best_count) {
+    bool better = false;
+    if (params.robust_threshold) {
+      const double med = residuals(angle, t);
+      if (med < best_med) {
+        best_med = med;
+        const double th2 = robust_threshold2(med);
+        for (double v : r2) count += v <= th2;
+        better = true;
+      }
+    } else {
+      for (int i : usable) count += (to[i] - (r * from[i] + t)).squaredNorm() <= thr2;
+      better = count > best_count;
+    }
+    if (better) {
       best_count = count;
       best_angle = angle;
       best_t = t;
@@ -132,6 +164,7 @@ RigidMotion2D fit_rigid_motion(const std::vector<Eigen::Vector2d>& from,
 
   std::vector<unsigned char> mask(from.size(), 0);
   auto select = [&](double angle, const Eigen::Vector2d& t) {
+    if (params.robust_threshold) thr2 = robust_threshold2(residuals(angle, t));
     const Eigen::Matrix2d r = rot(angle);
     int count = 0;
     for (int i : usable) {
@@ -144,14 +177,17 @@ RigidMotion2D fit_rigid_motion(const std::vector<Eigen::Vector2d>& from,
   RigidMotion2D fit = fit_rigid_least_squares(from, to, &mask);
   for (int round = 1; round < params.refine_iterations; ++round) {
     const std::vector<unsigned char> previous = mask;
+    const double previous_thr2 = thr2;
     if (select(fit.angle, fit.translation) < 2) {
       mask = previous;
+      thr2 = previous_thr2;
       break;
     }
     if (mask == previous) break;
     fit = fit_rigid_least_squares(from, to, &mask);
   }
   finish(fit, from, to, &mask, params.min_rotation_for_centre);
+  fit.threshold = std::sqrt(thr2);
   fit.inlier_mask = mask;
   fit.valid = fit.inliers >= 2;
   return fit;

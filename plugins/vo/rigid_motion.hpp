@@ -15,6 +15,16 @@ struct RigidFitParams {
   std::uint32_t seed = 0x5eed;            // deterministic: same input, same output
   int refine_iterations = 3;              // least-squares re-fit + inlier re-selection rounds
   double min_rotation_for_centre = 1e-6;  // rad: below this the rotation centre is at infinity
+  // Inlier test from the data instead of inlier_threshold: hypotheses are scored by the median
+  // squared residual (LMedS, no threshold needed), and every refinement round keeps the points
+  // within robust_k robust sigmas of the fit, sigma = median residual / 1.1774 (the median of a
+  // 2-D Gaussian residual's norm), but never less than min_inlier_threshold. Why: when the flow is
+  // not rigid (the camera's height changes under vibration: the field scales about the camera's
+  // foot point), a fixed 2 mm threshold keeps only the vectors near one spot, a biased subset
+  // (KLT + rigid drifted 0.2-1.7 % on 10 m straights); a scale from the residuals keeps them all.
+  bool robust_threshold = false;
+  double robust_k = 3.0;
+  double min_inlier_threshold = 1e-9;  // points' units
 };
 
 struct RigidMotion2D {
@@ -24,6 +34,7 @@ struct RigidMotion2D {
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // fixed point of the motion when centre_valid
   double inlier_ratio = 0.0;                         // inliers / correspondences
   double rms_residual = 0.0;                         // over inliers, points' units
+  double threshold = 0.0;                            // inlier threshold used last (points' units)
   int inliers = 0;
   bool valid = false;                      // at least two inliers supported the fit
   std::vector<unsigned char> inlier_mask;  // one per correspondence

@@ -14,15 +14,26 @@ void RigidMotionNode::declare(Contract<Params>& c) {
       "Fits prev = R(dtheta) cur + t over the tracks with seeded two-point RANSAC and refines on "
       "the inliers (deterministic). Drop-in alternative to vo.icr.");
   c.thesis("4.2.2, 4.4.5");
-  c.example("- id: motion\n  type: vo.rigid_motion\n  params: {inlier_threshold: 0.002}\n"
+  c.example("- id: motion\n  type: vo.rigid_motion\n  params: {threshold: robust}\n"
             "  inputs: {flow: project.flow}");
   c.input(kFlow);
   c.output(kDisplacement);
   c.param(&Params::min_tracks, "min_tracks", "fewer tracks give zero motion with confidence 0")
       .range(2, 100000);
+  c.param(&Params::threshold, "threshold",
+          "robust: inliers within robust_k robust sigmas of the residuals (LMedS hypotheses; "
+          "unbiased when the flow is not rigid); fixed: within inlier_threshold")
+      .choices({"robust", "fixed"});
   c.param(&Params::inlier_threshold, "inlier_threshold",
-          "ground residual |prev - (R cur + t)| of an inlier")
+          "threshold fixed: ground residual |prev - (R cur + t)| of an inlier")
       .range(1e-6, 1)
+      .unit("m");
+  c.param(&Params::robust_k, "robust_k",
+          "threshold robust: inliers within this many robust sigmas (median residual / 1.1774)")
+      .range(1, 10);
+  c.param(&Params::min_inlier_threshold, "min_inlier_threshold",
+          "threshold robust: the inlier threshold is never below this")
+      .range(0, 1)
       .unit("m");
   c.param(&Params::max_iterations, "max_iterations", "RANSAC iterations at most (adaptive stop)")
       .range(1, 100000);
@@ -44,6 +55,9 @@ RigidMotionNode::RigidMotionNode(const Params& p) : p_(p) {
   fit_.confidence = p.ransac_confidence;
   fit_.seed = static_cast<std::uint32_t>(p.seed);
   fit_.refine_iterations = p.refine_iterations;
+  fit_.robust_threshold = p.threshold == "robust";
+  fit_.robust_k = p.robust_k;
+  fit_.min_inlier_threshold = p.min_inlier_threshold;
 }
 
 Status RigidMotionNode::open(Context& ctx) {

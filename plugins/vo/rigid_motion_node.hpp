@@ -10,7 +10,8 @@ namespace furrow::vo {
 
 // vo.rigid_motion: vehicle motion from a ground flow field by a robust 2-D rigid fit (seeded
 // two-point RANSAC, then least squares on the inliers). The A/B alternative to vo.icr (4.2.2):
-// same ports, same units.
+// same ports, same units. threshold: robust (default) takes the inlier test from the residuals
+// (LMedS hypotheses, then robust_k robust sigmas), fixed uses inlier_threshold.
 //
 // Input `flow` (ground FlowField, metres, body frame). Output `displacement`
 // (GroundDisplacement): pose of body(k) in body(k-1) (dx, dy m; dtheta rad), variances from the
@@ -18,13 +19,16 @@ namespace furrow::vo {
 //
 //   - id: motion
 //     type: vo.rigid_motion
-//     params: {inlier_threshold: 0.002}
+//     params: {threshold: robust}
 //     inputs: {flow: project.flow}
 class RigidMotionNode : public Node {
  public:
   struct Params {
     int min_tracks = 6;
+    std::string threshold = "robust";
     double inlier_threshold = 0.002;
+    double robust_k = RigidFitParams{}.robust_k;
+    double min_inlier_threshold = 1e-5;
     int max_iterations = 200;
     double ransac_confidence = 0.999;
     int seed = 0x5eed;

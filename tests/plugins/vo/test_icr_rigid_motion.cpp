@@ -237,5 +237,45 @@ TEST(IcrRigid, ScaleCompensationRemovesHeightChange) {
   EXPECT_NEAR(r.dtheta, dtheta, 2e-5);
 }
 
+// Non-rigid flow (a 1.2 % height change between the frames, about a point off the footprint's
+// centre, as under vibration) with 0.1 mm noise and 12 static (zero-flow) outliers, 40 draws: the
+// fixed 2 mm threshold keeps only the part of the field where the scale's residual is small (about
+// 40 of 150 vectors), so its heading is noisier; the threshold from the residuals' robust scale
+// keeps the whole field (all but the outliers).
+TEST(IcrRigid, RobustThresholdKeepsTheWholeNonRigidField) {
+  RigidFitParams fixed;
+  fixed.inlier_threshold = 0.002;
+  RigidFitParams robust = fixed;
+  robust.robust_threshold = true;
+  double sq_fixed = 0.0, sq_robust = 0.0;
+  int kept_fixed = 0, kept_robust = 0;
+  const int draws = 40;
+  for (int k = 0; k < draws; ++k) {
+    Correspondences flow = attitude_flow(100 + k, 1.012, Eigen::Vector2d(0.75, 0.1), 0.0);
+    std::mt19937 rng(k);
+    std::normal_distribution<double> noise(0.0, 1e-4);
+    for (auto& q : flow.to) q += Eigen::Vector2d(noise(rng), noise(rng));
+    for (int i = 0; i < 12; ++i) flow.to[i] = flow.from[i];
+    const RigidMotion2D a = fit_rigid_motion(flow.from, flow.to, fixed);
+    const RigidMotion2D b = fit_rigid_motion(flow.from, flow.to, robust);
+    ASSERT_TRUE(a.valid && b.valid);
+    sq_fixed += std::pow(a.angle - kAttitudeDtheta, 2);
+    sq_robust += std::pow(b.angle - kAttitudeDtheta, 2);
+    kept_fixed += a.inliers;
+    kept_robust += b.inliers;
+    EXPECT_GE(b.inliers, 130) << k;
+    for (int i = 0; i < 12; ++i) EXPECT_FALSE(b.inlier_mask[i]) << k << " " << i;
+    EXPECT_EQ(fit_rigid_motion(flow.from, flow.to, robust).angle, b.angle);  // deterministic
+  }
+  const double rms_fixed = std::sqrt(sq_fixed / draws), rms_robust = std::sqrt(sq_robust / draws);
+  std::cout << "heading RMS error: fixed 2 mm threshold " << rms_fixed << " rad ("
+            << kept_fixed / draws << " inliers), robust " << rms_robust << " rad ("
+            << kept_robust / draws << " inliers)\n";
+  EXPECT_LT(rms_robust, 0.75 * rms_fixed);
+  // A rigid field keeps its exact answer.
+  const Correspondences rigid = attitude_flow(3, 1.0, Eigen::Vector2d(0.75, 0.1), 0.0);
+  EXPECT_NEAR(fit_rigid_motion(rigid.from, rigid.to, robust).angle, kAttitudeDtheta, 1e-9);
+}
+
 }  // namespace
 }  // namespace furrow::vo

@@ -197,5 +197,106 @@ TEST(Klt, LargeMotionUnderTheVehiclesShadow) {
   // clod soil does not: test_vo_nodes_integration's 15 fps run covers that.)
 }
 
+// The texture photos moving at 12 px per frame without any shadow: nothing is illumination, so the
+// stationarity mask must stay (nearly) empty. The earlier gradient rule is printed for reference.
+TEST(Klt, EdgeMaskLeavesRealTexturesAlone) {
+  FURROW_REQUIRE_SHARED_DATA("textures/brick.png");
+  for (const char* name : {"gravel.png", "grass.png", "brick.png"}) {
+    const cv::Mat tex = test::load_texture(name);
+    ASSERT_FALSE(tex.empty());
+    const cv::Rect crop(96, 40, 320, 240);
+    for (const auto mode : {KltParams::EdgeMaskMode::kStationary, KltParams::EdgeMaskMode::kGradient}) {
+      KltParams p;
+      p.edge_mask_mode = mode;
+      KltTracker tracker(p);
+      double masked = 0.0;
+      for (int k = 0; k < 10; ++k) {
+        const FlowField f = tracker.process(test::shifted_crop(tex, 2.0 * k, 12.0 * k, crop));
+        masked += tracker.masked_fraction();
+        if (k > 0 && mode == KltParams::EdgeMaskMode::kStationary) {
+          EXPECT_GT(f.tracks.size(), 100u) << name << " frame " << k;
+        }
+      }
+      masked /= 10.0;
+      std::cout << name << (mode == KltParams::EdgeMaskMode::kStationary ? " stationary" : " gradient")
+                << " mask: " << 100.0 * masked << " % of the frame\n";
+      if (mode == KltParams::EdgeMaskMode::kStationary) {
+        EXPECT_LT(masked, 0.01) << name;
+      }
+    }
+  }
+}
+
+// The real lab-floor recording (high-contrast checkerboard, motion blur, rolling shutter, 320x240
+// at about 60 fps): frames 400-600 in flight. The gradient rule masked most of every frame; the
+// stationarity mask leaves the floor alone and every frame keeps its tracks.
+TEST(Klt, EdgeMaskLeavesARealFloorAlone) {
+  FURROW_REQUIRE_SHARED_DATA("real/opticflow_direct_dev/images/test734.png");
+  const auto dir = ::furrow::test::shared_data_dir() / "real/opticflow_direct_dev/images";
+  double masked_stationary = 0.0, masked_gradient = 0.0;
+  std::size_t fewest = 100000;
+  KltTracker stationary;
+  KltParams gp;
+  gp.edge_mask_mode = KltParams::EdgeMaskMode::kGradient;
+  KltTracker gradient(gp);
+  const int first = 734, count = 200;  // file testN.png = frame N - 334 of the recording
+  for (int n = first; n < first + count; ++n) {
+    const cv::Mat img =
+        cv::imread((dir / ("test" + std::to_string(n) + ".png")).string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(img.empty()) << n;
+    const FlowField f = stationary.process(img);
+    gradient.process(img);
+    if (n == first) continue;
+    fewest = std::min(fewest, f.tracks.size());
+    masked_stationary += stationary.masked_fraction();
+    masked_gradient += gradient.masked_fraction();
+  }
+  masked_stationary /= count - 1;
+  masked_gradient /= count - 1;
+  std::cout << "lab floor, mean share masked: stationary " << 100.0 * masked_stationary
+            << " %, gradient rule " << 100.0 * masked_gradient << " %; fewest tracks " << fewest
+            << "\n";
+  EXPECT_LT(masked_stationary, 0.05);
+  EXPECT_GT(masked_gradient, 0.3);  // what the earlier default did to this floor
+  EXPECT_GE(fewest, 20u);
+}
+
+// An auto-exposure step: one frame 11.7 % brighter than the one before (gain), on gravel moving
+// 3 px per frame. The raw LK residual (mean |I1 - I0|, 12 grey levels allowed) rejects the
+// frame's tracks; with the window's gain and bias removed they pass, with the same accuracy.
+TEST(Klt, SurvivesAnExposureStep) {
+  FURROW_REQUIRE_SHARED_DATA("textures/gravel.png");
+  const cv::Mat tex = test::load_texture("gravel.png");
+  const cv::Rect crop(96, 130, 320, 240);
+  for (const auto mode : {KltParams::ResidualMode::kGainBias, KltParams::ResidualMode::kAbsolute}) {
+    KltParams p;
+    p.residual_mode = mode;
+    KltTracker tracker(p);
+    std::size_t step_tracks = 0;
+    double step_error = 0.0;
+    for (int k = 0; k < 6; ++k) {
+      cv::Mat img = test::shifted_crop(tex, 0.5 * k, 3.0 * k, crop);
+      if (k >= 3) img.convertTo(img, CV_8U, 1.117);  // brighter from frame 3 on
+      const FlowField f = tracker.process(img);
+      if (k != 3) continue;
+      step_tracks = f.tracks.size();
+      std::vector<double> err;
+      for (const Track& t : f.tracks) {
+        err.push_back(std::hypot(t.cur_pt.x - t.prev_pt.x - 0.5, t.cur_pt.y - t.prev_pt.y - 3.0));
+      }
+      if (!err.empty()) step_error = median(err);
+    }
+    if (mode == KltParams::ResidualMode::kGainBias) {
+      std::cout << "exposure step: " << step_tracks << " tracks, median error " << step_error
+                << " px\n";
+      EXPECT_GT(step_tracks, 150u);
+      EXPECT_LT(step_error, 0.1);
+    } else {
+      std::cout << "exposure step, absolute residual: " << step_tracks << " tracks\n";
+      EXPECT_LT(step_tracks, 20u);  // the failure this mode had
+    }
+  }
+}
+
 }  // namespace
 }  // namespace furrow::vo
