@@ -555,6 +555,7 @@ FlowField KltTracker::process(const cv::Mat& frame) {
     mask_to_.clear();
     build_stationary_edge_mask(mask_from_, mask_to_);
   }
+  out.masked_fraction = masked_fraction();
   if (needs_replenish()) replenish(grey, out);
 
   if (stationary_mask) {
