@@ -13,7 +13,8 @@ add_library(furrow_vo_core STATIC
   rigid_motion.cpp
   ground_projection.cpp
   camera_fusion.cpp
-  odometry.cpp)
+  odometry.cpp
+  plane_motion.cpp)
 set_target_properties(furrow_vo_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(furrow_vo_core PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
 target_link_libraries(furrow_vo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen furrow_headers PRIVATE furrow_warnings)
@@ -35,5 +36,6 @@ furrow_add_plugin(vo SOURCES
   arc_motion_node.cpp
   camera_fusion_node.cpp
   odometry_node.cpp
+  homography_node.cpp
   plugin.cpp
   LIBS furrow_vo_core)

@@ -1,6 +1,7 @@
 #include "vo/common_node.hpp"
 
 #include <cmath>
+#include <opencv2/core/persistence.hpp>
 
 namespace furrow::vo {
 
@@ -88,6 +89,42 @@ MotionStatistics motion_statistics(const std::vector<Eigen::Vector2d>& prev,
   s.var_dtheta = std::max(sigma2 / std::max(spread, 1e-12), min_variance);
   if (mode == VarianceMode::kSample) s.var_dtheta *= static_cast<double>(d.size());
   return s;
+}
+
+Status load_camera_matrix(const std::filesystem::path& path, cv::Matx33d& k, cv::Size& size) {
+  try {
+    cv::FileStorage fs(path.string(), cv::FileStorage::READ);
+    if (!fs.isOpened()) return Status::error("calibration: cannot open '" + path.string() + "'");
+    cv::Mat m;
+    fs["camera_matrix"] >> m;
+    int w = 0, h = 0;
+    fs["image_width"] >> w;
+    fs["image_height"] >> h;
+    std::string missing;
+    if (m.rows != 3 || m.cols != 3) missing += " camera_matrix (3x3)";
+    if (w <= 0) missing += " image_width";
+    if (h <= 0) missing += " image_height";
+    if (!missing.empty()) {
+      return Status::error("calibration '" + path.string() + "': missing or bad" + missing);
+    }
+    m.convertTo(m, CV_64F);
+    k = cv::Matx33d(m);
+    size = cv::Size(w, h);
+    if (!(k(0, 0) > 0.0) || !(k(1, 1) > 0.0)) {
+      return Status::error("calibration '" + path.string() + "': focal lengths must be > 0");
+    }
+  } catch (const cv::Exception& e) {
+    return Status::error("calibration '" + path.string() + "': " + e.what());
+  }
+  return Status::ok();
+}
+
+cv::Matx33d scale_camera_matrix(const cv::Matx33d& k, cv::Size calibrated, cv::Size size) {
+  const double su = static_cast<double>(size.width) / calibrated.width;
+  const double sv = static_cast<double>(size.height) / calibrated.height;
+  return cv::Matx33d(k(0, 0) * su, 0.0, (k(0, 2) + 0.5) * su - 0.5,  //
+                     0.0, k(1, 1) * sv, (k(1, 2) + 0.5) * sv - 0.5,  //
+                     0.0, 0.0, 1.0);
 }
 
 VarianceMode parse_variance_mode(const std::string& s) {

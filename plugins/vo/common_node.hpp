@@ -8,6 +8,7 @@
 //   frame (x forward, y left, origin at the axle centre): `prev` in body(k-1), `cur` the same ground
 //   point in body(k). vo.ground_projection emits these; vo.icr, vo.rigid_motion and vo.arc_motion
 //   accept only these. `camera` keeps the camera id either way.
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -65,6 +66,13 @@ MotionStatistics motion_statistics(const std::vector<Eigen::Vector2d>& prev,
                                    VarianceMode mode, double min_variance, double fallback_var);
 
 VarianceMode parse_variance_mode(const std::string& s);
+
+// The camera matrix and its image size from an OpenCV calibration YAML (camera_matrix,
+// image_width, image_height); the error names the file and what is missing.
+Status load_camera_matrix(const std::filesystem::path& path, cv::Matx33d& k, cv::Size& size);
+// That camera matrix for an image of `size` (the undistort node may resize), in the pixel-centre
+// convention: c' = (c + 0.5) * scale - 0.5.
+cv::Matx33d scale_camera_matrix(const cv::Matx33d& k, cv::Size calibrated, cv::Size size);
 
 // Replaces non-finite fields of a displacement by zero motion with zero confidence.
 bool displacement_is_finite(const msg::GroundDisplacement& d);

@@ -5,6 +5,7 @@ furrow_add_test(test_vo_core
     test_icr_rigid_motion.cpp
     test_ground_fusion_odometry.cpp
     test_bad_input.cpp
+    test_plane_motion.cpp
   LIBS furrow_vo_core)
 
 # Node wrappers driven through furrow::testing::NodeHarness (no dlopen).
