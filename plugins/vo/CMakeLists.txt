@@ -14,7 +14,8 @@ add_library(furrow_vo_core STATIC
   ground_projection.cpp
   camera_fusion.cpp
   odometry.cpp
-  opencv_baseline.cpp)
+  opencv_baseline.cpp
+  plane_motion.cpp)
 set_target_properties(furrow_vo_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(furrow_vo_core PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
 target_link_libraries(furrow_vo_core PUBLIC ${OpenCV_LIBS} Eigen3::Eigen furrow_headers PRIVATE furrow_warnings)
@@ -37,5 +38,6 @@ furrow_add_plugin(vo SOURCES
   camera_fusion_node.cpp
   odometry_node.cpp
   opencv_baseline_node.cpp
+  homography_node.cpp
   plugin.cpp
   LIBS furrow_vo_core)
