@@ -1,6 +1,7 @@
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/fusion.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/executor.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/graph.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/render.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/vo.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/capture.cmake OPTIONAL)

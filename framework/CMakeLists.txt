@@ -1,10 +1,12 @@
 # libfurrow: the runtime (packets, contracts, graph parser/validator, plugin loader, executor,
 # test harness). Shared, so plugins and the `furrow` binary use one copy of it.
 add_library(furrow_core SHARED
+  src/crash.cpp
   src/executor.cpp
   src/graph.cpp
   src/input_assembler.cpp
   src/node.cpp
+  src/output_file.cpp
   src/params.cpp
   src/registry.cpp
   src/testing.cpp)

@@ -32,10 +32,14 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <thread>
 
+#include "crash_context.hpp"
+#include "furrow/output_file.hpp"
 #include "input_assembler.hpp"
+#include "run_link.hpp"
 
 namespace furrow {
 namespace {
@@ -133,7 +137,35 @@ class RuntimeNode final : public Context {
   std::vector<std::pair<int, InEdge>> feedback_out_;  // (target node, ports) of feedback edges
   std::vector<RuntimeNode*> successors_;              // forward successors, once each
   std::vector<int> need_;                              // per source: forward preds it reaches
-  std::vector<std::size_t> fifo_capacity_;             // live: capacity of each input lane
+  // Live: packets waiting in each input lane (updated under mu_), for back-pressure.
+  std::unique_ptr<std::atomic<std::size_t>[]> lane_depth_;
+  void publish_depth() {
+    std::size_t total = 0;
+    for (std::size_t i = 0; i < contract_->inputs.size(); ++i) {
+      const std::size_t d = assembler_.depth(i);
+      lane_depth_[i].store(d, std::memory_order_relaxed);
+      total += d;
+    }
+    max_queue_ = std::max(max_queue_, total);
+  }
+  // Live, reentrant nodes: calls run concurrently, but what they emit is sent in the order their
+  // inputs were taken (tickets), so packets of one source never overtake each other downstream.
+  std::uint64_t next_ticket_ = 0;  // under mu_
+  std::mutex reorder_mu_;
+  std::uint64_t next_send_ = 0;  // under reorder_mu_
+  std::map<std::uint64_t, Emissions> reorder_;
+  // Calls in progress (open/process/produce/close), so that a drain timeout can tell which nodes
+  // are stuck and which may be closed; closed_ refuses later calls (see Runtime::abandon).
+  std::atomic<int> active_{0};
+  std::atomic<bool> closed_{false};
+  std::atomic<bool> close_claimed_{false};
+  std::atomic<Timestamp> active_stamp_{0};
+  std::atomic<std::int64_t> active_since_ns_{0};
+  std::atomic<const char*> active_what_{""};
+  bool enter(const char* what, Timestamp stamp);
+  void leave() { active_.fetch_sub(1, std::memory_order_seq_cst); }
+  // Replay: the epoch being handled (busy_ holder); kNoEpoch before the first.
+  std::uint64_t current_epoch_ = detail::kNoEpoch;
 
   // TBB nodes.
   // Non-sources: one function_node, its input; tokens are put to it by the predecessors (see
@@ -192,7 +224,6 @@ class RuntimeNode final : public Context {
   detail::InputAssembler assembler_;
   std::mutex inbox_mu_;
   std::vector<std::pair<int, Packet>> inbox_;  // feedback packets: (input port, packet)
-  std::atomic<std::size_t> queued_{0};
 
   // Stats (touched by the thread that holds busy_, or under stats_mu_ for reentrant nodes).
   std::mutex stats_mu_;
@@ -303,25 +334,58 @@ class Runtime {
   bool lockstep_ = false;
 
   std::atomic<bool> stopping_{false};  // no more injection; in-flight packets still handled
-  std::atomic<bool> aborting_{false};  // skip all handling (error, or drain timeout)
+  std::atomic<bool> aborting_{false};  // skip all handling (live error, or drain timeout)
+  // Replay: the first epoch (in data order) in which something failed. Epochs before it are
+  // still handled to the end, epochs from it on are not: what reaches the sinks before a failure
+  // is the same in every run, whatever the thread timing.
+  static constexpr std::uint64_t kNoEpoch = detail::kNoEpoch;
+  std::atomic<std::uint64_t> fail_epoch_{kNoEpoch};
+  bool skip_epoch(std::uint64_t epoch) const {
+    return aborting_.load(std::memory_order_relaxed) ||
+           epoch >= fail_epoch_.load(std::memory_order_relaxed);
+  }
   std::mutex error_mu_;
   Status error_;
+  std::uint64_t error_epoch_ = kNoEpoch;
+  int error_node_ = -1;
   std::mutex log_mu_;
+  std::uint64_t inject_epoch_ = 0;  // replay: the next epoch the scheduler will inject
+  // Live back-pressure: per source, the fifo lanes it feeds through fifo edges only.
+  struct Watch {
+    RuntimeNode* node;
+    int port;
+    std::size_t capacity;
+  };
+  std::vector<std::vector<Watch>> backpressure_;
 
   bool stop_requested() const {
     return stopping_.load(std::memory_order_relaxed) ||
            (options_.stop_flag && options_.stop_flag->load(std::memory_order_relaxed));
   }
-  void fail(const RuntimeNode& n, const std::string& what, std::optional<Timestamp> stamp) {
+  // `epoch`: replay, the epoch the failure belongs to (kNoEpoch: stop handling everything).
+  // Of several failures the one of the earliest epoch (then graph order) is reported, so the
+  // message does not depend on thread timing either.
+  void fail(const RuntimeNode& n, const std::string& what, std::optional<Timestamp> stamp,
+            std::uint64_t epoch = kNoEpoch) {
     std::lock_guard<std::mutex> lock(error_mu_);
-    if (error_.is_ok()) {
+    const bool replay = options_.mode == RunMode::kReplay && epoch != kNoEpoch;
+    if (error_.is_ok() || (replay && (epoch < error_epoch_ ||
+                                      (epoch == error_epoch_ && n.index_ < error_node_)))) {
       std::string msg = "node '" + n.node_id() + "' (" + n.node_type() + ")";
       if (stamp) msg += " at packet stamp " + std::to_string(*stamp) + " ns";
       msg += ": " + what;
       error_ = Status::error(msg);
+      error_epoch_ = replay ? epoch : kNoEpoch;
+      error_node_ = n.index_;
     }
     stopping_ = true;
-    aborting_ = true;
+    if (replay) {
+      std::uint64_t cur = fail_epoch_.load();
+      while (epoch < cur && !fail_epoch_.compare_exchange_weak(cur, epoch)) {
+      }
+    } else {
+      aborting_ = true;
+    }
   }
   void line(const std::string& s) {
     std::lock_guard<std::mutex> lock(log_mu_);
@@ -339,6 +403,8 @@ class Runtime {
   void source_inbox(RuntimeNode& s);
   void write_trace();
   RunResult collect(double wall_s);
+  void abandon(const std::string& why);
+  void close_node(RuntimeNode& rn);
 };
 
 // ---- RuntimeNode ------------------------------------------------------------------------------
@@ -601,7 +667,8 @@ bool RuntimeNode::take_ready_epoch(std::uint64_t& epoch) {
 
 void RuntimeNode::process_epoch(std::uint64_t epoch, const Token* tokens, std::size_t count,
                                 Outbox* box) {
-  if (rt_.aborting_.load(std::memory_order_relaxed)) return;
+  if (rt_.skip_epoch(epoch)) return;
+  current_epoch_ = epoch;
   out_scratch_.clear();
   if (single_lane_ && count == 1 && !has_inbox_.load(std::memory_order_acquire)) {
     // One input wired from one predecessor: no ordering to do, skip the queues.
@@ -625,29 +692,46 @@ void RuntimeNode::process_epoch(std::uint64_t epoch, const Token* tokens, std::s
 }
 
 void RuntimeNode::handle_live(Outbox& box) {
+  const bool reentrant = contract_->concurrency == Concurrency::kReentrant;
   for (;;) {
-    if (contract_->concurrency == Concurrency::kSerial &&
-        busy_.exchange(true, std::memory_order_acquire)) {
-      return;
-    }
+    if (!reentrant && busy_.exchange(true, std::memory_order_acquire)) return;
     for (;;) {
+      if (rt_.aborting_.load(std::memory_order_relaxed)) break;
       std::vector<Packet> slots;
       Timestamp stamp = 0;
+      std::uint64_t ticket = 0;
       {
         std::lock_guard<tbb::spin_mutex> lock(mu_);
         drain_inbox_into_assembler();
         if (!assembler_.pop(slots, stamp)) break;
-        queued_ = assembler_.depth();
+        publish_depth();
+        ticket = next_ticket_++;
       }
       Emissions out;
-      if (!call_process(slots.data(), stamp, out)) break;
-      box.flush();
-      send(0, out, &box);
+      const bool ok = call_process(slots.data(), stamp, out);
+      if (!reentrant) {
+        if (!ok) break;
+        box.flush();
+        send(0, out, &box);
+        continue;
+      }
+      // Reentrant: send in ticket order. Whoever completes the oldest outstanding ticket sends
+      // it and every later one already done (a failed call sends nothing but keeps the order).
+      std::lock_guard<std::mutex> lock(reorder_mu_);
+      reorder_.emplace(ticket, ok ? std::move(out) : Emissions());
+      while (!reorder_.empty() && reorder_.begin()->first == next_send_) {
+        Emissions ready = std::move(reorder_.begin()->second);
+        reorder_.erase(reorder_.begin());
+        ++next_send_;
+        box.flush();
+        send(0, ready, &box);
+      }
+      if (!ok) break;
     }
-    if (contract_->concurrency == Concurrency::kReentrant) return;
+    if (reentrant) return;
     busy_.store(false, std::memory_order_release);
     std::lock_guard<tbb::spin_mutex> lock(mu_);
-    if (assembler_.depth() == 0) return;
+    if (assembler_.depth() == 0 || rt_.aborting_.load(std::memory_order_relaxed)) return;
   }
 }
 
@@ -673,20 +757,37 @@ void RuntimeNode::record_call(Clock::time_point start, Timestamp stamp) {
   }
 }
 
+bool RuntimeNode::enter(const char* what, Timestamp stamp) {
+  active_.fetch_add(1, std::memory_order_seq_cst);
+  if (closed_.load(std::memory_order_seq_cst)) {
+    active_.fetch_sub(1, std::memory_order_seq_cst);
+    return false;
+  }
+  active_stamp_.store(stamp, std::memory_order_relaxed);
+  active_what_.store(what, std::memory_order_relaxed);
+  active_since_ns_.store(Clock::now().time_since_epoch().count(), std::memory_order_relaxed);
+  return true;
+}
+
 bool RuntimeNode::call_process(const Packet* slots, Timestamp stamp, Emissions& out) {
   const bool timed = rt_.timed_;
+  if (!enter("process()", stamp)) return false;
   const auto start = timed ? Clock::now() : Clock::time_point();
   const std::size_t before = out.size();
   Status st;
-  try {
-    InputSet in(*contract_, slots, stamp);
-    OutputSet os(*contract_, out);
-    st = node_->process(in, os);
-  } catch (const std::exception& e) {
-    st = Status::error(std::string("threw: ") + e.what());
-  } catch (...) {
-    st = Status::error("threw an unknown exception");
+  {
+    detail::CrashScope scope(vn_->id.c_str(), contract_->type_name.c_str(), "process()", stamp);
+    try {
+      InputSet in(*contract_, slots, stamp);
+      OutputSet os(*contract_, out);
+      st = node_->process(in, os);
+    } catch (const std::exception& e) {
+      st = Status::error(std::string("threw: ") + e.what());
+    } catch (...) {
+      st = Status::error("threw an exception that is not a std::exception");
+    }
   }
+  leave();
   if (timed) record_call(start, stamp);
   if (contract_->concurrency == Concurrency::kReentrant) {
     std::lock_guard<std::mutex> lock(stats_mu_);
@@ -696,12 +797,13 @@ bool RuntimeNode::call_process(const Packet* slots, Timestamp stamp, Emissions& 
     ++calls_;
     emitted_ += static_cast<std::int64_t>(out.size() - before);
   }
+  const std::uint64_t epoch = mode() == RunMode::kReplay ? current_epoch_ : Runtime::kNoEpoch;
   if (st.is_error()) {
-    rt_.fail(*this, st.message(), stamp);
+    rt_.fail(*this, st.message(), stamp, epoch);
     return false;
   }
   if (st.is_end_of_stream()) {
-    rt_.fail(*this, "process() returned end_of_stream, which only sources may return", stamp);
+    rt_.fail(*this, "process() returned end_of_stream, which only sources may return", stamp, epoch);
     return false;
   }
   return true;
@@ -746,9 +848,7 @@ void RuntimeNode::send(std::uint64_t epoch, Emissions& out, Outbox* box) {
     for (RuntimeNode* succ : successors_) {
       std::lock_guard<tbb::spin_mutex> lock(succ->mu_);
       succ->deliver(t);
-      const std::size_t depth = succ->assembler_.depth();
-      succ->queued_.store(depth, std::memory_order_relaxed);
-      succ->max_queue_ = std::max(succ->max_queue_, depth);
+      succ->publish_depth();
     }
     t.count = 0;
     t.one.packet = Packet();
@@ -767,14 +867,43 @@ void Runtime::build() {
     nodes_.push_back(std::make_unique<RuntimeNode>(*this, static_cast<int>(i), graph_.nodes[i]));
     if (nodes_.back()->is_source_) sources_.push_back(static_cast<int>(i));
   }
+  // Forward edges leaving each node (indices into graph_.edges): every walk below is linear.
+  std::vector<std::vector<std::size_t>> out_edges(n);
+  for (std::size_t k = 0; k < graph_.edges.size(); ++k) {
+    if (!graph_.edges[k].feedback) out_edges[graph_.edges[k].from].push_back(k);
+  }
   // Which sources reach which nodes (forward edges only), to know how many tokens an epoch brings.
   std::vector<std::vector<bool>> reach(n, std::vector<bool>(sources_.size(), false));
   for (std::size_t s = 0; s < sources_.size(); ++s) reach[sources_[s]][s] = true;
   for (int u : graph_.topo_order) {
-    for (const auto& e : graph_.edges) {
-      if (e.feedback || e.from != u) continue;
+    for (std::size_t k : out_edges[u]) {
+      const int v = graph_.edges[k].to;
       for (std::size_t s = 0; s < sources_.size(); ++s) {
-        if (reach[u][s]) reach[e.to][s] = true;
+        if (reach[u][s]) reach[v][s] = true;
+      }
+    }
+  }
+  // Live back-pressure: a source waits only for the fifo lanes it feeds through fifo edges. A
+  // `latest` edge drops instead of waiting, so nothing behind it holds the source back, and a
+  // lane fed by another source's branch never does.
+  backpressure_.assign(sources_.size(), {});
+  if (options_.mode == RunMode::kLive) {
+    for (std::size_t s = 0; s < sources_.size(); ++s) {
+      std::vector<bool> seen(n, false);
+      std::vector<int> stack{sources_[s]};
+      seen[sources_[s]] = true;
+      while (!stack.empty()) {
+        const int u = stack.back();
+        stack.pop_back();
+        for (std::size_t k : out_edges[u]) {
+          const ValidatedEdge& e = graph_.edges[k];
+          if (e.queue != QueuePolicy::kFifo) continue;
+          backpressure_[s].push_back({nodes_[e.to].get(), e.to_port, e.capacity});
+          if (!seen[e.to]) {
+            seen[e.to] = true;
+            stack.push_back(e.to);
+          }
+        }
       }
     }
   }
@@ -794,21 +923,20 @@ void Runtime::build() {
     }
     list.push_back({e.from_port, e.to_port});
   }
+  // Live: each input lane's queue policy.
+  std::vector<std::vector<detail::InputAssembler::Lane>> lanes(n);
+  for (std::size_t i = 0; i < n; ++i) lanes[i].resize(graph_.nodes[i].type->info->contract.inputs.size());
+  if (options_.mode == RunMode::kLive) {
+    for (const auto& e : graph_.edges) lanes[e.to][e.to_port] = {e.queue, e.capacity};
+  }
   // Replay: at most this many epochs are in flight (see run_replay).
   const std::size_t window = lockstep_ ? 1 : std::max<std::size_t>(options_.replay_window, 1);
   for (std::size_t i = 0; i < n; ++i) {
     RuntimeNode& rn = *nodes_[i];
     const std::size_t inputs = rn.contract_->inputs.size();
-    std::vector<detail::InputAssembler::Lane> lanes(inputs);
-    rn.fifo_capacity_.assign(inputs, 0);
-    if (options_.mode == RunMode::kLive) {
-      for (const auto& e : graph_.edges) {
-        if (e.to != static_cast<int>(i)) continue;
-        lanes[e.to_port] = {e.queue, e.capacity};
-        if (e.queue == QueuePolicy::kFifo) rn.fifo_capacity_[e.to_port] = e.capacity;
-      }
-    }
-    rn.assembler_ = detail::InputAssembler(inputs, graph_.nodes[i].input_policy, lanes);
+    rn.lane_depth_ = std::make_unique<std::atomic<std::size_t>[]>(inputs);
+    for (std::size_t p = 0; p < inputs; ++p) rn.lane_depth_[p].store(0);
+    rn.assembler_ = detail::InputAssembler(inputs, graph_.nodes[i].input_policy, lanes[i]);
     rn.single_lane_ = inputs == 1 && rn.in_edges_.size() == 1 && rn.in_edges_[0].second.size() == 1;
     if (rn.single_lane_) rn.single_from_port_ = rn.in_edges_[0].second[0].from_port;
     if (options_.mode == RunMode::kReplay && !rn.is_source_ && window <= 4096 &&
@@ -834,16 +962,12 @@ void Runtime::build() {
           });
     }
   }
+  std::set<std::pair<int, int>> linked;
   for (const auto& e : graph_.edges) {
     if (e.feedback) continue;
     // One successor per (predecessor, successor) pair; ports are resolved from the token. Only
     // sources have TBB edges: other nodes put their tokens themselves (RuntimeNode::Outbox).
-    bool dup = false;
-    for (const auto& f : graph_.edges) {
-      if (&f == &e) break;
-      if (!f.feedback && f.from == e.from && f.to == e.to) dup = true;
-    }
-    if (dup) continue;
+    if (!linked.insert({e.from, e.to}).second) continue;
     RuntimeNode& src = *nodes_[e.from];
     src.successors_.push_back(nodes_[e.to].get());
     if (src.source_out_) tbb::flow::make_edge(*src.source_out_, *nodes_[e.to]->tbb_);
@@ -856,18 +980,30 @@ void Runtime::build() {
 bool Runtime::open_all() {
   for (int i : graph_.topo_order) {
     RuntimeNode& rn = *nodes_[i];
+    const char* id = rn.vn_->id.c_str();
+    const char* type = rn.contract_->type_name.c_str();
     try {
+      detail::CrashScope scope(id, type, "its constructor", detail::kNoStamp);
       rn.node_ = rn.vn_->type->info->create(rn.vn_->params.get());
     } catch (const std::exception& e) {
       fail(rn, std::string("cannot be created: ") + e.what(), std::nullopt);
       return false;
+    } catch (...) {
+      fail(rn, "cannot be created: the constructor threw an exception that is not a "
+               "std::exception", std::nullopt);
+      return false;
     }
     Status st;
+    rn.enter("open()", 0);
     try {
+      detail::CrashScope scope(id, type, "open()", detail::kNoStamp);
       st = rn.node_->open(rn);
     } catch (const std::exception& e) {
       st = Status::error(std::string("open() threw: ") + e.what());
+    } catch (...) {
+      st = Status::error("open() threw an exception that is not a std::exception");
     }
+    rn.leave();
     if (!st.is_ok()) {
       fail(rn, "open failed: " + st.message(), std::nullopt);
       return false;
@@ -877,25 +1013,32 @@ bool Runtime::open_all() {
   return true;
 }
 
-void Runtime::close_all() {
-  // Sinks last in topological order, so what upstream flushes at close is not lost... but
-  // nothing flows after the run, so order only matters for logs; every opened node is closed.
-  for (int i : graph_.topo_order) {
-    RuntimeNode& rn = *nodes_[i];
-    if (!rn.opened_) continue;
-    Status st;
-    try {
-      st = rn.node_->close(rn);
-    } catch (const std::exception& e) {
-      st = Status::error(std::string("close() threw: ") + e.what());
-    }
-    if (st.is_error()) {
-      std::lock_guard<std::mutex> lock(error_mu_);
-      if (error_.is_ok()) error_ = Status::error("node '" + rn.node_id() + "' (" + rn.node_type() +
-                                                 "): close failed: " + st.message());
-    }
-    rn.opened_ = false;
+void Runtime::close_node(RuntimeNode& rn) {
+  if (!rn.opened_ || rn.close_claimed_.exchange(true)) return;
+  Status st;
+  try {
+    detail::CrashScope scope(rn.vn_->id.c_str(), rn.contract_->type_name.c_str(), "close()",
+                             detail::kNoStamp);
+    st = rn.node_->close(rn);
+  } catch (const std::exception& e) {
+    st = Status::error(std::string("close() threw: ") + e.what());
+  } catch (...) {
+    st = Status::error("close() threw an exception that is not a std::exception");
   }
+  if (st.is_error()) {
+    std::lock_guard<std::mutex> lock(error_mu_);
+    if (error_.is_ok()) {
+      error_ = Status::error("node '" + rn.node_id() + "' (" + rn.node_type() +
+                             "): close failed: " + st.message());
+    } else {
+      line("[" + rn.node_id() + "] close failed too: " + st.message());
+    }
+  }
+}
+
+void Runtime::close_all() {
+  // Every opened node is closed, in topological order (nothing flows any more).
+  for (int i : graph_.topo_order) close_node(*nodes_[i]);
 }
 
 bool Runtime::produce(RuntimeNode& s, Emissions& out, bool& eos) {
@@ -903,14 +1046,18 @@ bool Runtime::produce(RuntimeNode& s, Emissions& out, bool& eos) {
   const bool timed = options_.collect_stats || !options_.trace_file.empty();
   const auto start = timed ? Clock::now() : Clock::time_point();
   Status st;
+  if (!s.enter("produce()", 0)) return false;
   try {
+    detail::CrashScope scope(s.vn_->id.c_str(), s.contract_->type_name.c_str(), "produce()",
+                             detail::kNoStamp);
     OutputSet os(*s.contract_, out);
     st = s.node_->produce(os);
   } catch (const std::exception& e) {
     st = Status::error(std::string("threw: ") + e.what());
   } catch (...) {
-    st = Status::error("threw an unknown exception");
+    st = Status::error("threw an exception that is not a std::exception");
   }
+  s.leave();
   ++s.calls_;
   s.emitted_ += static_cast<std::int64_t>(out.size());
   if (timed) s.record_call(start, out.empty() ? 0 : out.front().packet.stamp());
@@ -919,7 +1066,9 @@ bool Runtime::produce(RuntimeNode& s, Emissions& out, bool& eos) {
     return true;
   }
   if (st.is_error()) {
-    fail(s, st.message(), out.empty() ? std::nullopt : std::optional<Timestamp>(out.front().packet.stamp()));
+    // Replay: the batch would have been the next epoch; everything injected before it is handled.
+    fail(s, st.message(), out.empty() ? std::nullopt : std::optional<Timestamp>(out.front().packet.stamp()),
+         options_.mode == RunMode::kReplay ? inject_epoch_ : kNoEpoch);
     return false;
   }
   return true;
@@ -932,6 +1081,7 @@ void Runtime::source_inbox(RuntimeNode& s) {
     box.swap(s.inbox_);
   }
   for (auto& [port, p] : box) s.assembler_.push(port, std::move(p));
+  s.current_epoch_ = inject_epoch_;
   Emissions ignored;
   s.run_assembler(ignored);
   if (!ignored.empty()) fail(s, "a source may only emit from produce(), not process()", std::nullopt);
@@ -985,7 +1135,7 @@ void Runtime::run_replay() {
     log_.append(epoch, best);
     pend[best].has = false;
     inject(sources_[best], epoch, pend[best].batch);
-    ++epoch;
+    inject_epoch_ = ++epoch;
     if (lockstep_ || ++since_wait >= options_.replay_window) {
       tbb_graph_.wait_for_all();
       since_wait = 0;
@@ -999,15 +1149,10 @@ void Runtime::run_live() {
   std::atomic<std::uint64_t> epoch{0};
   std::atomic<int> running{static_cast<int>(sources_.size())};
   std::vector<std::thread> threads;
-  // Downstream fifo lanes of each source: a source waits while any of them is full.
-  auto downstream_full = [&](int src) {
-    for (auto& n : nodes_) {
-      if (n->index_ == src) continue;
-      std::size_t cap = 0;
-      for (std::size_t c : n->fifo_capacity_) {
-        if (c > 0) cap = cap == 0 ? c : std::min(cap, c);
-      }
-      if (cap > 0 && n->queued_.load(std::memory_order_relaxed) >= cap) return true;
+  // A source waits while any fifo lane downstream of it (backpressure_) is full.
+  auto downstream_full = [&](std::size_t k) {
+    for (const Watch& w : backpressure_[k]) {
+      if (w.node->lane_depth_[w.port].load(std::memory_order_relaxed) >= w.capacity) return true;
     }
     return false;
   };
@@ -1020,7 +1165,7 @@ void Runtime::run_live() {
         bool eos = false;
         if (!produce(s, out, eos) || eos) break;
         if (out.empty()) continue;
-        while (downstream_full(s.index_) && !aborting_ && !stop_requested()) {
+        while (downstream_full(k) && !aborting_ && !stop_requested()) {
           std::this_thread::sleep_for(std::chrono::microseconds(100));
         }
         inject(s.index_, epoch++, out);
@@ -1038,6 +1183,10 @@ void Runtime::run_live() {
 
 RunResult Runtime::run() {
   const auto wall0 = Clock::now();
+  detail::run_started();
+  struct Ended {
+    ~Ended() { detail::run_ended(); }
+  } ended;
   std::unique_ptr<tbb::global_control> control;
   if (options_.threads > 0) {
     control = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
@@ -1045,25 +1194,43 @@ RunResult Runtime::run() {
   }
   single_thread_ = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism) == 1;
   build();
-  // After a stop request, in-flight work gets drain_timeout_s before it is abandoned.
-  // It polls the stop flag (set from a signal handler) every 5 ms, and is woken at once when the
-  // run ends, so that run_graph does not wait for its next poll.
+  // After a stop (a signal, or a failure) in-flight work gets drain_timeout_s; then handling is
+  // abandoned (aborting_). A node still inside a call a moment later is stuck: abandon() reports
+  // it, closes every node that can be closed and ends the process (options_.on_stuck). The
+  // watchdog polls the stop flags (set from a signal handler) every 5 ms, and is woken at once
+  // when the run ends, so that run_graph does not wait for its next poll.
   std::mutex finished_mu;
   std::condition_variable finished_cv;
   bool finished = false;  // guarded by finished_mu
   std::thread watchdog([&] {
     std::unique_lock<std::mutex> lock(finished_mu);
-    while (!finished) {
-      if (stop_requested() && !aborting_) {
-        const auto deadline =
-            Clock::now() + std::chrono::duration_cast<Clock::duration>(
-                               std::chrono::duration<double>(options_.drain_timeout_s));
-        finished_cv.wait_until(lock, deadline, [&] { return finished; });
-        if (!finished) aborting_ = true;
-        return;
-      }
+    auto forced = [&] { return options_.force_stop_flag && options_.force_stop_flag->load(); };
+    auto seconds = [](double s) {
+      return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+    };
+    while (!finished && !stop_requested() && !forced()) {
       finished_cv.wait_for(lock, std::chrono::milliseconds(5), [&] { return finished; });
     }
+    if (finished) return;
+    const auto deadline = Clock::now() + seconds(options_.drain_timeout_s);
+    while (!finished && !forced() && Clock::now() < deadline) {
+      finished_cv.wait_for(lock, std::chrono::milliseconds(5), [&] { return finished; });
+    }
+    if (finished) return;
+    const bool by_force = forced();
+    aborting_ = true;
+    // Abandoned handling ends within a moment unless a node is inside a call that does not
+    // return.
+    const auto grace = Clock::now() + seconds(std::min(1.0, std::max(0.1, options_.drain_timeout_s)));
+    while (!finished && Clock::now() < grace) {
+      finished_cv.wait_for(lock, std::chrono::milliseconds(5), [&] { return finished; });
+    }
+    if (finished) return;
+    lock.unlock();
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%.1f s", options_.drain_timeout_s);
+    abandon(by_force ? std::string("the run was stopped a second time")
+                     : std::string("draining did not finish within ") + buf);
   });
   if (open_all()) {
     if (options_.mode == RunMode::kReplay) run_replay();
@@ -1080,6 +1247,56 @@ RunResult Runtime::run() {
   const double wall = std::chrono::duration<double>(Clock::now() - wall0).count();
   if (!options_.trace_file.empty()) write_trace();
   return collect(wall);
+}
+
+// The drain timeout expired with nodes still inside a call (a blocked read, an endless loop):
+// the run cannot return, since those threads cannot be taken back. Says which nodes are stuck,
+// closes every node that is not (sinks flush, devices go to their safe state), writes out what
+// output files still buffer, and hands over to options_.on_stuck (default: exit status 1).
+void Runtime::abandon(const std::string& why) {
+  const auto now = Clock::now().time_since_epoch().count();
+  std::string stuck;
+  for (auto& n : nodes_) {
+    n->closed_.store(true, std::memory_order_seq_cst);  // no call starts any more
+  }
+  for (auto& n : nodes_) {
+    if (n->active_.load(std::memory_order_seq_cst) == 0) continue;
+    const Timestamp stamp = n->active_stamp_.load();
+    const double for_s = (now - n->active_since_ns_.load()) / 1e9;
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.1f", for_s);
+    stuck += "\n  node '" + n->node_id() + "' (" + n->node_type() + ") stuck in " +
+             n->active_what_.load() +
+             (std::string(n->active_what_.load()) == "process()"
+                  ? " at packet stamp " + std::to_string(stamp) + " ns"
+                  : std::string()) +
+             " for " + buf + " s";
+  }
+  if (stuck.empty()) stuck = "\n  (no node is inside a call: the runtime itself did not finish)";
+  {
+    std::lock_guard<std::mutex> lock(error_mu_);
+    const std::string earlier = error_.is_ok() ? "" : "\n  earlier error: " + error_.message();
+    error_ = Status::error(why + "; abandoned the run:" + stuck + earlier);
+  }
+  for (int i : graph_.topo_order) {
+    RuntimeNode& rn = *nodes_[i];
+    if (rn.active_.load(std::memory_order_seq_cst) == 0) close_node(rn);
+  }
+  detail::flush_outputs_now();
+  RunResult r;
+  r.status = error_;
+  r.stopped_by_signal = options_.stop_flag && options_.stop_flag->load();
+  r.abandoned = true;
+  for (const auto& n : nodes_) {
+    NodeStats st;
+    st.id = n->node_id();
+    st.type = n->node_type();
+    r.nodes.push_back(std::move(st));
+  }
+  if (options_.on_stuck) options_.on_stuck(r);
+  std::fprintf(stderr, "furrow: run failed: %s\n", r.status.message().c_str());
+  std::fflush(stderr);
+  std::_Exit(1);
 }
 
 void Runtime::write_trace() {
@@ -1148,6 +1365,25 @@ RunResult Runtime::collect(double wall_s) {
 }
 
 }  // namespace
+
+namespace detail {
+const std::uint64_t* replay_epoch_of(const Context& ctx) {
+  const auto* n = dynamic_cast<const RuntimeNode*>(&ctx);
+  if (!n || n->rt_.options_.mode != RunMode::kReplay) return nullptr;
+  return &n->current_epoch_;
+}
+std::uint64_t replay_fail_epoch(const Context& ctx) {
+  const auto* n = dynamic_cast<const RuntimeNode*>(&ctx);
+  return n ? n->rt_.fail_epoch_.load() : kNoEpoch;
+}
+bool in_run(const Context& ctx) { return dynamic_cast<const RuntimeNode*>(&ctx) != nullptr; }
+bool context_run_failed(const Context& ctx) {
+  const auto* n = dynamic_cast<const RuntimeNode*>(&ctx);
+  if (!n) return false;
+  std::lock_guard<std::mutex> lock(n->rt_.error_mu_);
+  return n->rt_.error_.is_error();
+}
+}  // namespace detail
 
 RunResult run_graph(const ValidatedGraph& graph, const RunOptions& options) {
   Runtime rt(graph, options);

@@ -48,6 +48,49 @@ const char* to_string(QueuePolicy q) { return q == QueuePolicy::kFifo ? "fifo" :
 
 namespace {
 
+// YAML itself forbids a key twice in one mapping, but yaml-cpp keeps both entries and a lookup
+// sees only the first: a parameter given twice, a second `nodes:`, silently half-ignored.
+void collect_duplicate_keys(const YAML::Node& n, const std::string& file,
+                            std::vector<Diagnostic>& out, int depth) {
+  if (depth > 512) return;  // aliases may nest deeply; the parser's own checks still run
+  if (n.IsMap()) {
+    std::map<std::string, int> first_line;
+    for (const auto& kv : n) {
+      if (kv.first.IsScalar()) {
+        const YAML::Mark m = kv.first.Mark();
+        const auto [it, inserted] = first_line.emplace(kv.first.Scalar(), m.line + 1);
+        if (!inserted) {
+          Diagnostic d;
+          d.where = {file, m.line + 1, m.column + 1};
+          d.message = "duplicate key '" + kv.first.Scalar() + "' (first at line " +
+                      std::to_string(it->second) +
+                      "): a key may appear only once in a mapping; remove or merge one of them";
+          out.push_back(std::move(d));
+        }
+      }
+      collect_duplicate_keys(kv.second, file, out, depth + 1);
+    }
+  } else if (n.IsSequence()) {
+    for (const auto& e : n) collect_duplicate_keys(e, file, out, depth + 1);
+  }
+}
+
+}  // namespace
+
+std::vector<Diagnostic> duplicate_yaml_keys(const std::string& yaml, const std::string& file) {
+  std::vector<Diagnostic> out;
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception&) {
+    return out;  // the caller's parser reports the syntax error
+  }
+  collect_duplicate_keys(root, file, out, 0);
+  return out;
+}
+
+namespace {
+
 class Parser {
  public:
   Parser(std::string file, const GraphOptions& options) : file_(std::move(file)), options_(options) {}
@@ -62,6 +105,7 @@ class Parser {
   GraphSpec parse(const YAML::Node& root) {
     GraphSpec g;
     g.file = file_;
+    collect_duplicate_keys(root, file_, diags_, 0);
     if (!root.IsMap()) {
       error(at(root), "a graph file must be a mapping with keys 'nodes' (required), 'name', "
                       "'description', 'vars'");
@@ -217,11 +261,10 @@ class Parser {
       error(at(n["id"]), "node id '" + spec.id +
                              "' must start with a letter or '_' and hold only letters, digits, '_'");
     }
-    for (const auto& other : g.nodes) {
-      if (other.id == spec.id) {
-        error(at(n["id"]), "duplicate node id '" + spec.id + "' (first defined at " +
-                               other.where.str() + ")");
-      }
+    // A map, not a scan of the nodes so far: validation stays n log n (40 000-node graphs).
+    if (const auto [it, inserted] = ids_.emplace(spec.id, spec.where); !inserted) {
+      error(at(n["id"]), "duplicate node id '" + spec.id + "' (first defined at " +
+                             it->second.str() + ")");
     }
     if (!n["type"]) {
       error(at(n), "node '" + spec.id + "' has no 'type'");
@@ -364,6 +407,7 @@ class Parser {
   std::vector<Diagnostic> diags_;
   std::map<std::string, std::string> vars_, declared_;
   std::set<std::string> used_;
+  std::map<std::string, SourceLocation> ids_;
 };
 
 GraphSpec parse_root(const std::string& text, const std::string& file, const GraphOptions& options) {
@@ -676,6 +720,9 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
     vg.nodes.push_back(std::move(vn));
   }
 
+  // How often each input is wired (counted once, not per edge: linear in the edges).
+  std::map<std::pair<std::string, std::string>, int> wirings;
+  for (const EdgeSpec& e : spec.edges) ++wirings[{e.to_node, e.to_port}];
   std::vector<std::vector<bool>> wired(vg.nodes.size());
   for (std::size_t i = 0; i < vg.nodes.size(); ++i) {
     if (vg.nodes[i].type) wired[i].assign(vg.nodes[i].type->info->contract.inputs.size(), false);
@@ -727,9 +774,7 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
                                     in_type});
       continue;
     }
-    if (std::count_if(spec.edges.begin(), spec.edges.end(), [&](const EdgeSpec& o) {
-          return o.to_node == e.to_node && o.to_port == e.to_port;
-        }) > 1) {
+    if (wirings[{e.to_node, e.to_port}] > 1) {
       diags.push_back({e.where, "input '" + e.to_port + "' of node '" + e.to_node +
                                     "' is wired twice"});
       continue;

@@ -23,6 +23,7 @@ class InputAssembler {
   // Fills `slots` (one per input, empty = not set) for the next process() call.
   bool pop(std::vector<Packet>& slots, Timestamp& stamp);
   std::size_t depth() const { return depth_; }
+  std::size_t depth(std::size_t input) const { return queues_[input].size(); }
   std::size_t dropped() const { return dropped_; }
 
  private:

@@ -1,5 +1,7 @@
 #include "furrow/params.hpp"
 
+#include "furrow/packet.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -64,6 +66,14 @@ std::string format_param_value(const ParamValue& value) { return std::visit(Form
 std::string check_param_value(const ParamInfo& info, const ParamValue& value) {
   auto in_range = [&](double x) -> std::string {
     if (!std::isfinite(x)) return "expected a finite number, got " + format_double(x);
+    // A time in seconds becomes int64 nanoseconds somewhere: beyond kMaxStampSeconds it cannot
+    // (a stamp of 1e12 s overflowed into -2^63), whatever range the node declared.
+    if (info.unit == "s" && std::abs(x) > kMaxStampSeconds) {
+      std::ostringstream os;
+      os << "value " << format_double(x) << " s is too large for a time stamp or duration (at "
+         << "most " << format_double(kMaxStampSeconds) << " s in magnitude, as int64 nanoseconds)";
+      return os.str();
+    }
     if ((info.min && x < *info.min) || (info.max && x > *info.max)) {
       std::ostringstream os;
       os << "value " << format_double(x) << " is out of range [";

@@ -1,14 +1,25 @@
 #include "furrow/registry.hpp"
 
 #include <dlfcn.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <sstream>
 
+extern char** environ;
+
+#include "crash_context.hpp"
 #include "furrow/plugin.hpp"
 #include "furrow/version.hpp"
 
@@ -51,7 +62,177 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
 
 }  // namespace
 
+namespace {
+
+bool env_flag(const char* name) {
+  const char* v = std::getenv(name);
+  return v && *v && std::string(v) != "0";
+}
+
+std::string describe_status(int status) {
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    const char* name = strsignal(sig);
+    return "crashed with signal " + std::to_string(sig) + " (" + (name ? name : "?") + ")";
+  }
+  if (WIFEXITED(status)) {
+    return "called exit(" + std::to_string(WEXITSTATUS(status)) + ") instead of returning";
+  }
+  return "ended abnormally";
+}
+
+// Scanner replies: "B <i>" before library i, "D <i>" after it (whatever load_library said).
+constexpr int kScannerFd = 3;
+constexpr double kScanTimeoutS = 30.0;
+
+}  // namespace
+
+std::filesystem::path plugin_scanner_path() {
+  if (const char* env = std::getenv("FURROW_PLUGIN_SCANNER")) return env;
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return {};
+  const auto p = (exe.parent_path().parent_path() / FURROW_PLUGIN_RELDIR).parent_path() /
+                 "furrow-plugin-scanner";
+  if (access(p.c_str(), X_OK) == 0) return p;
+  return {};
+}
+
+int run_plugin_scanner(int fd, const std::vector<std::string>& paths) {
+  NodeRegistry r;
+  r.set_isolated(false);
+  r.set_allow_insecure(true);  // the parent decided
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    const std::string b = "B " + std::to_string(i) + "\n";
+    if (write(fd, b.data(), b.size()) < 0) return 1;
+    r.load_library(paths[i]);
+    const std::string d = "D " + std::to_string(i) + "\n";
+    if (write(fd, d.data(), d.size()) < 0) return 1;
+  }
+  return 0;
+}
+
+std::vector<PluginLoadError> NodeRegistry::scan(const std::vector<std::filesystem::path>& files) {
+  std::vector<PluginLoadError> bad;
+  if (!isolated_ || files.empty() || std::getenv("FURROW_PLUGIN_ISOLATION") &&
+                                         std::string(std::getenv("FURROW_PLUGIN_ISOLATION")) == "0") {
+    return bad;
+  }
+  const std::filesystem::path scanner = plugin_scanner_path();
+  if (scanner.empty()) return bad;  // no helper installed: load in-process, unisolated
+  std::size_t next = 0;
+  while (next < files.size()) {
+    int fds[2];
+    if (pipe2(fds, O_CLOEXEC) != 0) return bad;
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_adddup2(&fa, fds[1], kScannerFd);
+    posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+    std::vector<std::string> args = {scanner.string(), "--fd", std::to_string(kScannerFd)};
+    for (std::size_t i = next; i < files.size(); ++i) args.push_back(files[i].string());
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    pid_t pid = -1;
+    const int rc = posix_spawn(&pid, scanner.c_str(), &fa, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    ::close(fds[1]);
+    if (rc != 0) {
+      ::close(fds[0]);
+      return bad;  // cannot isolate: load in-process as before
+    }
+    // Read "B i" / "D i" lines until EOF; `current` is the library being loaded (-1: none).
+    long current = -1;
+    std::size_t done_upto = next;  // every library before this one finished
+    std::string pending;
+    bool timed_out = false;
+    auto last = std::chrono::steady_clock::now();
+    for (;;) {
+      pollfd pfd{fds[0], POLLIN, 0};
+      const int pr = poll(&pfd, 1, 200);
+      if (pr < 0 && errno == EINTR) continue;
+      if (pr == 0) {
+        if (std::chrono::duration<double>(std::chrono::steady_clock::now() - last).count() >
+            kScanTimeoutS) {
+          timed_out = true;
+          kill(pid, SIGKILL);
+          break;
+        }
+        continue;
+      }
+      char buf[512];
+      const ssize_t n = read(fds[0], buf, sizeof buf);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) break;
+      last = std::chrono::steady_clock::now();
+      pending.append(buf, static_cast<std::size_t>(n));
+      std::size_t nl;
+      while ((nl = pending.find('\n')) != std::string::npos) {
+        const std::string line = pending.substr(0, nl);
+        pending.erase(0, nl + 1);
+        if (line.size() < 3) continue;
+        const long i = std::strtol(line.c_str() + 2, nullptr, 10) + static_cast<long>(next);
+        if (line[0] == 'B') current = i;
+        if (line[0] == 'D') {
+          current = -1;
+          done_upto = static_cast<std::size_t>(i) + 1;
+        }
+      }
+    }
+    ::close(fds[0]);
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    if (current < 0) {
+      if (done_upto >= files.size()) break;
+      // The scanner died between two libraries (or before the first): not a library's fault.
+      if (done_upto == next) break;
+      next = done_upto;
+      continue;
+    }
+    const std::string why = timed_out ? "did not finish loading within " +
+                                            std::to_string(static_cast<int>(kScanTimeoutS)) + " s"
+                                      : describe_status(status);
+    bad.push_back({files[static_cast<std::size_t>(current)].string(),
+                   "the library " + why + " while being loaded by furrow-plugin-scanner (its "
+                   "static constructors or those of a library it needs); not loaded. Remove it "
+                   "from the plugin folder or fix it"});
+    next = static_cast<std::size_t>(current) + 1;
+  }
+  return bad;
+}
+
+bool NodeRegistry::insecure(const std::filesystem::path& path, bool folder) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return false;
+  if (!(st.st_mode & S_IWOTH)) return false;
+  if (allow_insecure_ || env_flag("FURROW_ALLOW_INSECURE_PLUGINS")) return false;
+  char mode[8];
+  std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
+  errors_.push_back(
+      {path.string(), std::string(folder ? "plugin folder" : "plugin library") +
+                          " is writable by every user (mode " + mode +
+                          "): anyone could put code there that furrow would run, so it is not "
+                          "loaded. Fix it with 'chmod o-w " + path.string() +
+                          "', or load it anyway with --allow-insecure-plugins (or "
+                          "FURROW_ALLOW_INSECURE_PLUGINS=1)"});
+  return true;
+}
+
 bool NodeRegistry::load_library(const std::filesystem::path& path) {
+  if (insecure(path, false)) return false;
+  if (isolated_) {
+    auto bad = scan({path});
+    if (!bad.empty()) {
+      errors_.insert(errors_.end(), bad.begin(), bad.end());
+      return false;
+    }
+  }
+  return load_checked(path);
+}
+
+bool NodeRegistry::load_checked(const std::filesystem::path& path) {
   const std::string p = path.string();
   auto fail = [&](const std::string& msg) {
     errors_.push_back({p, msg});
@@ -61,6 +242,7 @@ bool NodeRegistry::load_library(const std::filesystem::path& path) {
   if (!looks_like_elf(path)) return fail("not an ELF shared library (wrong file on the plugin path?)");
 
   dlerror();
+  detail::LoadingScope loading(p.c_str());  // a crash or exit() in its constructors names it
   void* handle = dlopen(p.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!handle) {
     const char* e = dlerror();
@@ -141,7 +323,19 @@ void NodeRegistry::load_directory(const std::filesystem::path& dir) {
     }
   }
   std::sort(files.begin(), files.end());  // load order must not depend on the file system
-  for (const auto& f : files) load_library(f);
+  if (insecure(dir, true)) return;
+  std::vector<std::filesystem::path> safe;
+  for (const auto& f : files) {
+    if (!insecure(f, false)) safe.push_back(f);
+  }
+  // One scanner process for the whole folder; what it saw fail is not loaded here.
+  const auto bad = scan(safe);
+  errors_.insert(errors_.end(), bad.begin(), bad.end());
+  for (const auto& f : safe) {
+    const bool failed = std::any_of(bad.begin(), bad.end(),
+                                    [&](const PluginLoadError& e) { return e.path == f.string(); });
+    if (!failed) load_checked(f);
+  }
 }
 
 void NodeRegistry::load_default_path() {

@@ -13,3 +13,15 @@ endforeach()
 # The installed binary finds libfurrow in ../lib and its plugins in ../lib/furrow/plugins.
 set_target_properties(furrow PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS furrow RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The plugin scanner (docs/plugin_abi.md, "Crashes"): next to the plugin folder, where
+# furrow::plugin_scanner_path() looks for it (<bin>/../lib/furrow/furrow-plugin-scanner).
+add_executable(furrow_plugin_scanner plugin_scanner.cpp)
+target_link_libraries(furrow_plugin_scanner PRIVATE furrow_core furrow_warnings)
+get_filename_component(_scanner_dir ${FURROW_PLUGIN_INSTALL_DIR} DIRECTORY)
+set_target_properties(furrow_plugin_scanner PROPERTIES
+  OUTPUT_NAME furrow-plugin-scanner
+  RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/${_scanner_dir}
+  INSTALL_RPATH "$ORIGIN/..")
+install(TARGETS furrow_plugin_scanner RUNTIME DESTINATION ${_scanner_dir})
+add_dependencies(furrow furrow_plugin_scanner)

@@ -34,13 +34,16 @@
 namespace {
 
 std::atomic<bool> g_stop{false};
+std::atomic<bool> g_force{false};
 
+// First Ctrl-C / SIGTERM: stop the sources and drain. Second: stop draining at once (outputs are
+// still closed and kept). Third: the default action, the process ends now (output files still
+// hold every line up to a fraction of a second before, in their .partial names).
 extern "C" void on_signal(int sig) {
-  if (g_stop.exchange(true)) {
-    // Second Ctrl-C: the user means it.
-    std::signal(sig, SIG_DFL);
-    std::raise(sig);
-  }
+  if (!g_stop.exchange(true)) return;
+  if (!g_force.exchange(true)) return;
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
 }
 
 constexpr const char* kUsage = R"(usage: furrow <verb> [options]
@@ -67,9 +70,17 @@ Run options:
   --realtime F            live mode: replay recorded sources at F x recorded speed (default 1)
   --stats                 print per-node calls, latency p50/p99, queue depth, drops
   --trace FILE            write a Chrome trace-event JSON (open it in Perfetto)
+  --drain-timeout S       after Ctrl-C or a failure, wait at most S seconds (default 5) for
+                          queued work; a node still stuck then is named and the run exits 1
+  --allow-insecure-plugins  load plugin folders/files that every user may write (refused by
+                          default; also FURROW_ALLOW_INSECURE_PLUGINS=1)
 
 Plugins are searched in FURROW_PLUGIN_PATH (colon-separated) and next to this binary.
-Exit status: 0 success, 1 the run failed, 2 bad usage or an invalid graph.
+Ctrl-C (SIGINT) or SIGTERM drains and stops (exit 130); a second one stops without draining.
+Output files are written as <file>.partial while running and renamed when the run ends well;
+a failed run keeps its .partial and leaves an earlier result alone (docs/graph_yaml.md).
+Exit status: 0 success, 1 the run failed (a node error, a crash, a stuck node), 2 bad usage or
+an invalid graph, 130 stopped by a signal.
 )";
 
 struct Args {
@@ -81,6 +92,7 @@ struct Args {
   std::string output;  // freeze -o
   std::vector<std::string> graph_args;  // the --var/--set given, as typed (freeze header)
   bool help = false;
+  bool allow_insecure_plugins = false;
 };
 
 int usage_error(const std::string& msg) {
@@ -151,6 +163,18 @@ std::optional<Args> parse_args(int argc, char** argv, int& status) {
         return std::nullopt;
       }
       a.run.realtime_factor = f;
+    } else if (s == "--drain-timeout") {
+      auto x = value("--drain-timeout");
+      if (!x) return std::nullopt;
+      char* end = nullptr;
+      const double t = std::strtod(x->c_str(), &end);
+      if (*end != '\0' || !(t >= 0) || t > 3600) {
+        status = usage_error("--drain-timeout expects seconds in [0, 3600], got '" + *x + "'");
+        return std::nullopt;
+      }
+      a.run.drain_timeout_s = t;
+    } else if (s == "--allow-insecure-plugins") {
+      a.allow_insecure_plugins = true;
     } else if (s == "--stats") {
       a.run.collect_stats = true;
     } else if (s == "--trace") {
@@ -177,6 +201,7 @@ std::optional<Args> parse_args(int argc, char** argv, int& status) {
 }
 
 void load_plugins(furrow::NodeRegistry& registry, const Args& a) {
+  registry.set_allow_insecure(a.allow_insecure_plugins);
   for (const auto& d : a.plugin_dirs) registry.load_directory(d);
   registry.load_default_path();
 }
@@ -237,6 +262,8 @@ int cmd_graph(const Args& a) {
   int status = 0;
   auto graph = load_graph(a, registry, status);
   if (!graph) return status;
+  // The graph does not need them, but a library that failed to load is worth a word.
+  print_plugin_errors(registry);
   if (a.verb == "check") {
     std::cout << a.positional[0] << ": ok (" << graph->nodes.size() << " nodes, "
               << graph->edges.size() << " edges)\n";
@@ -278,6 +305,12 @@ int cmd_graph(const Args& a) {
   std::signal(SIGTERM, on_signal);
   furrow::RunOptions options = a.run;
   options.stop_flag = &g_stop;
+  options.force_stop_flag = &g_force;
+  options.on_stuck = [&](const furrow::RunResult& r) {
+    std::cerr << "furrow: run failed: " << r.status.message() << "\n";
+    std::cerr.flush();
+    std::_Exit(1);
+  };
   const furrow::RunResult result = furrow::run_graph(*graph, options);
   if (options.collect_stats) std::cerr << furrow::format_stats(result);
   if (result.status.is_error()) {
@@ -295,6 +328,8 @@ int cmd_graph(const Args& a) {
 
 int main(int argc, char** argv) {
   furrow::keep_freed_memory();
+  // A crash or an exit() inside plugin code says where it happened and keeps the outputs.
+  furrow::install_crash_handlers();
   int status = 0;
   // Verbs with their own options, implemented in their own libraries.
   if (argc >= 2) {

@@ -251,9 +251,8 @@ Status DatasetWriter::begin(const std::string& name, const std::string& kind, co
     st.kind = kind;
     std::error_code ec;
     fs::create_directories((tmp_ / rel).parent_path(), ec);
-    st.file.open(tmp_ / rel);
-    if (!st.file) return Status::error("cannot write '" + (tmp_ / rel).string() + "'");
-    if (header) st.file << header << "\n";
+    if (Status o = st.file.open_in_place(tmp_ / rel); !o) return o;
+    if (header) st.file.write_line(header);
     it = streams_.emplace(name, std::move(st)).first;
     order_.push_back(name);
   } else if (stamp <= it->second.last) {
@@ -292,9 +291,9 @@ Status DatasetWriter::write_image(const std::string& stream, std::int64_t stamp,
   if (!st) return st;
   st = write_png(stream, s->count, image);
   if (!st) return st;
-  s->file << s->count << "," << stamp << "\n";
+  s->file.write_line(std::to_string(s->count) + "," + std::to_string(stamp));
   ++s->count;
-  return Status::ok();
+  return s->file.status();
 }
 
 Status DatasetWriter::write_stereo(std::int64_t stamp, const cv::Mat& left, const cv::Mat& right) {
@@ -309,16 +308,8 @@ Status DatasetWriter::write_stereo(std::int64_t stamp, const cv::Mat& left, cons
   if (it == streams_.end()) {
     Stream rs;
     rs.kind = "internal";
-    rs.file.open(tmp_ / "stereo" / "right" / "timestamps.csv");
-    std::error_code ec;
-    if (!rs.file) {
-      fs::create_directories(tmp_ / "stereo" / "right", ec);
-      rs.file.open(tmp_ / "stereo" / "right" / "timestamps.csv");
-    }
-    if (!rs.file)
-      return Status::error("cannot write '" + (tmp_ / "stereo/right/timestamps.csv").string() +
-                           "'");
-    rs.file << "index,stamp_ns\n";
+    if (Status o = rs.file.open_in_place(tmp_ / "stereo" / "right" / "timestamps.csv"); !o) return o;
+    rs.file.write_line("index,stamp_ns");
     it = streams_.emplace("stereo/right", std::move(rs)).first;
   }
   r = &it->second;
@@ -328,10 +319,12 @@ Status DatasetWriter::write_stereo(std::int64_t stamp, const cv::Mat& left, cons
   if (!st) return st;
   st = write_png(fs::path("stereo") / "right", s->count, right);
   if (!st) return st;
-  s->file << s->count << "," << stamp << "\n";
-  r->file << s->count << "," << stamp << "\n";
+  const std::string row = std::to_string(s->count) + "," + std::to_string(stamp);
+  s->file.write_line(row);
+  r->file.write_line(row);
   ++s->count;
-  return Status::ok();
+  if (Status w = s->file.status(); !w) return w;
+  return r->file.status();
 }
 
 std::string format_tum_time(std::int64_t stamp_ns) {
@@ -358,8 +351,9 @@ std::optional<std::int64_t> parse_tum_time(const std::string& text) {
     if (c < '0' || c > '9') {
       // Not plain decimal (e.g. 1e9): fall back to double seconds.
       double d = 0;
-      if (!parse_double(text, d)) return std::nullopt;
-      return from_seconds(d);
+      Timestamp t = 0;
+      if (!parse_double(text, d) || !seconds_to_ns(d, t)) return std::nullopt;
+      return t;
     }
   }
   if (fp.size() > 9) fp = fp.substr(0, 9);  // sub-ns digits cannot be represented
@@ -367,6 +361,7 @@ std::optional<std::int64_t> parse_tum_time(const std::string& text) {
   std::int64_t sec = 0, ns = 0;
   if (!ip.empty() && !parse_int64(ip, sec)) return std::nullopt;
   if (!parse_int64(fp, ns)) return std::nullopt;
+  if (static_cast<double>(sec) > kMaxStampSeconds) return std::nullopt;  // int64 ns overflow
   const std::int64_t v = sec * 1000000000LL + ns;
   return neg ? -v : v;
 }
@@ -380,18 +375,19 @@ Status DatasetWriter::write_groundtruth(std::int64_t stamp, const msg::Pose2D& p
   Stream* s = nullptr;
   Status st = begin(kGroundtruth, "pose", "groundtruth.tum", "# t x y z qx qy qz qw", stamp, s);
   if (!st) return st;
-  s->file << format_tum_line(stamp, pose.x, pose.y, pose.theta) << "\n";
+  s->file.write_line(format_tum_line(stamp, pose.x, pose.y, pose.theta));
   ++s->count;
-  return Status::ok();
+  return s->file.status();
 }
 
 Status DatasetWriter::write_servo(std::int64_t stamp, const msg::ServoCommand& servo) {
   Stream* s = nullptr;
   Status st = begin(kServo, "servo", "servo.csv", "stamp_ns,pan_angle,applied_pan_angle", stamp, s);
   if (!st) return st;
-  s->file << stamp << "," << num(servo.pan_angle) << "," << num(servo.applied_pan_angle) << "\n";
+  s->file.write_line(std::to_string(stamp) + "," + num(servo.pan_angle) + "," +
+                     num(servo.applied_pan_angle));
   ++s->count;
-  return Status::ok();
+  return s->file.status();
 }
 
 Status DatasetWriter::write_actuators(std::int64_t stamp, const msg::ActuatorCommand& c) {
@@ -399,11 +395,11 @@ Status DatasetWriter::write_actuators(std::int64_t stamp, const msg::ActuatorCom
   Status st = begin(kActuators, "actuators", "actuators.csv",
                     "stamp_ns,left_clutch,right_clutch,main_clutch,brake,throttle,gear", stamp, s);
   if (!st) return st;
-  s->file << stamp << "," << num(c.left_clutch) << "," << num(c.right_clutch) << ","
-          << num(c.main_clutch) << "," << num(c.brake) << "," << num(c.throttle) << "," << c.gear
-          << "\n";
+  s->file.write_line(std::to_string(stamp) + "," + num(c.left_clutch) + "," +
+                     num(c.right_clutch) + "," + num(c.main_clutch) + "," + num(c.brake) + "," +
+                     num(c.throttle) + "," + std::to_string(c.gear));
   ++s->count;
-  return Status::ok();
+  return s->file.status();
 }
 
 Status DatasetWriter::write_calibration(const std::string& name, const CameraCalibration& calib) {
@@ -432,13 +428,46 @@ std::int64_t DatasetWriter::count(const std::string& stream) const {
 }
 
 Status DatasetWriter::finish(DatasetInfo info) {
+  if (Status st = close_and_describe(std::move(info)); !st) return st;
+  std::error_code ec;
+  if (fs::exists(dir_, ec)) {
+    if (!overwrite_) {
+      abort();
+      return Status::error("'" + dir_.string() + "' appeared while writing; not replaced");
+    }
+    fs::remove_all(dir_, ec);
+    if (ec) {
+      abort();
+      return Status::error("cannot remove old '" + dir_.string() + "': " + ec.message());
+    }
+  }
+  if (dir_.has_parent_path()) fs::create_directories(dir_.parent_path(), ec);
+  fs::rename(tmp_, dir_, ec);
+  if (ec) {
+    abort();
+    return Status::error("cannot rename '" + tmp_.string() + "' to '" + dir_.string() +
+                         "': " + ec.message());
+  }
+  streams_.clear();
+  open_ = false;
+  return Status::ok();
+}
+
+Status DatasetWriter::keep_partial(DatasetInfo info) {
+  if (!open_) return Status::ok();
+  Status st = close_and_describe(std::move(info));
+  streams_.clear();
+  open_ = false;
+  return st;
+}
+
+Status DatasetWriter::close_and_describe(DatasetInfo info) {
   if (!open_) return Status::error("dataset writer is not open");
   Status result = Status::ok();
   for (auto& [name, s] : streams_) {
-    s.file.flush();
-    if (!s.file)
-      result = Status::error("writing stream '" + name + "' in '" + tmp_.string() + "' failed");
-    s.file.close();
+    if (Status st = s.file.close(); !st)
+      result = Status::error("writing stream '" + name + "' in '" + tmp_.string() + "' failed: " +
+                             st.message());
   }
   if (!result) {
     abort();
@@ -512,27 +541,6 @@ Status DatasetWriter::finish(DatasetInfo info) {
       return Status::error("cannot write '" + (tmp_ / "dataset.yaml").string() + "'");
     }
   }
-  std::error_code ec;
-  if (fs::exists(dir_, ec)) {
-    if (!overwrite_) {
-      abort();
-      return Status::error("'" + dir_.string() + "' appeared while writing; not replaced");
-    }
-    fs::remove_all(dir_, ec);
-    if (ec) {
-      abort();
-      return Status::error("cannot remove old '" + dir_.string() + "': " + ec.message());
-    }
-  }
-  if (dir_.has_parent_path()) fs::create_directories(dir_.parent_path(), ec);
-  fs::rename(tmp_, dir_, ec);
-  if (ec) {
-    abort();
-    return Status::error("cannot rename '" + tmp_.string() + "' to '" + dir_.string() +
-                         "': " + ec.message());
-  }
-  streams_.clear();
-  open_ = false;
   return Status::ok();
 }
 
@@ -682,7 +690,7 @@ ImageStreamReader::Decoded ImageStreamReader::decode(const Source& src, const Pe
     d.problem = "missing image '" + p.string() + "' (" + what + ", listed in " + src.stamps_name +
                 " line " + std::to_string(row.line_no) + ")";
   } else {
-    d.problem = "corrupt or unreadable image '" + p.string() + "' (" + what + ")";
+    d.problem = "corrupt or unreadable image '" + p.string() + "' (" + what + "): " + png.error();
   }
   return d;
 }
@@ -775,6 +783,17 @@ Status RecordStreamReader::read_row() {
       if (!parse_double(f[i], values_[i - 1])) {
         return Status::error(where + ": field " + std::to_string(i + 1) + " '" + f[i] +
                              "' is not a finite number");
+      }
+    }
+    if (kind_ == Kind::kGroundtruth) {
+      // A rotation is a unit quaternion: (0, 0, 0, 0) or a scaled one is a broken file, not a
+      // heading of 0 (same tolerance as furrow eval's TUM reader).
+      const double norm = std::sqrt(values_[3] * values_[3] + values_[4] * values_[4] +
+                                    values_[5] * values_[5] + values_[6] * values_[6]);
+      if (!(std::fabs(norm - 1.0) <= 0.01)) {
+        return Status::error(where + ": quaternion (qx qy qz qw) = (" + f[4] + " " + f[5] + " " +
+                             f[6] + " " + f[7] + ") has norm " + num(norm) +
+                             ", not 1 (TUM order is t x y z qx qy qz qw, scalar last)");
       }
     }
     if (last_stamp_ && stamp_ <= *last_stamp_) {

@@ -35,6 +35,7 @@
 #include <vector>
 
 #include "furrow/messages.hpp"
+#include "furrow/output_file.hpp"
 #include "furrow/status.hpp"
 
 namespace furrow::io {
@@ -123,6 +124,9 @@ class DatasetWriter {
   Status finish(DatasetInfo info);
   // Removes the temporary folder (nothing is left behind).
   void abort();
+  // A failed run: closes the streams and writes dataset.yaml, but leaves the folder as
+  // `<dir>.partial` (a complete dataset of what was recorded; an earlier `<dir>` is not replaced).
+  Status keep_partial(DatasetInfo info);
 
   bool is_open() const { return open_; }
   const std::filesystem::path& temp_dir() const { return tmp_; }
@@ -130,13 +134,14 @@ class DatasetWriter {
 
  private:
   struct Stream {
-    std::ofstream file;
+    OutputFile file;  // whole lines on disk within a fraction of a second (crash, SIGKILL)
     std::string kind;
     std::int64_t count = 0;
     std::int64_t first = 0, last = 0;
   };
   Status begin(const std::string& name, const std::string& kind, const std::filesystem::path& rel,
                const char* header, std::int64_t stamp, Stream*& s);
+  Status close_and_describe(DatasetInfo info);  // streams closed, dataset.yaml in the temp folder
   Status write_png(const std::filesystem::path& rel_folder, std::int64_t index,
                    const cv::Mat& image);
 

@@ -2,9 +2,12 @@
 
 #include <libdeflate.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <initializer_list>
+#include <string>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -31,8 +34,8 @@ inline std::uint8_t paeth(int a, int b, int c) {
 template <int BPP>
 bool unfilter_row(int type, const std::uint8_t* src, const std::uint8_t* prev, std::uint8_t* dst,
                   std::size_t n) {
-  static const std::uint8_t kZeros[3 * 65536] = {};
-  if (!prev) prev = kZeros;  // n <= 3 * 65536 (width limit below)
+  static const std::uint8_t kZeros[3 * PngReader::kMaxSide] = {};
+  if (!prev) prev = kZeros;  // n <= 3 * kMaxSide (width limit below)
   switch (type) {
     case 0:
       std::memcpy(dst, src, n);
@@ -111,7 +114,15 @@ bool PngReader::decode_fast(const std::uint8_t* f, std::size_t size, cv::Mat& ou
     i += 12 + static_cast<std::size_t>(n);
   }
   if (!header || !end || depth != 8 || (colour != 0 && colour != 2)) return false;
-  if (width == 0 || height == 0 || width > (1u << 16) || height > (1u << 16)) return false;
+  if (width == 0 || height == 0 || width > kMaxSide || height > kMaxSide ||
+      static_cast<std::uint64_t>(width) * height > kMaxPixels) {
+    return false;
+  }
+  // No more output than the compressed data can hold (zlib: about 1032:1 at best).
+  if ((static_cast<std::uint64_t>(width) * (colour == 0 ? 1 : 3) + 1) * height >
+      static_cast<std::uint64_t>(idat_.size()) * 1032 + 4096) {
+    return false;
+  }
   const std::size_t bpp = colour == 0 ? 1 : 3;
   const std::size_t stride = static_cast<std::size_t>(width) * bpp;
   raw_.resize((stride + 1) * height);
@@ -136,19 +147,92 @@ bool PngReader::decode_fast(const std::uint8_t* f, std::size_t size, cv::Mat& ou
   return true;
 }
 
+namespace {
+
+// What a file that is not a PNG looks like, for the error message.
+const char* sniff(const std::vector<std::uint8_t>& f) {
+  auto starts = [&](std::initializer_list<int> magic) {
+    if (f.size() < magic.size()) return false;
+    std::size_t k = 0;
+    for (int b : magic) {
+      if (f[k++] != static_cast<std::uint8_t>(b)) return false;
+    }
+    return true;
+  };
+  if (starts({0xFF, 0xD8, 0xFF})) return "a JPEG (lossy, not a dataset frame)";
+  if (starts({'B', 'M'})) return "a BMP";
+  if (starts({'G', 'I', 'F'})) return "a GIF";
+  if (starts({'I', 'I', 42, 0}) || starts({'M', 'M', 0, 42})) return "a TIFF";
+  if (starts({'R', 'I', 'F', 'F'})) return "a RIFF/WebP";
+  return "not a PNG";
+}
+
+}  // namespace
+
+bool PngReader::check_header(const std::uint8_t* f, std::size_t size) {
+  static const std::uint8_t kSignature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
+  if (size < 8 || std::memcmp(f, kSignature, 8) != 0) {
+    error_ = std::string("the file is ") + sniff(file_) + ", not a PNG (wrong content for a .png)";
+    return false;
+  }
+  // The IHDR chunk comes first (PNG 5.6): 13 bytes at offset 16.
+  if (size < 8 + 8 + 13 + 4 || std::memcmp(f + 12, "IHDR", 4) != 0 || be32(f + 8) != 13) {
+    error_ = "truncated or malformed PNG header";
+    return false;
+  }
+  const std::uint32_t w = be32(f + 16), h = be32(f + 20);
+  const int depth = f[24], colour = f[25];
+  int channels = 1;
+  if (colour == 2) channels = 3;
+  if (colour == 4) channels = 2;
+  if (colour == 6) channels = 4;
+  const std::uint64_t bytes_per_sample = depth == 16 ? 2 : 1;
+  // Bounds before any allocation: a few hundred bytes claiming 65536 x 16384 pixels made the
+  // decoders allocate a GiB before failing.
+  if (w == 0 || h == 0 || w > kMaxSide || h > kMaxSide ||
+      static_cast<std::uint64_t>(w) * h > kMaxPixels) {
+    error_ = "PNG header claims " + std::to_string(w) + " x " + std::to_string(h) +
+             " pixels, beyond the limit (" + std::to_string(kMaxSide) + " per side, " +
+             std::to_string(kMaxPixels) + " in all)";
+    return false;
+  }
+  // zlib's best ratio is about 1032:1: a file this small cannot hold that many pixels.
+  const std::uint64_t raw = (static_cast<std::uint64_t>(w) * channels * bytes_per_sample + 1) * h;
+  if (raw > static_cast<std::uint64_t>(size) * 1032 + 4096) {
+    error_ = "PNG header claims " + std::to_string(w) + " x " + std::to_string(h) +
+             " pixels, but the file has only " + std::to_string(size) +
+             " bytes (truncated or corrupt)";
+    return false;
+  }
+  return true;
+}
+
 cv::Mat PngReader::read(const std::filesystem::path& path) {
+  error_.clear();
   std::FILE* fp = std::fopen(path.c_str(), "rb");
-  if (!fp) return {};
+  if (!fp) {
+    error_ = std::string("cannot open: ") + std::strerror(errno);
+    return {};
+  }
   file_.clear();
   if (std::fseek(fp, 0, SEEK_END) == 0) {
     const long size = std::ftell(fp);
+    if (size > 0 && static_cast<std::uint64_t>(size) > kMaxFileBytes) {
+      std::fclose(fp);
+      error_ = "file of " + std::to_string(size) + " bytes is beyond the limit for a frame";
+      return {};
+    }
     if (size > 0 && std::fseek(fp, 0, SEEK_SET) == 0) {
       file_.resize(static_cast<std::size_t>(size));
       if (std::fread(file_.data(), 1, file_.size(), fp) != file_.size()) file_.clear();
     }
   }
   std::fclose(fp);
-  if (file_.empty()) return {};
+  if (file_.empty()) {
+    error_ = "empty or unreadable file";
+    return {};
+  }
+  if (!check_header(file_.data(), file_.size())) return {};
   cv::Mat out;
   if (decode_fast(file_.data(), file_.size(), out)) {
     ++fast_;
@@ -156,11 +240,13 @@ cv::Mat PngReader::read(const std::filesystem::path& path) {
   }
   ++fallback_;
   try {
-    return cv::imdecode(cv::Mat(1, static_cast<int>(file_.size()), CV_8UC1, file_.data()),
-                        cv::IMREAD_UNCHANGED);
+    out = cv::imdecode(cv::Mat(1, static_cast<int>(file_.size()), CV_8UC1, file_.data()),
+                       cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception&) {
-    return {};
+    out.release();
   }
+  if (out.empty()) error_ = "corrupt PNG (the image data does not decode)";
+  return out;
 }
 
 }  // namespace furrow::io

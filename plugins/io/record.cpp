@@ -2,6 +2,7 @@
 
 #include <tuple>
 
+#include "furrow/output_file.hpp"
 #include "furrow/plugin.hpp"
 
 namespace furrow::io {
@@ -11,7 +12,9 @@ void Record::declare(Contract<Params>& c) {
        "Records any connected streams to a dataset folder (PNG + CSV, renamed into place at close)")
       .description(
           "Writes <path>.partial and renames it to <path> at close, dataset.yaml last, so a crash "
-          "never leaves a half dataset under the final name. Unconnected inputs are not written.")
+          "never leaves a half dataset under the final name. A failed run keeps <path>.partial "
+          "(whole CSV lines and images up to a fraction of a second before the end) and leaves an "
+          "earlier <path> alone. Unconnected inputs are not written.")
       .example(
           "- id: rec\n  type: io.record\n  params: {path: \"${out}/recording\"}\n  inputs: {down: "
           "data.down, groundtruth: data.groundtruth}");
@@ -108,15 +111,19 @@ Status Record::process(const InputSet& in, OutputSet&) {
   return st;
 }
 
-Status Record::close(Context&) {
+Status Record::close(Context& ctx) {
   if (!writer_.is_open()) return Status::ok();
-  if (failed_) {
-    writer_.abort();
-    return Status::ok();
-  }
   DatasetInfo info = info_;
   info.name = p_.name.empty() ? std::filesystem::path(p_.path).filename().string() : p_.name;
   info.generator = "io.record";
+  if (failed_ || run_failed(ctx)) {
+    // What was recorded stays in <path>.partial, a complete dataset up to the failure (its
+    // dataset.yaml written); an earlier <path> is not replaced by a failed run's recording.
+    const Status st = writer_.keep_partial(std::move(info));
+    ctx.info("the run failed: what was recorded is kept in '" + writer_.temp_dir().string() +
+             "'; '" + p_.path + "' was left as it was");
+    return st;
+  }
   return writer_.finish(std::move(info));
 }
 

@@ -1,7 +1,5 @@
 #include "io/tum_sink.hpp"
 
-#include <filesystem>
-
 #include "furrow/plugin.hpp"
 #include "io/dataset.hpp"
 
@@ -17,34 +15,20 @@ void TumSink::declare(Contract<Params>& c) {
   c.param(&Params::header, "header", "write a '# t x y z qx qy qz qw' comment line first");
 }
 
-Status TumSink::open(Context&) {
-  const std::filesystem::path path(p_.path);
-  std::error_code ec;
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
-  file_.open(path);
-  if (!file_) return Status::error("cannot write '" + p_.path + "'");
-  if (p_.header) file_ << "# t x y z qx qy qz qw\n";
-  lines_ = 0;
+Status TumSink::open(Context& ctx) {
+  if (Status st = file_.open(ctx, p_.path); !st) return st;
+  if (p_.header) file_.write_line("# t x y z qx qy qz qw");
   return Status::ok();
 }
 
 Status TumSink::process(const InputSet& in, OutputSet&) {
   const msg::Pose2D* p = in.get(kPose);
   if (!p) return Status::ok();
-  file_ << format_tum_line(in.stamp(), p->x, p->y, p->theta) << "\n";
-  ++lines_;
-  if (!file_)
-    return Status::error("write to '" + p_.path + "' failed at line " + std::to_string(lines_));
-  return Status::ok();
+  file_.write_line(format_tum_line(in.stamp(), p->x, p->y, p->theta));
+  return file_.status();
 }
 
-Status TumSink::close(Context&) {
-  if (!file_.is_open()) return Status::ok();
-  file_.flush();
-  const bool ok = static_cast<bool>(file_);
-  file_.close();
-  return ok ? Status::ok() : Status::error("flushing '" + p_.path + "' failed");
-}
+Status TumSink::close(Context&) { return file_.close(); }
 
 }  // namespace furrow::io
 

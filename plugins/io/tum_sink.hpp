@@ -1,17 +1,19 @@
 #pragma once
 // io.tum_sink: writes poses as TUM trajectory lines `t x y z qx qy qz qw` (t in seconds with 9
-// decimals, z = 0, yaw quaternion) so evo and `furrow eval` read them. Creates folders; flushes at
-// close, also when the graph stops on an error elsewhere.
+// decimals, z = 0, yaw quaternion) so evo and `furrow eval` read them. Creates folders. Written
+// through furrow::OutputFile: `<path>.partial` while running (whole lines on disk within a
+// fraction of a second), renamed to `<path>` when the run ends well; a failed run keeps the
+// .partial and leaves an earlier `<path>` alone (docs/graph_yaml.md, "Output files").
 //
 //   - id: traj
 //     type: io.tum_sink
 //     params: {path: "${out}/trajectory.tum"}
 //     inputs: {pose: ekf.pose}
-#include <fstream>
 #include <string>
 
 #include "furrow/messages.hpp"
 #include "furrow/node.hpp"
+#include "furrow/output_file.hpp"
 
 namespace furrow::io {
 
@@ -31,8 +33,7 @@ class TumSink : public Node {
 
  private:
   Params p_;
-  std::ofstream file_;
-  std::int64_t lines_ = 0;
+  OutputFile file_;
 };
 
 }  // namespace furrow::io

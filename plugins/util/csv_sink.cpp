@@ -3,13 +3,13 @@
 // world_x,world_y. MotionIncrement: d_distance,d_theta,confidence. GroundDisplacement:
 // dx,dy,dtheta,confidence. ServoCommand: pan_angle,applied_pan_angle. ActuatorCommand:
 // left_clutch,right_clutch,main_clutch,brake,throttle,gear. Other types: only their name.
-// Flushed at close,
-// also when the graph stops on an error elsewhere.
-#include <filesystem>
-#include <fstream>
+// Written through furrow::OutputFile: whole lines on disk within a fraction of a second, the
+// final name replaced only when the run ends well (docs/graph_yaml.md, "Output files").
 #include <iomanip>
+#include <sstream>
 
 #include "furrow/messages.hpp"
+#include "furrow/output_file.hpp"
 #include "furrow/plugin.hpp"
 
 namespace furrow::util {
@@ -30,54 +30,44 @@ class CsvSink : public Node {
   explicit CsvSink(const Params& p) : p_(p) {}
 
   Status open(Context& ctx) override {
-    std::filesystem::path path(p_.path);
-    if (path.has_parent_path()) {
-      std::error_code ec;
-      std::filesystem::create_directories(path.parent_path(), ec);
-    }
-    file_.open(path);
-    if (!file_) return Status::error("cannot write '" + p_.path + "'");
-    file_ << std::setprecision(17);
-    if (p_.header) file_ << "stamp_ns,type,value\n";
+    if (Status st = file_.open(ctx, p_.path); !st) return st;
+    line_ << std::setprecision(17);
+    if (p_.header) file_.write_line("stamp_ns,type,value");
     return Status::ok();
   }
   Status process(const InputSet& in, OutputSet&) override {
     const Packet& p = *in.packet(kIn);
-    file_ << p.stamp() << "," << p.type_name();
-    if (const auto* s = p.get_if<msg::Scalar>()) file_ << "," << s->value;
-    if (const auto* q = p.get_if<msg::Pose2D>()) file_ << "," << q->x << "," << q->y << "," << q->theta;
+    line_.str(std::string());
+    line_ << p.stamp() << "," << p.type_name();
+    if (const auto* s = p.get_if<msg::Scalar>()) line_ << "," << s->value;
+    if (const auto* q = p.get_if<msg::Pose2D>()) line_ << "," << q->x << "," << q->y << "," << q->theta;
     if (const auto* r = p.get_if<msg::RangeBearing>()) {
-      file_ << "," << r->valid << "," << r->range << "," << r->bearing << "," << r->covariance(0, 0)
+      line_ << "," << r->valid << "," << r->range << "," << r->bearing << "," << r->covariance(0, 0)
             << "," << r->covariance(0, 1) << "," << r->covariance(1, 1) << "," << r->world_x << ","
             << r->world_y;
     }
     if (const auto* m = p.get_if<msg::MotionIncrement>()) {
-      file_ << "," << m->d_distance << "," << m->d_theta << "," << m->confidence;
+      line_ << "," << m->d_distance << "," << m->d_theta << "," << m->confidence;
     }
     if (const auto* g = p.get_if<msg::GroundDisplacement>()) {
-      file_ << "," << g->dx << "," << g->dy << "," << g->dtheta << "," << g->confidence;
+      line_ << "," << g->dx << "," << g->dy << "," << g->dtheta << "," << g->confidence;
     }
     if (const auto* s = p.get_if<msg::ServoCommand>()) {
-      file_ << "," << s->pan_angle << "," << s->applied_pan_angle;
+      line_ << "," << s->pan_angle << "," << s->applied_pan_angle;
     }
     if (const auto* a = p.get_if<msg::ActuatorCommand>()) {
-      file_ << "," << a->left_clutch << "," << a->right_clutch << "," << a->main_clutch << ","
+      line_ << "," << a->left_clutch << "," << a->right_clutch << "," << a->main_clutch << ","
             << a->brake << "," << a->throttle << "," << a->gear;
     }
-    file_ << "\n";
-    if (!file_) return Status::error("write to '" + p_.path + "' failed");
-    return Status::ok();
+    file_.write_line(line_.str());
+    return file_.status();
   }
-  Status close(Context&) override {
-    file_.flush();
-    const bool ok = static_cast<bool>(file_);
-    file_.close();
-    return ok ? Status::ok() : Status::error("flushing '" + p_.path + "' failed");
-  }
+  Status close(Context&) override { return file_.close(); }
 
  private:
   Params p_;
-  std::ofstream file_;
+  OutputFile file_;
+  std::ostringstream line_;
 };
 
 }  // namespace furrow::util

@@ -319,6 +319,32 @@ metrics: [ate_rmse_m, no_such_metric]
       << d.err;
 }
 
+// A key given twice in an experiment file (the shared check of graph, scenario and experiment
+// loaders): an error at its line, not a silent first-one-wins.
+TEST_F(AbTest, DuplicateKeyInExperimentNamesTheLine) {
+  const fs::path f = write_experiment(
+      "graph: toy_graph.yaml\nrepeats: 2\nvariants:\n  - name: a\nrepeats: 3\n"
+      "datasets:\n  - {name: d, path: data/small}\n",
+      "dupkey.yaml");
+  const CliRun r = ab({f.string(), "--dry-run"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.err.find("dupkey.yaml:5:1: error: duplicate key 'repeats' (first at line 2)"),
+            std::string::npos)
+      << r.err;
+}
+
+// An invalid variant graph: the cell's failure names the graph file and the line of the error
+// (before: only "furrow run exited with status 2").
+TEST_F(AbTest, InvalidVariantGraphIsNamedWithItsLine) {
+  write(work_ / "bad_graph.yaml", "nodes:\n  - id: src\n    type: no.such_type\n");
+  write_experiment(experiment_text("  - name: bad\n    graph: bad_graph.yaml\n"));
+  const CliRun r = run_toy(work_ / "out");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.err.find("bad_graph.yaml:3:11: error: unknown node type 'no.such_type'"),
+            std::string::npos)
+      << r.err;
+}
+
 TEST_F(AbTest, SweepExpandsAndDryRunListsCells) {
   const fs::path f = write_experiment(R"(graph: toy_graph.yaml
 variants:

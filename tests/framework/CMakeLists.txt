@@ -34,8 +34,18 @@ foreach(_which a b)
   target_compile_definitions(furrow_fixture_dup_${_which}_nodes PRIVATE
     FIXTURE_TYPE_NAME="fixture.dup" FIXTURE_PLUGIN_NAME="dup_${_which}")
 endforeach()
+# (g) nodes that crash, abort, exit, hang or throw non-std exceptions (test_faults.cpp)
+furrow_add_plugin(fixture_faults SOURCES ${_fx}/fault_nodes.cpp
+                  OUTPUT_DIR ${FURROW_FIXTURE_DIR}/faults NO_INSTALL)
+# (h) libraries whose static constructor segfaults / calls exit(0), each in its own folder
+foreach(_how segv exit)
+  furrow_add_plugin(fixture_ctor_${_how} SOURCES ${_fx}/bad_constructor.cpp
+                    OUTPUT_DIR ${FURROW_FIXTURE_DIR}/ctor_${_how} NO_INSTALL)
+endforeach()
+target_compile_definitions(furrow_fixture_ctor_exit_nodes PRIVATE BAD_CONSTRUCTOR_EXIT=1)
 set(_fixture_targets furrow_fixture_good fixture_no_entry furrow_fixture_abi_major
-    furrow_fixture_abi_minor furrow_fixture_dup_a furrow_fixture_dup_b)
+    furrow_fixture_abi_minor furrow_fixture_dup_a furrow_fixture_dup_b furrow_fixture_faults
+    furrow_fixture_ctor_segv furrow_fixture_ctor_exit)
 
 # ---- test executables
 set(_fw_defs
@@ -50,12 +60,15 @@ furrow_add_test(test_framework_harness SOURCES test_harness.cpp LIBS Furrow::fur
 furrow_add_test(test_framework_executor SOURCES test_executor.cpp LIBS Furrow::furrow)
 furrow_add_test(test_framework_cli SOURCES test_cli.cpp LIBS Furrow::furrow)
 furrow_add_test(test_framework_typed_outputs SOURCES test_typed_outputs.cpp LIBS Furrow::furrow)
+# Crash isolation and output durability through the real binary (fixture "faults" plugin).
+furrow_add_test(test_framework_faults SOURCES test_faults.cpp LIBS Furrow::furrow)
+furrow_add_test(test_framework_output_file SOURCES test_output_file.cpp LIBS Furrow::furrow)
 # graphs/field_test.yaml's copies (A/B variants, onboard, closed loop, tractor/station halves) keep
 # its chain's parameters; parser only, no plugin.
 furrow_add_test(test_framework_graph_chain_copies SOURCES test_graph_chain_copies.cpp LIBS Furrow::furrow)
 # Header-only helpers (furrow/angle.hpp, furrow/clock.hpp): no libfurrow.
 furrow_add_test(test_framework_headers SOURCES test_angle.cpp test_clock.cpp LIBS furrow_headers)
-foreach(_t loader graph harness executor cli typed_outputs)
+foreach(_t loader graph harness executor cli typed_outputs faults output_file)
   target_compile_definitions(test_framework_${_t} PRIVATE ${_fw_defs})
   if(TARGET furrow_util)
     add_dependencies(test_framework_${_t} furrow_util)
@@ -63,6 +76,8 @@ foreach(_t loader graph harness executor cli typed_outputs)
 endforeach()
 add_dependencies(test_framework_loader ${_fixture_targets})
 add_dependencies(test_framework_cli furrow)
+add_dependencies(test_framework_faults furrow furrow_plugin_scanner ${_fixture_targets})
+add_dependencies(test_framework_loader furrow_plugin_scanner)
 
 # ---- libFuzzer target (clang only). The parser and validator sources are compiled into the
 # fuzzer itself so that they carry the coverage and sanitizer instrumentation; no dlopen.
@@ -90,5 +105,5 @@ endif()
 # the sanitizer build in setup.sh.
 set(_fw_tests test_framework_loader test_framework_graph test_framework_harness
     test_framework_executor test_framework_cli test_framework_typed_outputs test_framework_headers
-    test_framework_graph_chain_copies)
+    test_framework_graph_chain_copies test_framework_faults test_framework_output_file)
 add_custom_target(furrow_framework_tests DEPENDS ${_fw_tests} furrow furrow_util ${_fixture_targets})

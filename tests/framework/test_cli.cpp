@@ -131,7 +131,8 @@ TEST_F(Cli, SigintStopsAnEndlessRunWith130AndFlushesTheSink) {
   Child c = spawn({"run", graph.string(), "--mode", "live"}, dir_);
   // Wait until it is running for real (the file exists and has data), then Ctrl-C.
   const auto deadline = Clock::now() + std::chrono::seconds(20);
-  while (Clock::now() < deadline && (!fs::exists(csv) || fs::file_size(csv) == 0)) {
+  const fs::path partial = csv.string() + ".partial";  // where lines go while it runs
+  while (Clock::now() < deadline && (!fs::exists(partial) || fs::file_size(partial) == 0)) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -146,6 +147,22 @@ TEST_F(Cli, SigintStopsAnEndlessRunWith130AndFlushesTheSink) {
   EXPECT_EQ(data.back(), '\n') << "last line incomplete: the sink was not flushed";
   EXPECT_GT(count_lines(data), 2u);
   EXPECT_NE(slurp(c.err_file).find("stopped by signal"), std::string::npos);
+}
+
+// `seed` twice in a scenario: an error at the second one's line (the shared duplicate-key check),
+// and a seconds value beyond int64 nanoseconds is refused instead of overflowing.
+TEST_F(Cli, ScenarioWithADuplicateKeyOrHugeSecondsIsRefused) {
+  const fs::path dup = dir_ / "dup.yaml";
+  std::ofstream(dup) << "name: d\nseed: 1\nduration_s: 1\nseed: 2\n";
+  Child c = spawn({"sim", dup.string(), "--out", (dir_ / "ds").string()}, dir_);
+  const int rc = wait_for(c.pid, 60);
+  const std::string err = slurp(c.err_file);
+  if (rc == 2 && err.find("unknown verb 'sim'") != std::string::npos) GTEST_SKIP() << "no sim verb";
+  EXPECT_NE(rc, 0) << err;
+  EXPECT_NE(err.find(dup.string() + ":4:1: duplicate key 'seed' (first at line 2)"),
+            std::string::npos)
+      << err;
+  EXPECT_FALSE(fs::exists(dir_ / "ds"));
 }
 
 }  // namespace

@@ -292,11 +292,15 @@ nodes:
   for (const char* key : {"f_src", "f_boom", "f_rec"}) {
     EXPECT_EQ(Store::get().events(key), (std::vector<std::string>{"open", "close"})) << key;
   }
-  // The csv sink was closed: its file holds the header and one complete line per packet it got.
+  // The csv sink was closed: the run failed, so its lines are kept in out.csv.partial (out.csv
+  // is not created), one complete line for each of the 10 packets before the failing one (in
+  // replay exactly those, whatever the thread timing).
   const auto& sink = stats(r, "sink");
   EXPECT_LE(sink.calls, 10);
+  EXPECT_EQ(sink.calls, 10);
+  EXPECT_FALSE(fs::exists(csv));
   bool newline = false;
-  const auto lines = read_lines(csv, &newline);
+  const auto lines = read_lines(csv.string() + ".partial", &newline);
   EXPECT_TRUE(newline) << "last line incomplete: not flushed";
   ASSERT_EQ(static_cast<std::int64_t>(lines.size()), 1 + sink.calls);
   EXPECT_EQ(lines[0], "stamp_ns,type,value");
@@ -431,6 +435,88 @@ TEST_P(ExecutorStop, StopFlagEndsAnEndlessSourceAndClosesEveryNode) {
 
 INSTANTIATE_TEST_SUITE_P(Modes, ExecutorStop, ::testing::Values(RunMode::kReplay, RunMode::kLive),
                          [](const auto& info) { return std::string(furrow::to_string(info.param)); });
+
+// Live mode, a reentrant node whose first call finishes after later ones: what it emits still
+// reaches its successor in input order (before: later frames overtook, and a node that checks
+// its stamps rejected them, e.g. vo.klt behind the reentrant undistort).
+TEST(ExecutorLive, ReentrantNodeKeepsThePacketOrderOfItsSource) {
+  Store::get().clear();
+  const auto g2 = validate(R"(nodes:
+  - id: src
+    type: t.source
+    params: {count: 60, key: ov_src}
+  - id: ov
+    type: t.overtake
+    params: {key: ov}
+    inputs: {in: src.out}
+  - id: rec
+    type: t.record
+    params: {key: ov_rec}
+    inputs: {a: ov.out}
+)");
+  furrow::RunOptions o;
+  o.mode = RunMode::kLive;
+  o.realtime_factor = 0;
+  o.threads = 4;
+  const auto r = furrow::run_graph(g2, o);
+  ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+  const auto recs = Store::get().records("ov_rec");
+  ASSERT_EQ(recs.size(), 60u);
+  for (std::size_t i = 0; i < recs.size(); ++i) {
+    EXPECT_EQ(recs[i].value, static_cast<double>(i)) << "packet " << i << " out of order";
+  }
+  std::printf("calls that finished before the first one: %lld\n",
+              static_cast<long long>(Store::get().counter("ov.overtaken").load()));
+}
+
+// Live back-pressure holds a source back only for fifo lanes it feeds through fifo edges: a
+// blocked node on another source's branch, or behind a `latest` edge, must not stop it (before:
+// any full queue anywhere made every source wait; a slow logger tripped the actuator watchdog).
+// The blocked node is opened only once the fast branch got all its packets (or a guard expired).
+class ExecutorBackPressure : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ExecutorBackPressure, BlockedUnrelatedBranchDoesNotHoldTheSourceBack) {
+  Store::get().clear();
+  const std::string which = GetParam();
+  const std::string slow_branch =
+      which == std::string("other_source")
+          ? "  - id: other\n    type: t.source\n    params: {count: 20, key: bp_other}\n"
+            "  - id: gate\n    type: t.gate\n    params: {key: bp_gate}\n"
+            "    inputs: {in: {from: other.out, capacity: 1}}\n"
+          : "  - id: p\n    type: util.pass\n    inputs: {in: {from: src.out, queue: latest}}\n"
+            "  - id: gate\n    type: t.gate\n    params: {key: bp_gate}\n"
+            "    inputs: {in: {from: p.out, capacity: 1}}\n";
+  const auto g = validate("nodes:\n"
+                          "  - id: src\n    type: t.source\n    params: {count: 300, key: bp_src}\n"
+                          "  - id: rec\n    type: t.record\n    params: {key: bp_rec}\n"
+                          "    inputs: {a: src.out}\n" +
+                          slow_branch +
+                          "  - id: sink\n    type: t.record\n    params: {key: bp_sink}\n"
+                          "    inputs: {a: gate.out}\n");
+  std::atomic<std::size_t> at_release{0};
+  std::thread opener([&] {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (Store::get().records("bp_rec").size() < 300 &&
+           std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    at_release = Store::get().records("bp_rec").size();
+    Store::get().counter("bp_gate.open") = 1;
+  });
+  furrow::RunOptions o;
+  o.mode = RunMode::kLive;
+  o.realtime_factor = 0;
+  o.threads = 4;
+  const auto r = furrow::run_graph(g, o);
+  opener.join();
+  ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+  EXPECT_EQ(at_release.load(), 300u) << "the fast branch waited for the blocked one";
+  EXPECT_EQ(Store::get().records("bp_rec").size(), 300u);
+}
+
+INSTANTIATE_TEST_SUITE_P(Branches, ExecutorBackPressure,
+                         ::testing::Values("other_source", "behind_latest"),
+                         [](const auto& info) { return std::string(info.param); });
 
 TEST(Executor, StatsTableNamesEveryNode) {
   Store::get().clear();

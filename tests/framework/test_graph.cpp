@@ -2,6 +2,7 @@
 // phrase. Types: the real util plugin plus in-process test types (test_nodes.hpp).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -558,6 +559,70 @@ TEST_F(GraphTest, NonScalarKeysAreGraphErrors) {
       ADD_FAILURE() << "non-GraphError exception '" << e.what() << "' for:\n" << yaml;
     }
   }
+}
+
+// A key twice in one mapping: YAML forbids it, yaml-cpp keeps the first silently. Every place:
+// a parameter, a node entry's key, the top level (a second `nodes:` used to be ignored whole).
+TEST_F(GraphTest, DuplicateKeysAreErrorsWithTheirLine) {
+  expect_one(R"(nodes:
+  - id: counter
+    type: util.counter
+    params:
+      count: 5
+      rate_hz: 10
+      count: 7
+)",
+             7, {"duplicate key 'count'", "first at line 5"});
+  expect_one(R"(nodes:
+  - id: counter
+    type: util.counter
+    type: util.pass
+)",
+             4, {"duplicate key 'type'", "first at line 3"});
+  expect_one(R"(nodes:
+  - id: a
+    type: util.counter
+nodes:
+  - id: b
+    type: util.counter
+)",
+             4, {"duplicate key 'nodes'", "first at line 1"});
+  const auto twice = errors(R"(nodes:
+  - id: a
+    type: util.counter
+  - id: s
+    type: util.csv_sink
+    params: {path: x.csv}
+    inputs: {in: a.out, in: a.out}
+)");
+  ASSERT_FALSE(twice.empty());
+  EXPECT_EQ(twice[0].where.line, 7);
+  EXPECT_NE(twice[0].message.find("duplicate key 'in'"), std::string::npos) << twice[0].str();
+  // The shared check used by the scenario and experiment loaders.
+  const auto d = furrow::duplicate_yaml_keys("seed: 1\nname: x\nseed: 2\n", "s.yaml");
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].str(), "s.yaml:3:1: error: duplicate key 'seed' (first at line 1): a key may "
+                        "appear only once in a mapping; remove or merge one of them");
+  EXPECT_TRUE(furrow::duplicate_yaml_keys("a: [1, {b: 1, c: 2}]\n", "x").empty());
+}
+
+// Seconds from a graph become int64 nanoseconds: 1e12 s does not fit (it used to give stamps of
+// -2^63). Every parameter with unit "s" is checked, whatever range the node declares.
+TEST_F(GraphTest, SecondsBeyondTheNanosecondRangeAreRefused) {
+  expect_one(R"(nodes:
+  - id: counter
+    type: util.counter
+    params: {start_s: 1e12}
+)",
+             4, {"parameter 'start_s'", "too large for a time stamp"});
+  EXPECT_NO_THROW(check("nodes:\n  - id: c\n    type: util.counter\n    params: {start_s: 1.7e9}\n"));
+  furrow::Timestamp t = 0;
+  EXPECT_FALSE(furrow::seconds_to_ns(1e12, t));
+  EXPECT_FALSE(furrow::seconds_to_ns(std::nan(""), t));
+  EXPECT_TRUE(furrow::seconds_to_ns(-2.5, t));
+  EXPECT_EQ(t, -2'500'000'000);
+  EXPECT_EQ(furrow::from_seconds(1e12), INT64_MAX) << "saturates instead of wrapping";
+  EXPECT_EQ(furrow::from_seconds(-1e12), INT64_MIN);
 }
 
 }  // namespace

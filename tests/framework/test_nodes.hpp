@@ -10,6 +10,9 @@
 //   t.params   parameters of every kind (for validator and harness tests)
 //   t.pose     sink taking a Pose2D (port type mismatch tests)
 //   t.pair     two inputs, records each call (input policy tests in the harness)
+//   t.overtake reentrant pass-through whose call for value 0 waits until a later call has run
+//              (forces later packets to finish first; guarded, never blocks for good)
+//   t.gate     pass-through that blocks until the store counter `<key>.open` is set
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -302,6 +305,68 @@ class PoseSink : public Node {
   Status process(const InputSet&, OutputSet&) override { return Status::ok(); }
 };
 
+class Overtake : public Node {
+ public:
+  struct Params {
+    std::string key = "overtake";
+  };
+  static constexpr Input<msg::Scalar> kIn{"in", "value"};
+  static constexpr Output<msg::Scalar> kOut{"out", "the same packet"};
+  static void declare(Contract<Params>& c) {
+    c.summary("reentrant; the first call waits for a later one").reentrant();
+    c.input(kIn);
+    c.output(kOut);
+    c.param(&Params::key, "key", "store key");
+  }
+  explicit Overtake(const Params& p) : key_(p.key) {}
+  Status process(const InputSet& in, OutputSet& out) override {
+    auto& later = Store::get().counter(key_ + ".later_done");
+    if (in.get(kIn)->value == 0.0) {
+      // Guard only: with one worker thread nothing can overtake, and the test still holds.
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+      while (later.load() == 0 && std::chrono::steady_clock::now() < deadline) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+      Store::get().counter(key_ + ".overtaken") = later.load();
+    }
+    out.emit(kOut, *in.packet(kIn));
+    if (in.get(kIn)->value != 0.0) later++;
+    return Status::ok();
+  }
+
+ private:
+  std::string key_;
+};
+
+class Gate : public Node {
+ public:
+  struct Params {
+    std::string key = "gate";
+  };
+  static constexpr Input<msg::Scalar> kIn{"in", "value"};
+  static constexpr Output<msg::Scalar> kOut{"out", "the same packet, once the gate is open"};
+  static void declare(Contract<Params>& c) {
+    c.summary("blocks until <key>.open is set");
+    c.input(kIn);
+    c.output(kOut);
+    c.param(&Params::key, "key", "store key");
+  }
+  explicit Gate(const Params& p) : key_(p.key) {}
+  Status process(const InputSet& in, OutputSet& out) override {
+    auto& open = Store::get().counter(key_ + ".open");
+    Store::get().counter(key_ + ".entered")++;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    while (open.load() == 0 && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    out.emit(kOut, *in.packet(kIn));
+    return Status::ok();
+  }
+
+ private:
+  std::string key_;
+};
+
 // Registers the test types above (names as in the file comment).
 inline void add_test_types(NodeRegistry& r) {
   r.add(make_node_type<TestSource>("t.source"));
@@ -311,6 +376,8 @@ inline void add_test_types(NodeRegistry& r) {
   r.add(make_node_type<Slow>("t.slow"));
   r.add(make_node_type<ParamsNode>("t.params"));
   r.add(make_node_type<PoseSink>("t.pose"));
+  r.add(make_node_type<Overtake>("t.overtake"));
+  r.add(make_node_type<Gate>("t.gate"));
 }
 
 }  // namespace furrow::test

@@ -9,6 +9,8 @@
 #include <set>
 #include <sstream>
 
+#include "furrow/graph.hpp"
+
 namespace furrow::ab {
 namespace {
 
@@ -101,6 +103,9 @@ class Parser {
     } catch (const YAML::Exception& ex) {
       error(ex.mark, "YAML syntax: " + ex.msg);
       finish();
+    }
+    for (const furrow::Diagnostic& d : furrow::duplicate_yaml_keys(text, file_.string())) {
+      errors_.push_back(d.str());
     }
     const YAML::Node root = loaded;
     if (!root.IsMap()) {

@@ -502,7 +502,19 @@ std::vector<CellRecord> run_cells(const Experiment& e, const std::vector<Cell>& 
     const std::string log_text = read_file(log);
     r.timing = parse_stats_table(log_text);
     if (!p.started || p.timed_out || p.exit_code != 0) {
-      fail(describe_failure(p, "furrow run"), p.exit_code);
+      // The run's own diagnostics (file:line:col of an invalid variant graph, the failing node)
+      // belong in the cell's message, not only in its log.
+      std::string why;
+      std::istringstream lines(log_text);
+      std::string line;
+      int shown = 0;
+      while (std::getline(lines, line) && shown < 5) {
+        if (line.find(": error: ") != std::string::npos ||
+            line.rfind("furrow: run failed: ", 0) == 0 || line.rfind("furrow: fatal: ", 0) == 0) {
+          why += (shown++ ? "\n  " : ": ") + line;
+        }
+      }
+      fail(describe_failure(p, "furrow run of " + v.graph.string()) + why, p.exit_code);
       return;
     }
     const fs::path est = dir / v.trajectory;

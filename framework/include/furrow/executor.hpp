@@ -2,6 +2,7 @@
 // Running a validated graph on a oneTBB flow graph. See docs/threading.md.
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -11,6 +12,8 @@
 
 namespace furrow {
 
+struct RunResult;
+
 struct RunOptions {
   RunMode mode = RunMode::kReplay;
   int threads = 0;             // 0 = one per core
@@ -18,7 +21,15 @@ struct RunOptions {
   std::string trace_file;      // Chrome trace-event JSON, "" = none
   // Set from outside (signal handler) to stop: sources stop, in-flight packets drain, nodes close.
   const std::atomic<bool>* stop_flag = nullptr;
-  double drain_timeout_s = 5.0;  // after a stop, give up processing what is queued after this long
+  // A second stop request (the CLI's second Ctrl-C): give up draining at once. Outputs are kept
+  // as for a first stop (docs/graph_yaml.md, "Output files").
+  const std::atomic<bool>* force_stop_flag = nullptr;
+  // After a stop (signal or failure), give up processing what is queued after this long. Nodes
+  // still inside a call a moment after that are stuck: every other node is closed, the stuck
+  // ones are named in the status, on_stuck is called and the process exits with status 1 (the
+  // stuck threads cannot be taken back, so run_graph cannot return).
+  double drain_timeout_s = 5.0;
+  std::function<void(const RunResult&)> on_stuck;  // e.g. print stats; then _Exit(1)
   // Replay: at most this many source batches in flight before the scheduler waits.
   std::size_t replay_window = 64;
   // Live: pace dataset sources at recorded speed times this factor (0 = as fast as possible).
@@ -38,6 +49,7 @@ struct NodeStats {
 struct RunResult {
   Status status;  // error names node id, type and packet stamp
   bool stopped_by_signal = false;
+  bool abandoned = false;  // only seen by RunOptions::on_stuck
   double wall_s = 0;
   std::vector<NodeStats> nodes;  // in graph order
 };
@@ -46,6 +58,12 @@ struct RunResult {
 // every node (sinks flush) whatever happened. Never throws for node failures: they are in
 // RunResult::status.
 RunResult run_graph(const ValidatedGraph& graph, const RunOptions& options);
+
+// Fatal signals (SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT) print which node was running, in
+// which call and at which packet stamp (or which plugin library was being loaded), write out
+// what output files (furrow/output_file.hpp) still buffer, then end the process by the same
+// signal. Also reports a node that calls exit() during a run. Process-wide; the CLI calls it.
+void install_crash_handlers();
 
 // The --stats table.
 std::string format_stats(const RunResult& result);

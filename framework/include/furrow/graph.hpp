@@ -41,6 +41,11 @@ class GraphError : public std::runtime_error {
   std::vector<Diagnostic> diagnostics_;
 };
 
+// Every key that appears twice in one YAML mapping of `yaml`, at its file:line:column (none if
+// the text does not parse: the caller's parser reports that). The one check shared by the graph,
+// scenario and experiment loaders.
+std::vector<Diagnostic> duplicate_yaml_keys(const std::string& yaml, const std::string& file);
+
 enum class QueuePolicy { kFifo, kLatest };
 const char* to_string(QueuePolicy q);
 

@@ -19,7 +19,27 @@ namespace furrow {
 using Timestamp = std::int64_t;  // nanoseconds
 constexpr Timestamp kNanosPerSecond = 1'000'000'000;
 inline double to_seconds(Timestamp t) { return static_cast<double>(t) * 1e-9; }
-inline Timestamp from_seconds(double s) { return static_cast<Timestamp>(s * 1e9 + (s >= 0 ? 0.5 : -0.5)); }
+// The largest |seconds| accepted from user input (parameters with unit "s", scenario and dataset
+// times): half the int64 nanosecond range (about 146 years, beyond any Unix time stamp of this
+// century), so that a stamp plus a duration still fits.
+inline constexpr double kMaxStampSeconds = 4.6e9;
+// Seconds -> ns. Saturates at the int64 range (a double outside it has no int64 value and the
+// plain cast is undefined: 1e12 s used to give stamps of -2^63); NaN gives 0. Input from users
+// is checked against kMaxStampSeconds before it gets here (seconds_to_ns).
+inline Timestamp from_seconds(double s) {
+  if (!(s == s)) return 0;
+  const double ns = s * 1e9 + (s >= 0 ? 0.5 : -0.5);
+  if (ns >= 9.2233720368547748e18) return INT64_MAX;
+  if (ns <= -9.2233720368547748e18) return INT64_MIN;
+  return static_cast<Timestamp>(ns);
+}
+// Checked conversion for user input: false (and `out` untouched) if `s` is not finite or beyond
+// kMaxStampSeconds.
+inline bool seconds_to_ns(double s, Timestamp& out) {
+  if (!(s >= -kMaxStampSeconds && s <= kMaxStampSeconds)) return false;
+  out = from_seconds(s);
+  return true;
+}
 
 // Specialize with FURROW_MESSAGE_TYPE(T, "Name") to give a message type its stable name.
 template <class T>

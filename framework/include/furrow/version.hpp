@@ -11,8 +11,9 @@
 #ifndef FURROW_PLUGIN_ABI_MAJOR
 #define FURROW_PLUGIN_ABI_MAJOR 2
 #endif
+// Minor 1: OutputFile, run_failed() and seconds_to_ns() (helpers old plugins do not use).
 #ifndef FURROW_PLUGIN_ABI_MINOR
-#define FURROW_PLUGIN_ABI_MINOR 0
+#define FURROW_PLUGIN_ABI_MINOR 1
 #endif
 
 // The compiler and standard library a plugin was built with: C++ types cross the plugin

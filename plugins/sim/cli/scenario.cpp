@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "furrow/graph.hpp"
 #include "io/dataset.hpp"
 #include "sim/render/stereo_station.hpp"
 
@@ -64,6 +65,17 @@ class Checker {
       v = n.as<double>();
     } catch (const std::exception&) {
       error(n, std::string("'") + key + "' must be a number, got '" + n.Scalar() + "'");
+      return def;
+    }
+    // Every "*_s" value becomes int64 nanoseconds (from_seconds): beyond kMaxStampSeconds it
+    // cannot, whatever range the caller allows.
+    const std::string k = key;
+    if (k.size() > 2 && k.compare(k.size() - 2, 2, "_s") == 0 && std::isfinite(v) &&
+        std::abs(v) > furrow::kMaxStampSeconds) {
+      std::ostringstream os;
+      os << "'" << key << "' = " << n.Scalar() << " s does not fit a time stamp (int64 ns; at most "
+         << furrow::kMaxStampSeconds << " s)";
+      error(n, os.str());
       return def;
     }
     if (!std::isfinite(v) || v < lo || v > hi || (lo_open && v == lo)) {
@@ -199,6 +211,10 @@ ScenarioLoad parse_scenario(const std::string& text, const std::string& source,
   if (!root || !root.IsMap()) {
     r.errors.push_back(source + ": a scenario must be a YAML map");
     return r;
+  }
+  // A key given twice (`seed` twice) is an error, not a silent first-one-wins (shared check).
+  for (const furrow::Diagnostic& d : furrow::duplicate_yaml_keys(text, source)) {
+    c.errors.push_back(d.where.str() + ": " + d.message);
   }
   Scenario sc;
   sc.file = source;

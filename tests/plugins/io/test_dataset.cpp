@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 #include <sstream>
+#include <tuple>
 
 #include "furrow/executor.hpp"
 #include "furrow/graph.hpp"
@@ -347,6 +348,100 @@ TEST(IoDataset, CorruptImageNamesFileAndFrameAndCanBeSkipped) {
   EXPECT_EQ(cap.outputs(CaptureDataset::kDown).size(), 5u);
   EXPECT_EQ(cap.outputs(CaptureDataset::kGroundtruth).size(), 6u);
   EXPECT_EQ(cap.counters().at("skipped_frames"), 1);
+  fs::remove_all(root);
+}
+
+namespace {
+
+std::uint32_t crc32(const std::string& bytes) {
+  std::uint32_t c = 0xFFFFFFFFu;
+  for (unsigned char b : bytes) {
+    c ^= b;
+    for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
+  }
+  return ~c;
+}
+
+std::string be32(std::uint32_t v) {
+  return {static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8),
+          static_cast<char>(v)};
+}
+
+std::string chunk(const std::string& type, const std::string& data) {
+  return be32(static_cast<std::uint32_t>(data.size())) + type + data + be32(crc32(type + data));
+}
+
+// A small, well-formed PNG file whose IHDR claims `w` x `h` grey pixels.
+std::string tiny_png_claiming(std::uint32_t w, std::uint32_t h) {
+  std::string ihdr = be32(w) + be32(h) + std::string("\x08\x00\x00\x00\x00", 5);
+  // A valid zlib stream (of a few zero bytes), far too short for the claimed size.
+  const std::string idat("\x78\x9c\x63\x60\x00\x00\x00\x02\x00\x01", 10);
+  return std::string("\x89PNG\r\n\x1a\n", 8) + chunk("IHDR", ihdr) + chunk("IDAT", idat) +
+         chunk("IEND", "");
+}
+
+long peak_rss_kb() {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  }
+  return 0;
+}
+
+}  // namespace
+
+// A PNG header claiming 65536 x 16384 pixels in a file of a hundred bytes: refused from the
+// header, before anything is allocated (it used to allocate 1 GiB first).
+TEST(IoDataset, HugePngHeaderIsRefusedBeforeAllocating) {
+  const fs::path root = temp_dir("huge_png");
+  record_dataset(root / "ds", 4);
+  const long before = peak_rss_kb();
+  for (const auto& [w, h, phrase] :
+       {std::tuple{65536u, 16384u, "beyond the limit"}, std::tuple{16000u, 4000u, "only"}}) {
+    const std::string png = tiny_png_claiming(w, h);
+    EXPECT_LT(png.size(), 130u);
+    std::ofstream(root / "ds" / "down" / "000001.png", std::ios::binary | std::ios::trunc) << png;
+    const std::string e = replay_error("path: '" + (root / "ds").string() + "'");
+    EXPECT_NE(e.find("000001.png"), std::string::npos) << e;
+    EXPECT_NE(e.find("claims " + std::to_string(w) + " x " + std::to_string(h)), std::string::npos)
+        << e;
+    EXPECT_NE(e.find(phrase), std::string::npos) << e;
+  }
+  EXPECT_LT(peak_rss_kb() - before, 200 * 1024) << "the reader allocated for the claimed size";
+  fs::remove_all(root);
+}
+
+// A JPEG named .png: refused (a dataset frame must be lossless), not decoded by the fallback.
+TEST(IoDataset, JpegNamedPngIsRefused) {
+  const fs::path root = temp_dir("jpeg_png");
+  record_dataset(root / "ds", 4);
+  std::vector<std::uint8_t> jpeg;
+  ASSERT_TRUE(cv::imencode(".jpg", noise_image(64, 48, CV_8UC1, 3), jpeg));
+  std::ofstream(root / "ds" / "down" / "000002.png", std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(jpeg.data()), static_cast<std::streamsize>(jpeg.size()));
+  const std::string e = replay_error("path: '" + (root / "ds").string() + "'");
+  EXPECT_NE(e.find("000002.png"), std::string::npos) << e;
+  EXPECT_NE(e.find("JPEG"), std::string::npos) << e;
+  fs::remove_all(root);
+}
+
+// A ground-truth quaternion (0, 0, 0, 0) is a broken row, not a heading of 0.
+TEST(IoDataset, ZeroQuaternionInGroundTruthIsAnError) {
+  const fs::path root = temp_dir("zero_quat");
+  record_dataset(root / "ds", 4);
+  const fs::path gt = root / "ds" / "groundtruth.tum";
+  std::string text = read_text(gt);
+  const std::size_t third = text.find('\n', text.find('\n', text.find('\n') + 1) + 1);
+  const std::size_t end = text.find('\n', third + 1);
+  std::istringstream row(text.substr(third + 1, end - third - 1));
+  std::string t;
+  row >> t;
+  text.replace(third + 1, end - third - 1, t + " 0.5 0.5 0 0 0 0 0");
+  std::ofstream(gt, std::ios::trunc) << text;
+  const std::string e = replay_error("path: '" + (root / "ds").string() + "'");
+  EXPECT_NE(e.find("groundtruth.tum:4"), std::string::npos) << e;
+  EXPECT_NE(e.find("has norm 0"), std::string::npos) << e;
   fs::remove_all(root);
 }
 
