@@ -1,5 +1,6 @@
 #include "io/dataset.hpp"
 
+#include "furrow/graph.hpp"
 #include "io/png_reader.hpp"
 #include "io/png_writer.hpp"
 
@@ -171,7 +172,16 @@ std::optional<CameraCalibration> load_calibration(const fs::path& path, std::str
 std::optional<DatasetInfo> read_dataset_info(const fs::path& dir, std::string* error) {
   const fs::path p = dir / "dataset.yaml";
   try {
-    YAML::Node y = YAML::LoadFile(p.string());
+    std::ifstream in(p);
+    if (!in) throw std::runtime_error("cannot read the file");
+    std::stringstream text;
+    text << in.rdbuf();
+    // The shared duplicate-key check (furrow/graph.hpp): a second `station:` must not be ignored.
+    if (const auto dups = duplicate_yaml_keys(text.str(), p.string()); !dups.empty()) {
+      if (error) *error = dups.front().str();
+      return std::nullopt;
+    }
+    YAML::Node y = YAML::Load(text.str());
     DatasetInfo info;
     if (y["name"]) info.name = y["name"].as<std::string>();
     if (y["scenario"]) info.scenario = y["scenario"].as<std::string>();
@@ -204,7 +214,23 @@ std::optional<DatasetInfo> read_dataset_info(const fs::path& dir, std::string* e
       s.theta = st["theta"].as<double>(0.0);
       s.mount_height_m = st["mount_height_m"].as<double>(1.0);
       s.baseline_m = st["baseline_m"].as<double>(0.4);
+      for (double v : {s.x, s.y, s.theta, s.mount_height_m, s.baseline_m}) {
+        if (!std::isfinite(v)) throw std::runtime_error("station: values must be finite numbers");
+      }
+      if (!(s.baseline_m > 0)) throw std::runtime_error("station: baseline_m must be > 0");
       info.station = s;
+    }
+    for (const auto& [name, m] : info.cameras) {
+      for (double v : {m.x, m.y, m.z, m.pitch_down_rad, m.yaw_rad}) {
+        if (!std::isfinite(v)) {
+          throw std::runtime_error("camera '" + name + "': values must be finite numbers");
+        }
+      }
+    }
+    for (const auto& si : info.streams) {
+      if (si.count < 0 || !std::isfinite(si.rate_hz) || si.rate_hz < 0) {
+        throw std::runtime_error("stream '" + si.name + "': count and rate_hz must be >= 0");
+      }
     }
     return info;
   } catch (const std::exception& e) {

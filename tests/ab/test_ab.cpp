@@ -336,11 +336,12 @@ TEST_F(AbTest, DuplicateKeyInExperimentNamesTheLine) {
 // An invalid variant graph: the cell's failure names the graph file and the line of the error
 // (before: only "furrow run exited with status 2").
 TEST_F(AbTest, InvalidVariantGraphIsNamedWithItsLine) {
-  write(work_ / "bad_graph.yaml", "nodes:\n  - id: src\n    type: no.such_type\n");
+  write(work_ / "bad_graph.yaml",
+        "vars: {dataset: x, out: y, radius: 1}\nnodes:\n  - id: src\n    type: no.such_type\n");
   write_experiment(experiment_text("  - name: bad\n    graph: bad_graph.yaml\n"));
   const CliRun r = run_toy(work_ / "out");
   EXPECT_EQ(r.rc, 1);
-  EXPECT_NE(r.err.find("bad_graph.yaml:3:11: error: unknown node type 'no.such_type'"),
+  EXPECT_NE(r.err.find("bad_graph.yaml:4:11: error: unknown node type 'no.such_type'"),
             std::string::npos)
       << r.err;
 }

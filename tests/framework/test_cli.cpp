@@ -12,68 +12,28 @@
 #include <thread>
 #include <vector>
 
+#include "child_process.hpp"
+
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 namespace {
 
-struct Child {
-  pid_t pid = -1;
-  fs::path err_file;
-};
+using furrow::test::Child;
+using furrow::test::count_lines;
+using furrow::test::slurp;
 
-// Starts `furrow args...` with stdout/stderr in files under `dir`.
 Child spawn(const std::vector<std::string>& args, const fs::path& dir) {
-  Child c;
-  c.err_file = dir / "stderr.txt";
-  const fs::path out_file = dir / "stdout.txt";
-  std::vector<std::string> argv_s = {FURROW_TEST_BINARY};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& s : argv_s) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  c.pid = ::fork();
-  if (c.pid == 0) {
-    const int out = ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int err = ::open(c.err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(out, 1);
-    ::dup2(err, 2);
-    ::chdir(FURROW_TEST_SOURCE_DIR);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return c;
+  return furrow::test::spawn_furrow(args, dir);
 }
 
-// Waits up to `timeout_s`; returns the exit status, or -1 on timeout (the child is then killed).
+// Waits up to `timeout_s`; returns the exit status (128 + signal when signalled), or -1 on
+// timeout (the child is then killed).
 int wait_for(pid_t pid, double timeout_s, bool* signalled = nullptr) {
-  const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
-  for (;;) {
-    int status = 0;
-    const pid_t r = ::waitpid(pid, &status, WNOHANG);
-    if (r == pid) {
-      if (signalled) *signalled = WIFSIGNALED(status);
-      if (WIFEXITED(status)) return WEXITSTATUS(status);
-      return 128 + WTERMSIG(status);
-    }
-    if (Clock::now() > deadline) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
-      return -1;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
-std::size_t count_lines(const std::string& s) {
-  std::size_t n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
+  const furrow::test::Exit e = furrow::test::wait_exit(pid, timeout_s);
+  if (signalled) *signalled = e.signalled;
+  if (e.timed_out) return -1;
+  return e.signalled ? 128 + e.code : e.code;
 }
 
 class Cli : public ::testing::Test {

@@ -21,6 +21,8 @@
 #include <thread>
 #include <vector>
 
+#include "child_process.hpp"
+
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
@@ -30,70 +32,15 @@ constexpr double kGuardS = 120.0;  // only reached when something hangs
 
 const fs::path kFixtures = FURROW_TEST_FIXTURE_DIR;
 
-struct Child {
-  pid_t pid = -1;
-  fs::path err_file, out_file;
-};
+using furrow::test::Child;
+using furrow::test::count_lines;
+using furrow::test::Exit;
+using furrow::test::slurp;
 
 Child spawn(const std::vector<std::string>& args, const fs::path& dir) {
-  Child c;
-  c.err_file = dir / "stderr.txt";
-  c.out_file = dir / "stdout.txt";
-  std::vector<std::string> argv_s = {FURROW_TEST_BINARY};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& s : argv_s) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  c.pid = ::fork();
-  if (c.pid == 0) {
-    const int out = ::open(c.out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int err = ::open(c.err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(out, 1);
-    ::dup2(err, 2);
-    ::chdir(FURROW_TEST_SOURCE_DIR);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return c;
+  return furrow::test::spawn_furrow(args, dir);
 }
-
-struct Exit {
-  bool timed_out = false;
-  bool signalled = false;
-  int code = -1;  // exit status, or the signal number when signalled
-};
-
-Exit wait_for(pid_t pid, double timeout_s = kGuardS) {
-  const auto deadline = Clock::now() + std::chrono::duration<double>(timeout_s);
-  Exit e;
-  for (;;) {
-    int status = 0;
-    const pid_t r = ::waitpid(pid, &status, WNOHANG);
-    if (r == pid) {
-      e.signalled = WIFSIGNALED(status);
-      e.code = e.signalled ? WTERMSIG(status) : WEXITSTATUS(status);
-      return e;
-    }
-    if (Clock::now() > deadline) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
-      e.timed_out = true;
-      return e;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
-std::size_t count_lines(const std::string& s) {
-  std::size_t n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
+Exit wait_for(pid_t pid, double timeout_s = kGuardS) { return furrow::test::wait_exit(pid, timeout_s); }
 
 // Waits (guarded) until `ready()`; false if the guard ran out.
 bool wait_until(const std::function<bool()>& ready, double guard_s = kGuardS) {

@@ -7,7 +7,8 @@
 //    next fix, and the replay scheduler orders the tractor's two sources by stamp (dataset before
 //    subscriber at equal stamps, by graph order), which is the order in which field_test.yaml's
 //    EKF gets the same packets inside one epoch (increment before fix, by input order).
-//  - live mode (--mode live, both at recorded pace, tractor started first): the EKF gets the fixes
+//  - live mode (--mode live, both at a quarter of the recorded pace, tractor started first): the
+//    EKF gets the fixes
 //    late by the station's start-up, processing and transfer time and applies them at their
 //    stamps (lagged replay, history_window 10 s so that none is too old). Poses are causal (what
 //    was known when each increment came), so the last one misses the last fixes: the final
@@ -192,7 +193,14 @@ TEST_F(SplitGraphs, LiveRunAgreesWithReplayWithinFiveCentimetres) {
   // max_future keeps fixes that beat a slow VO chain). Both replay
   // the dataset's stamps, not their machine's clock, so the offset is 0 (`fixed`): an estimated
   // one (a few us here) would move the fix stamped 0 before the first increment (too_old).
-  const fs::path split = run_split("live", "--mode live --realtime 1", true,
+  // Both at a quarter of the recorded pace: the test checks the link and the lagged fusion, not
+  // whether this machine keeps up with 30 fps. On a loaded machine (load 19 on 2 cores measured)
+  // the tractor's VO ran 2.4 times slower than recorded time at pace 1, so its increments fell
+  // more than the EKF's 16 pending future fixes behind the station's and fixes were lost (final
+  // position off by 0.28 m). The executor's own ordering problem (frames overtaking behind the
+  // reentrant undistort, "not after the previous one: rejected") is fixed in the executor and
+  // checked by ExecutorLive.ReentrantNodeKeepsThePacketOrderOfItsSource.
+  const fs::path split = run_split("live", "--mode live --realtime 0.25", true,
                                    "--set ekf.history_window=10 --set ekf.max_future=5 "
                                    "--set fixes.offset_mode=fixed");
   const auto ref = read_tum(single / "trajectory.tum");
