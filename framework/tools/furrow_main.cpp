@@ -8,6 +8,7 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,9 @@ Run options:
                           queued work; a node still stuck then is named and the run exits 1
   --allow-insecure-plugins  load plugin folders/files that every user may write (refused by
                           default; also FURROW_ALLOW_INSECURE_PLUGINS=1)
+  --max-degraded F        fail (exit 1) when a node had no usable output on more than this share
+                          of its calls, e.g. 0.05 (overrides the graph's `max_degraded`). Every
+                          run warns once per node above 5 % and ends with a summary of them.
 
 Plugins are searched in FURROW_PLUGIN_PATH (colon-separated) and next to this binary.
 Ctrl-C (SIGINT) or SIGTERM drains and stops (exit 130); a second one stops without draining.
@@ -177,6 +181,17 @@ std::optional<Args> parse_args(int argc, char** argv, int& status) {
       a.allow_insecure_plugins = true;
     } else if (s == "--stats") {
       a.run.collect_stats = true;
+    } else if (s == "--max-degraded") {
+      auto x = value("--max-degraded");
+      if (!x) return std::nullopt;
+      char* end = nullptr;
+      const double f = std::strtod(x->c_str(), &end);
+      if (x->empty() || *end != '\0' || !(f >= 0.0 && f <= 1.0)) {
+        status = usage_error("--max-degraded expects a share from 0 to 1 (e.g. 0.05), got '" + *x +
+                             "'");
+        return std::nullopt;
+      }
+      a.run.max_degraded = f;
     } else if (s == "--trace") {
       auto x = value("--trace");
       if (!x) return std::nullopt;
@@ -313,6 +328,12 @@ int cmd_graph(const Args& a) {
   };
   const furrow::RunResult result = furrow::run_graph(*graph, options);
   if (options.collect_stats) std::cerr << furrow::format_stats(result);
+  // Always, with or without --stats: a node that produced nothing usable must not go unnoticed.
+  const std::string degraded = furrow::format_degraded(result);
+  if (!degraded.empty()) {
+    std::istringstream lines(degraded);
+    for (std::string l; std::getline(lines, l);) std::cerr << "furrow: degraded: " << l << "\n";
+  }
   if (result.status.is_error()) {
     std::cerr << "furrow: run failed: " << result.status.message() << "\n";
     return 1;

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,14 @@ struct RunOptions {
   std::size_t replay_window = 64;
   // Live: pace dataset sources at recorded speed times this factor (0 = as fast as possible).
   double realtime_factor = 1.0;
+  // Context::degraded(): one warning line per node once more than this share of its calls had no
+  // usable output, after at least degraded_warn_min_calls calls (so the first frames do not
+  // trigger it). < 0 = never warn.
+  double degraded_warn_share = 0.05;
+  std::int64_t degraded_warn_min_calls = 20;
+  // Fail the run (RunResult::status, after every node closed) when a node degraded on more than
+  // this share of its calls. Unset: the graph's `max_degraded` key, if any; otherwise no limit.
+  std::optional<double> max_degraded;
 };
 
 struct NodeStats {
@@ -44,6 +53,9 @@ struct NodeStats {
   std::size_t max_queue = 0;  // deepest input queue seen (live) or pending epochs (replay)
   std::int64_t dropped = 0;   // packets dropped by `latest` edges or sync mismatches
   std::map<std::string, std::int64_t> counters;  // from Context::count and warnings
+  // Context::degraded(): calls without usable output, in total and per reason.
+  std::int64_t degraded = 0;
+  std::map<std::string, std::int64_t> degraded_reasons;
 };
 
 struct RunResult {
@@ -67,5 +79,13 @@ void install_crash_handlers();
 
 // The --stats table.
 std::string format_stats(const RunResult& result);
+
+// One line per node that reported degraded calls (Context::degraded), "" if none:
+//   icr (vo.icr): 452 of 1366 calls (33.1 %) without usable output: no_tracks 400, too_few_tracks 52
+// `furrow run` prints it at the end of every run.
+std::string format_degraded(const RunResult& result);
+
+// The share of `n`'s calls that were degraded (0 for a node never called).
+double degraded_share(const NodeStats& n);
 
 }  // namespace furrow

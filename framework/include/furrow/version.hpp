@@ -11,7 +11,9 @@
 #ifndef FURROW_PLUGIN_ABI_MAJOR
 #define FURROW_PLUGIN_ABI_MAJOR 2
 #endif
-// Minor 1: OutputFile, run_failed() and seconds_to_ns() (helpers old plugins do not use).
+// Minor 1: Context::degraded(), appended to the Context vtable (plugins built for 2.0 never call
+// it; a 2.1 plugin is refused by a 2.0 runtime, which lacks it).
+//   Also OutputFile, run_failed() and seconds_to_ns() (helpers old plugins do not use).
 #ifndef FURROW_PLUGIN_ABI_MINOR
 #define FURROW_PLUGIN_ABI_MINOR 1
 #endif
