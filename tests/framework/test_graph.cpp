@@ -625,6 +625,8 @@ TEST_F(FileVars, AMissingKeyOrABadSpecIsAnErrorAtTheVariable) {
   EXPECT_NE(d[0].message.find("unknown key 'units'"), std::string::npos) << dump(d);
   std::ofstream(dir_ / "broken.yaml") << "a: [1, 2\n";
   expect_one(graph("  h: {from: \"${dataset}/broken.yaml\", key: a}\n"), 3, {"cannot read", "broken.yaml:"});
+}
+
 // A key twice in one mapping: YAML forbids it, yaml-cpp keeps the first silently. Every place:
 // a parameter, a node entry's key, the top level (a second `nodes:` used to be ignored whole).
 TEST_F(GraphTest, DuplicateKeysAreErrorsWithTheirLine) {
