@@ -134,22 +134,82 @@ test_asan() {
     ctest -LE '^slow$' -E "$ASAN_EXCLUDE" --output-on-failure -j"$JOBS" --timeout 900)
 }
 
+# oneTBB built with ThreadSanitizer, so that TSan sees the scheduler's own synchronisation (task
+# spawning, work stealing, the task pool's reuse of memory, wait_for_all). Debian ships no such
+# build; this one is made once from Debian's own source package of the installed libtbb-dev version
+# (same patches, same headers, same soname libtbb.so.12) and cached under
+# ${XDG_CACHE_HOME:-~/.cache}/furrow/tbb-tsan-<version>. Furrow still compiles against
+# /usr/include (byte-identical headers: the same source package) so ccache's objects stay valid;
+# the TSan tests load this libtbb.so.12 through LD_LIBRARY_PATH, checked with ldd in test_tsan.
+# tbbmalloc is not built: libtbb then falls back to malloc/free, which TSan intercepts.
+# Prints the prefix on stdout; everything else goes to stderr.
+tbb_tsan_prefix() {
+  local version prefix work
+  version=$(dpkg-query -W -f='${Version}' libtbb-dev)
+  prefix="${XDG_CACHE_HOME:-$HOME/.cache}/furrow/tbb-tsan-$version"
+  if [ -f "$prefix/lib/libtbb.so.12" ]; then echo "$prefix"; return 0; fi
+  log "building oneTBB $version with ThreadSanitizer into $prefix (once; Debian source package)"
+  work=$(mktemp -d)
+  # The source comes through apt from the mirrors already configured: their `deb` entries, turned
+  # into `deb-src` in a private apt state under $work (the machine's apt configuration and lists
+  # are not touched, and no root is needed for this part).
+  mkdir -p "$work/apt/parts" "$work/apt/lists/partial" "$work/apt/cache/archives/partial"
+  local f
+  for f in /etc/apt/sources.list.d/*.sources; do
+    [ -f "$f" ] && sed 's/^Types:.*\bdeb\b.*/Types: deb-src/' "$f" > "$work/apt/parts/$(basename "$f")"
+  done
+  { grep -hE '^deb ' /etc/apt/sources.list /etc/apt/sources.list.d/*.list 2>/dev/null || true; } |
+    sed 's/^deb /deb-src /' > "$work/apt/sources.list"
+  local apt_opts=(-o "Dir::Etc::SourceList=$work/apt/sources.list" -o "Dir::Etc::SourceParts=$work/apt/parts"
+    -o "Dir::State::Lists=$work/apt/lists" -o "Dir::Cache=$work/apt/cache" -o "Debug::NoLocking=1")
+  (cd "$work" && apt-get "${apt_opts[@]}" update -qq >&2 &&
+    apt-get "${apt_opts[@]}" source --download-only -qq "onetbb=$version" >&2) ||
+    { echo "could not fetch Debian's onetbb $version source (is a Debian mirror reachable?)" >&2; rm -rf "$work"; return 1; }
+  # apt checked the files against the signed Sources index; dpkg-source's own check of the .dsc
+  # signature needs debian-keyring (not installed), so its warning is left in a log.
+  (cd "$work" && dpkg-source -x ./onetbb_*.dsc src > "$work/unpack.log" 2>&1) ||
+    { cat "$work/unpack.log" >&2; rm -rf "$work"; return 1; }
+  cmake -S "$work/src" -B "$work/build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=gcc \
+    -DCMAKE_CXX_COMPILER=g++ -DTBB_SANITIZE=thread -DTBB_TEST=OFF -DTBB_STRICT=OFF \
+    -DTBBMALLOC_BUILD=OFF -DTBB_ENABLE_IPO=OFF -DCMAKE_INSTALL_PREFIX="$prefix.tmp" \
+    -DCMAKE_INSTALL_LIBDIR=lib > "$work/configure.log" 2>&1 &&
+    cmake --build "$work/build" -j"$JOBS" > "$work/build.log" 2>&1 &&
+    cmake --install "$work/build" > /dev/null 2>&1 ||
+    { tail -40 "$work/configure.log" "$work/build.log" >&2; rm -rf "$work" "$prefix.tmp"; return 1; }
+  # Only a complete install becomes the cache (an interrupted build leaves no half prefix).
+  rm -rf "$prefix" && mv "$prefix.tmp" "$prefix"
+  rm -rf "$work"
+  echo "$prefix"
+}
+
 # The executor's lock-free parts and the live mode under ThreadSanitizer: the framework executor
 # tests (replay and live, 1/2/8 threads), io.publish/io.subscribe and a live EKF graph
 # (test_io_network), the station/tractor split as three `furrow` processes (test_io_split_graphs),
-# and the actuation sink's sender thread and live graphs (test_actuation). oneTBB's scheduler is a
-# prebuilt, uninstrumented libtbb: tests/tsan.supp lists what TSan cannot see there, with why.
+# and the actuation sink's sender thread and live graphs (test_actuation), all on the TSan-built
+# oneTBB above (tbb_tsan_prefix), so that the scheduler's hand-offs are seen and nothing of
+# oneTBB needs suppressing (tests/tsan.supp).
 TSAN_TESTS=(test_framework_executor test_io_network test_io_split_graphs test_actuation)
 TSAN_FILTER='^((Threads|Modes)/)?(Executor[A-Za-z]*|Network|SplitGraphs|ActuationSink[A-Za-z]*)\.'
 test_tsan() {
-  log "executor, live-mode and actuation tests under ThreadSanitizer (build-tsan)"
+  log "executor, live-mode and actuation tests under ThreadSanitizer (build-tsan, TSan-built oneTBB)"
+  local tbb
+  tbb=$(tbb_tsan_prefix)
   configure_build build-tsan "${SAN_BUILD[@]}" "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g -DNDEBUG" \
     -DFURROW_SANITIZE=thread \
     "-DFURROW_PLUGINS=util;io;vo;undistort;stereo;fusion;sim;actuation"
   cmake --build build-tsan -j"$JOBS" --target "${TSAN_TESTS[@]}"
+  # Every test binary (and the `furrow` its tests start) must load the instrumented libtbb, not
+  # Debian's: an uninstrumented one would bring back hundreds of false reports, or worse, hide
+  # nothing while seeming to pass.
+  local t
+  for t in "${TSAN_TESTS[@]}" ../bin/furrow; do
+    LD_LIBRARY_PATH="$tbb/lib" ldd "build-tsan/tests/$t" | grep -q "libtbb.so.12 => $tbb/lib/" ||
+      { echo "build-tsan/tests/$t does not load $tbb/lib/libtbb.so.12" >&2; return 1; }
+  done
   # halt_on_error: the first report fails the test (and a `furrow` child exits non-zero), so no
   # race goes by as a warning in a passing log.
-  (cd build-tsan && TSAN_OPTIONS="suppressions=$ROOT/tests/tsan.supp halt_on_error=1 second_deadlock_stack=1 history_size=4" \
+  (cd build-tsan && LD_LIBRARY_PATH="$tbb/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
+    TSAN_OPTIONS="suppressions=$ROOT/tests/tsan.supp halt_on_error=1 second_deadlock_stack=1 history_size=4" \
     ctest -R "$TSAN_FILTER" --output-on-failure -j"$JOBS" --timeout 900)
 }
 

@@ -21,6 +21,7 @@
 #include <tbb/flow_graph.h>
 #include <tbb/global_control.h>
 #include <tbb/spin_mutex.h>
+#include <tbb/task_group.h>
 
 #include <algorithm>
 #include <chrono>
@@ -334,7 +335,18 @@ class Runtime {
 
   const ValidatedGraph& graph_;
   const RunOptions& options_;
-  tbb::flow::graph tbb_graph_;
+  // The graph's task context, made for what live mode does: the main thread calls wait_for_all()
+  // in a loop while the source threads try_put() into the graph. With the default context,
+  // wait_for_all() resets the context after every wait and the first try_put() binds it (writing
+  // its traits), both racing with the other threads' use of it (ThreadSanitizer on a TSan-built
+  // oneTBB, setup.sh test tsan). concurrent_wait makes wait_for_all() leave the context alone
+  // (Furrow never cancels it: a failing node aborts through aborting_), fp_settings captures the
+  // FPU settings here once instead of at the first submit, and isolated means nothing to bind.
+  tbb::task_group_context tbb_context_{
+      tbb::task_group_context::isolated,
+      tbb::task_group_context::default_traits | tbb::task_group_context::fp_settings |
+          tbb::task_group_context::concurrent_wait};
+  tbb::flow::graph tbb_graph_{tbb_context_};
   std::vector<std::unique_ptr<RuntimeNode>> nodes_;
   std::vector<int> sources_;  // node indices of sources, graph order
   EpochLog log_;
