@@ -4,9 +4,9 @@
 #   ./setup.sh test [STAGE...]  install Debian packages, build, run the default test stages (or the
 #                     named ones): ctest, install (an out-of-tree plugin against the installed
 #                     package), package (the .deb), asan_framework (framework tests under
-#                     ASan/UBSan), fuzz (every parser's libFuzzer target for FUZZ_SECONDS each);
-#                     not yet by default: asan (every test under ASan/UBSan), tsan (executor and
-#                     live-mode tests under ThreadSanitizer); docs/testing.md
+#                     ASan/UBSan), tsan (executor and live-mode tests under ThreadSanitizer, on a
+#                     TSan-built oneTBB), fuzz (every parser's libFuzzer target for FUZZ_SECONDS
+#                     each); not yet by default: asan (every test under ASan/UBSan); docs/testing.md
 #   ./setup.sh package  install Debian packages, build, make build/furrow_<version>_<arch>.deb
 # Environment: JOBS (default 2), BUILD_DIR (default build), FURROW_SKIP_APT=1 to skip apt-get,
 #   FUZZ_SECONDS (default 15: time per fuzz target in `test`),
@@ -184,12 +184,21 @@ tbb_tsan_prefix() {
 
 # The executor's lock-free parts and the live mode under ThreadSanitizer: the framework executor
 # tests (replay and live, 1/2/8 threads), io.publish/io.subscribe and a live EKF graph
-# (test_io_network), the station/tractor split as three `furrow` processes (test_io_split_graphs),
-# and the actuation sink's sender thread and live graphs (test_actuation), all on the TSan-built
-# oneTBB above (tbb_tsan_prefix), so that the scheduler's hand-offs are seen and nothing of
-# oneTBB needs suppressing (tests/tsan.supp).
-TSAN_TESTS=(test_framework_executor test_io_network test_io_split_graphs test_actuation)
-TSAN_FILTER='^((Threads|Modes)/)?(Executor[A-Za-z]*|Network|SplitGraphs|ActuationSink[A-Za-z]*)\.'
+# (test_io_network), and the actuation sink's sender thread and live graphs (test_actuation), all
+# on the TSan-built oneTBB above (tbb_tsan_prefix), so the scheduler's hand-offs are seen and
+# nothing of oneTBB is suppressed (tests/tsan.supp says what is, for libzmq, and why).
+# TSAN_SPLIT=1 adds SplitGraphs.* (station and tractor as separate `furrow` processes): it needs
+# every plugin built with TSan (vo, stereo, sim's renderer...) and renders the simulated views
+# under TSan, too long for CI (docs/testing.md).
+TSAN_TESTS=(test_framework_executor test_io_network test_actuation)
+TSAN_FILTER='^((Threads|Modes)/)?(Executor[A-Za-z]*|Network|ActuationSink[A-Za-z]*)\.'
+if [ "${TSAN_SPLIT:-0}" = 1 ]; then
+  TSAN_TESTS+=(test_io_split_graphs)
+  TSAN_FILTER='^((Threads|Modes)/)?(Executor[A-Za-z]*|Network|SplitGraphs|ActuationSink[A-Za-z]*)\.'
+fi
+# Network.LoopbackLatency measures latency (200 VGA images through the byte-wise wire codec):
+# minutes under TSan, and the same publish/subscribe path as the other Network tests.
+TSAN_EXCLUDE='^Network\.LoopbackLatency$'
 test_tsan() {
   log "executor, live-mode and actuation tests under ThreadSanitizer (build-tsan, TSan-built oneTBB)"
   local tbb
@@ -198,19 +207,20 @@ test_tsan() {
     -DFURROW_SANITIZE=thread \
     "-DFURROW_PLUGINS=util;io;vo;undistort;stereo;fusion;sim;actuation"
   cmake --build build-tsan -j"$JOBS" --target "${TSAN_TESTS[@]}"
-  # Every test binary (and the `furrow` its tests start) must load the instrumented libtbb, not
-  # Debian's: an uninstrumented one would bring back hundreds of false reports, or worse, hide
-  # nothing while seeming to pass.
+  # Every test binary (and the `furrow` the split-graph tests start) must load the instrumented
+  # libtbb, not Debian's: that one would bring back hundreds of reports TSan cannot judge.
   local t
-  for t in "${TSAN_TESTS[@]}" ../bin/furrow; do
-    LD_LIBRARY_PATH="$tbb/lib" ldd "build-tsan/tests/$t" | grep -q "libtbb.so.12 => $tbb/lib/" ||
-      { echo "build-tsan/tests/$t does not load $tbb/lib/libtbb.so.12" >&2; return 1; }
+  for t in "${TSAN_TESTS[@]/#/tests/}" bin/furrow; do
+    [ -f "build-tsan/$t" ] || [ "$t" = bin/furrow ] || { echo "build-tsan/$t was not built" >&2; return 1; }
+    [ -f "build-tsan/$t" ] || continue
+    LD_LIBRARY_PATH="$tbb/lib" ldd "build-tsan/$t" | grep -q "libtbb.so.12 => $tbb/lib/" ||
+      { echo "build-tsan/$t does not load $tbb/lib/libtbb.so.12" >&2; return 1; }
   done
   # halt_on_error: the first report fails the test (and a `furrow` child exits non-zero), so no
   # race goes by as a warning in a passing log.
   (cd build-tsan && LD_LIBRARY_PATH="$tbb/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
     TSAN_OPTIONS="suppressions=$ROOT/tests/tsan.supp halt_on_error=1 second_deadlock_stack=1 history_size=4" \
-    ctest -R "$TSAN_FILTER" --output-on-failure -j"$JOBS" --timeout 900)
+    ctest -R "$TSAN_FILTER" -E "$TSAN_EXCLUDE" --output-on-failure -j"$JOBS" --timeout 900)
 }
 
 # Each parser of outside input, FUZZ_SECONDS (default 15) per target on a copy of its committed
@@ -317,9 +327,9 @@ case "${1:-}" in
   test)
     shift
     stages=("$@")
-    # asan and tsan are not in the default list yet (docs/testing.md, "Status"): asan has not had
-    # its first full run, and tsan's reports inside oneTBB are not resolved.
-    [ ${#stages[@]} -eq 0 ] && stages=(ctest install package asan_framework fuzz)
+    # asan is not in the default list yet (docs/testing.md, "Status"): it has not had its first
+    # full run.
+    [ ${#stages[@]} -eq 0 ] && stages=(ctest install package asan_framework tsan fuzz)
     for stage in "${stages[@]}"; do
       case "$stage" in
         ctest | install | package | asan_framework | asan | tsan | fuzz) ;;
