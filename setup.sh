@@ -213,7 +213,8 @@ test_tsan() {
   for t in "${TSAN_TESTS[@]/#/tests/}" bin/furrow; do
     [ -f "build-tsan/$t" ] || [ "$t" = bin/furrow ] || { echo "build-tsan/$t was not built" >&2; return 1; }
     [ -f "build-tsan/$t" ] || continue
-    LD_LIBRARY_PATH="$tbb/lib" ldd "build-tsan/$t" | grep -q "libtbb.so.12 => $tbb/lib/" ||
+    # (no grep -q: with pipefail, ldd killed by SIGPIPE would fail the check)
+    LD_LIBRARY_PATH="$tbb/lib" ldd "build-tsan/$t" | grep -F "libtbb.so.12 => $tbb/lib/" > /dev/null ||
       { echo "build-tsan/$t does not load $tbb/lib/libtbb.so.12" >&2; return 1; }
   done
   # halt_on_error: the first report fails the test (and a `furrow` child exits non-zero), so no
