@@ -27,6 +27,7 @@ PACKAGES=(build-essential cmake ccache pkg-config git dpkg-dev file
   libzmq3-dev cppzmq-dev libdeflate-dev
   python3 python3-matplotlib python3-numpy python3-dev pybind11-dev libboost-dev
   clang libclang-rt-14-dev
+  graphviz  # the `furrow dot G.yaml | dot -Tsvg` of README and docs (a tool, not linked)
   chromium)  # chromium: only the live view's browser test (not in the .deb)
 FFTW_ARGS=(-DFURROW_WITH_FFTW=OFF)  # explicit, so an old build folder configured ON is switched back
 if [ "${FURROW_WITH_FFTW:-0}" = 1 ]; then

@@ -17,7 +17,7 @@ void ImagesNode::declare(Contract<Params>& c) {
           "not decode or changes size (skip_corrupt: skip and count skipped_corrupt).")
       .example(
           "- id: down\n  type: capture.images\n  params: {path: \"${dataset}/down/*.png\", "
-          "timestamps: ${dataset}/down/stamps.csv, camera: down}")
+          "timestamps: \"${dataset}/down/stamps.csv\", camera: down}")
       .source();
   c.output(kImage);
   c.param(&Params::path, "path",

@@ -16,8 +16,8 @@ void VideoNode::declare(Contract<Params>& c) {
           "start_s + i / fps. A missing, undecodable or truncated file is an error naming the "
           "file and frame (allow_truncated: end early and count missing_frames).")
       .example(
-          "- id: video\n  type: capture.video\n  params: {path: ${dataset}/down.mkv, timestamps: "
-          "${dataset}/down_stamps.csv, camera: down}")
+          "- id: video\n  type: capture.video\n  params: {path: \"${dataset}/down.mkv\", timestamps: "
+          "\"${dataset}/down_stamps.csv\", camera: down}")
       .source();
   c.output(kImage);
   c.param(&Params::path, "path", "video file; relative: working dir, else graph folder").required();

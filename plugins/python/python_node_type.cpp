@@ -2,7 +2,7 @@
 //
 //   - id: vo
 //     type: python.node
-//     params: {module: klt_vo.py, class: KltVo, max_corners: 150}
+//     params: {module: rigid_vo.py, class: RigidVo, trim: 0.25}
 //     inputs: {image: undistort.out}
 //
 // The class (a furrow.Node subclass) declares its ports and parameters as class attributes; when
@@ -140,8 +140,8 @@ class PythonNode : public Node {
         "one with: furrow nodes python.node --set module=FILE.py --set class=NAME. Python "
         "exceptions stop the graph with the node id and the traceback (docs/python.md).");
     c.example(
-        "- id: vo\n  type: python.node\n  params: {module: examples/python_vo/klt_vo.py, class: "
-        "KltVo}\n  inputs: {image: undistort.out}\n");
+        "- id: motion\n  type: python.node\n  params: {module: examples/python_vo/rigid_vo.py, class: "
+        "RigidVo}\n  inputs: {flow: project.flow}\n");
     c.param(&Params::module, "module",
             "Python file (.py: relative to the working directory, else to the graph's folder) or "
             "dotted module name on sys.path / FURROW_PYTHON_PATH")

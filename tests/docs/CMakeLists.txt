@@ -1,0 +1,9 @@
+# Every example in docs/ and README.md, and every contract's `Example:`, passes `furrow check`
+# (tests/docs/check_docs.py says what exactly is checked). Runs with the build tree's plugins.
+add_test(NAME docs.examples_check
+  COMMAND ${CMAKE_COMMAND} -E env
+          "FURROW_PLUGIN_PATH=${FURROW_PLUGIN_OUTPUT_DIR}"
+          "PYTHONPATH=${CMAKE_BINARY_DIR}/python"
+          ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_docs.py
+          ${CMAKE_BINARY_DIR}/bin/furrow ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.examples_check PROPERTIES LABELS docs)
