@@ -158,7 +158,10 @@ class PythonNodes(unittest.TestCase):
         self.assertIn("Traceback (most recent call last)", r.stderr)
         self.assertIn("node 'probe' (python.node)", r.stderr)
         self.assertIn('line ', r.stderr)
-        with open(os.path.join(self.dir, "values.csv")) as f:
+        # A failed run keeps its rows in values.csv.partial and does not create values.csv
+        # (docs/graph_yaml.md "Output files"): an earlier good result would stay untouched.
+        self.assertFalse(os.path.exists(os.path.join(self.dir, "values.csv")))
+        with open(os.path.join(self.dir, "values.csv.partial")) as f:
             self.assertEqual(len(f.read().splitlines()), 3)  # header + the 2 frames before
 
     def test_contract_errors_are_found_before_the_run(self):
