@@ -6,15 +6,18 @@
 # ${out}/trajectory.tum. For a camera that tilts (uneven soil, a flying camera) or changes height.
 # Against vo_klt_icr.yaml it replaces `project` + `motion` by the one node `motion`:
 #   diff graphs/vo_klt_icr.yaml graphs/vo_klt_homography.yaml
-# Camera mounting (defaults: the simulator's tractor preset, dataset.yaml `cameras.down`):
-#   --var down_height=0.60 --var down_ahead=0.75
+# Camera mounting: read from the dataset's dataset.yaml (`cameras.down`), as the other vo_*.yaml
+# graphs; --var overrides (--var down_height=0.55); without dataset.yaml the tractor's values.
 name: vo_klt_homography
 description: KLT feature tracking + ground-plane homography (tilt and height change), downward camera
 vars:
   dataset: out/datasets/small_default
   out: out/vo_klt_homography
-  down_height: "0.60"
-  down_ahead: "0.75"
+  down_height: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.2, default: "0.60"}
+  down_ahead: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.0, default: "0.75"}
+  down_lateral: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.1, default: "0"}
+  down_tilt: {from: "${dataset}/dataset.yaml", key: cameras.down.pitch_down_rad, default: "1.5707963267948966"}
+  down_yaw: {from: "${dataset}/dataset.yaml", key: cameras.down.yaw_rad, default: "0"}
 nodes:
   - id: data
     type: capture.dataset
@@ -30,7 +33,7 @@ nodes:
     inputs: {image: undistort.out}
   - id: motion
     type: vo.homography
-    params: {calibration: "${dataset}/calib/down.yaml", height: "${down_height}", ahead: "${down_ahead}"}
+    params: {calibration: "${dataset}/calib/down.yaml", height: "${down_height}", ahead: "${down_ahead}", lateral: "${down_lateral}", tilt: "${down_tilt}", yaw: "${down_yaw}"}
     inputs: {flow: flow.flow}
   # --- end of method ---
   - id: odom

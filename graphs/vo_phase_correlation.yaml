@@ -1,6 +1,9 @@
-# Visual odometry, FFT phase correlation + heading from lateral shift (thesis 4.1, 4.1.1, 4.3.2):
-# downward camera -> undistort (320x240, the thesis' optimum) -> KLT flow (px) -> ground
-# projection (m, body frame) -> vehicle motion -> dead reckoning -> ${out}/trajectory.tum.
+# Visual odometry, FFT phase correlation (thesis 4.1, eq. 4.1-4.5) with rotation (issue 15):
+# downward camera -> undistort (320x240, the thesis' optimum) -> the full-frame shift as prior,
+# then the local shift of 3 x 3 tiles (px) -> ground projection (m, body frame) -> rigid fit of
+# the tile vectors (rotation and translation, any camera position, sideways slip kept) -> dead
+# reckoning -> ${out}/trajectory.tum. The thesis' arc model (heading from the lateral shift of
+# a camera ahead of the axle) is graphs/vo_phase_correlation_arc.yaml.
 # The four vo_*.yaml graphs differ only in the method nodes between `undistort` and `odom`:
 #   diff graphs/vo_klt_icr.yaml graphs/vo_klt_rigid.yaml
 # Camera mounting: read from the dataset's dataset.yaml (`cameras.down`, written by `furrow sim`,
@@ -8,7 +11,7 @@
 # (--var down_height=0.55). Only when dataset.yaml does not exist (furrow check without data)
 # are the simulator's tractor values used, with a note on stderr (docs/dataset.md "Geometry").
 name: vo_phase_correlation
-description: FFT phase correlation + arc-model heading, downward camera
+description: FFT phase correlation of 3x3 tiles + rigid fit (rotation for any camera position), downward camera
 vars:
   dataset: out/datasets/small_default
   out: out/vo_phase_correlation
@@ -28,15 +31,15 @@ nodes:
   # --- method ---
   - id: flow
     type: vo.phase_correlation
-    params: {subpixel: sinc}
+    params: {subpixel: sinc, tiles_x: 3, tiles_y: 3, tile_size: 64}
     inputs: {image: undistort.out}
   - id: project
     type: vo.ground_projection
     params: {model: pinhole, calibration: "${dataset}/calib/down.yaml", height: "${down_height}", ahead: "${down_ahead}", lateral: "${down_lateral}", tilt: "${down_tilt}", yaw: "${down_yaw}"}
     inputs: {flow: flow.flow}
   - id: motion
-    type: vo.arc_motion
-    params: {intention_filter: false}
+    type: vo.rigid_motion
+    params: {min_tracks: 3}
     inputs: {flow: project.flow}
   # --- end of method ---
   - id: odom

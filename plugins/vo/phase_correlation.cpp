@@ -15,42 +15,8 @@ int even_optimal_dft_size(int n) {
   return m;
 }
 
-}  // namespace
-
-PhaseCorrelator::PhaseCorrelator(PhaseCorrelatorParams params) : params_(params) {
-  if (params_.centroid_radius < 0) throw std::invalid_argument("centroid_radius must be >= 0");
-}
-
-void PhaseCorrelator::reset() {
-  has_prev_ = false;
-  prev_textured_ = false;
-}
-
-void PhaseCorrelator::prepare(cv::Size size) {
-  frame_size_ = size;
-  dft_size_ = cv::Size(even_optimal_dft_size(size.width), even_optimal_dft_size(size.height));
-  fft_.prepare(dft_size_);
-  if (params_.window == WindowType::kHanning) {
-    cv::createHanningWindow(window_, size, CV_32F);
-  } else {
-    window_.release();
-  }
-  has_prev_ = false;
-}
-
-void PhaseCorrelator::transform(const cv::Mat& frame, int slot) {
-  cv::Mat roi = fft_.input()(cv::Rect(0, 0, frame_size_.width, frame_size_.height));
-  if (!window_.empty()) {
-    cv::multiply(frame, window_, roi, 1.0, CV_32F);
-  } else {
-    frame.convertTo(roi, CV_32F);
-  }
-  // The padding rows are zero: tell the DFT so it skips them.
-  fft_.forward(slot, frame_size_.height);
-}
-
-PhaseShift PhaseCorrelator::peak() {
-  const cv::Mat& surface_ = fft_.correlate(prev_slot_, 1 - prev_slot_);
+// The peak of a correlation surface (eq. 4.5) with the chosen sub-pixel estimator.
+PhaseShift peak_of(const cv::Mat& surface_, const PhaseCorrelatorParams& params_) {
 
   cv::Point peak_loc;
   cv::minMaxLoc(surface_, nullptr, nullptr, nullptr, &peak_loc);
@@ -105,6 +71,44 @@ PhaseShift PhaseCorrelator::peak() {
   return out;
 }
 
+}  // namespace
+
+PhaseCorrelator::PhaseCorrelator(PhaseCorrelatorParams params) : params_(params) {
+  if (params_.centroid_radius < 0) throw std::invalid_argument("centroid_radius must be >= 0");
+}
+
+void PhaseCorrelator::reset() {
+  has_prev_ = false;
+  prev_textured_ = false;
+}
+
+void PhaseCorrelator::prepare(cv::Size size) {
+  frame_size_ = size;
+  dft_size_ = cv::Size(even_optimal_dft_size(size.width), even_optimal_dft_size(size.height));
+  fft_.prepare(dft_size_);
+  if (params_.window == WindowType::kHanning) {
+    cv::createHanningWindow(window_, size, CV_32F);
+  } else {
+    window_.release();
+  }
+  has_prev_ = false;
+}
+
+void PhaseCorrelator::transform(const cv::Mat& frame, int slot) {
+  cv::Mat roi = fft_.input()(cv::Rect(0, 0, frame_size_.width, frame_size_.height));
+  if (!window_.empty()) {
+    cv::multiply(frame, window_, roi, 1.0, CV_32F);
+  } else {
+    frame.convertTo(roi, CV_32F);
+  }
+  // The padding rows are zero: tell the DFT so it skips them.
+  fft_.forward(slot, frame_size_.height);
+}
+
+PhaseShift PhaseCorrelator::peak() {
+  return peak_of(fft_.correlate(prev_slot_, 1 - prev_slot_), params_);
+}
+
 PhaseShift PhaseCorrelator::process(const cv::Mat& frame) {
   if (frame.empty()) return PhaseShift{};
   const cv::Mat* src = &frame;
@@ -150,6 +154,110 @@ PhaseShift phase_correlate(const cv::Mat& previous, const cv::Mat& current,
   correlator.process(previous);
   PhaseShift out = correlator.process(current);
   out.reset = false;
+  return out;
+}
+
+// ---- tiled registration ------------------------------------------------------------------------
+
+TiledPhaseRegistration::TiledPhaseRegistration(TiledRegistrationParams params)
+    : params_(params), global_(params.global) {
+  if (params_.tiles_x < 1 || params_.tiles_y < 1) {
+    throw std::invalid_argument("TiledPhaseRegistration: tiles_x and tiles_y must be >= 1");
+  }
+  if (params_.tile_size < 16 || params_.tile_size % 2 != 0) {
+    throw std::invalid_argument("TiledPhaseRegistration: tile_size must be even and >= 16");
+  }
+  tile_fft_.prepare(cv::Size(params_.tile_size, params_.tile_size));
+  cv::createHanningWindow(tile_window_, cv::Size(params_.tile_size, params_.tile_size), CV_32F);
+}
+
+void TiledPhaseRegistration::reset() {
+  global_.reset();
+  has_prev_ = false;
+  last_.clear();
+}
+
+TiledShift TiledPhaseRegistration::process(const cv::Mat& frame) {
+  TiledShift out;
+  if (frame.empty()) return out;
+  const cv::Size before = global_.dft_size();
+  out.global = global_.process(frame);
+  out.reset = out.global.reset;
+  if (out.global.reset || global_.dft_size() != before) {
+    has_prev_ = false;
+    last_.clear();
+  }
+  // The grey frame as float, kept as the next call's previous frame.
+  std::swap(prev_, cur_);
+  if (frame.channels() == 3) {
+    cv::Mat grey;
+    cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
+    grey.convertTo(cur_, CV_32F);
+  } else {
+    frame.convertTo(cur_, CV_32F);
+  }
+  const bool had_prev = has_prev_ && prev_.size() == cur_.size();
+  has_prev_ = true;
+  const int t = params_.tile_size;
+  const int w = cur_.cols, h = cur_.rows;
+  if (!had_prev || w < t || h < t) {
+    last_.clear();
+    return out;
+  }
+
+  const int n = params_.tiles_x * params_.tiles_y;
+  const bool use_global = out.global.valid;
+  const bool use_last = !use_global && static_cast<int>(last_.size()) == n;
+  if (!use_global && !use_last && out.global.response <= 0.0) {
+    last_.clear();  // no texture (or no previous frame): nothing to correlate
+    return out;
+  }
+  const PhaseCorrelatorParams& pp = params_.global;
+  std::vector<TileShift> tiles(static_cast<std::size_t>(n));
+  for (int j = 0; j < params_.tiles_y; ++j) {
+    for (int i = 0; i < params_.tiles_x; ++i) {
+      const int k = j * params_.tiles_x + i;
+      TileShift& ts = tiles[static_cast<std::size_t>(k)];
+      cv::Point2d prior(0, 0);
+      if (use_global) {
+        prior = out.global.shift;
+      } else if (use_last && last_[static_cast<std::size_t>(k)].valid) {
+        prior = last_[static_cast<std::size_t>(k)].shift;
+      }
+      const int sx = static_cast<int>(std::lround(prior.x)), sy = static_cast<int>(std::lround(prior.y));
+      // Top-left corners: the current tile at (x, y), the previous crop at (x - sx, y - sy); both
+      // inside the frame. The tiles' corners spread evenly over the range where both fit.
+      auto corner = [&](int idx, int count, int size, int s) {
+        const int lo = std::max(0, s), hi = std::min(size - t, size - t + s);
+        if (hi < lo) return -1;
+        return count == 1 ? (lo + hi) / 2 : lo + (hi - lo) * idx / (count - 1);
+      };
+      const int x = corner(i, params_.tiles_x, w, sx), y = corner(j, params_.tiles_y, h, sy);
+      ts.centre = cv::Point2d(x + 0.5 * (t - 1), y + 0.5 * (t - 1));
+      if (x < 0 || y < 0) continue;
+      const cv::Mat cur_crop = cur_(cv::Rect(x, y, t, t));
+      const cv::Mat prev_crop = prev_(cv::Rect(x - sx, y - sy, t, t));
+      cv::Scalar m0, s0, m1, s1;
+      cv::meanStdDev(prev_crop, m0, s0);
+      cv::meanStdDev(cur_crop, m1, s1);
+      if (!(s0[0] >= pp.min_texture_stddev) || !(s1[0] >= pp.min_texture_stddev)) continue;
+      cv::multiply(prev_crop, tile_window_, tile_fft_.input());
+      tile_fft_.forward(0, t);
+      cv::multiply(cur_crop, tile_window_, tile_fft_.input());
+      tile_fft_.forward(1, t);
+      PhaseCorrelatorParams tp = pp;
+      tp.min_response = params_.min_tile_response;
+      const PhaseShift r = peak_of(tile_fft_.correlate(0, 1), tp);
+      const double lim = params_.max_residual_fraction * t;
+      ts.response = r.response;
+      if (!r.valid || std::fabs(r.shift.x) > lim || std::fabs(r.shift.y) > lim) continue;
+      ts.shift = cv::Point2d(sx + r.shift.x, sy + r.shift.y);
+      ts.valid = true;
+      ++out.valid_tiles;
+    }
+  }
+  out.tiles = tiles;
+  last_ = std::move(tiles);
   return out;
 }
 

@@ -3,6 +3,7 @@
 // lateral shift of a camera mounted ahead of the axle (4.1.1), with the driving-intention filter
 // of 4.1.1.
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "vo/real_fft2d.hpp"
 
@@ -73,6 +74,64 @@ class PhaseCorrelator {
 // One-shot correlation of two equally sized frames with the same arithmetic as PhaseCorrelator.
 PhaseShift phase_correlate(const cv::Mat& previous, const cv::Mat& current,
                            const PhaseCorrelatorParams& params = {});
+
+// ---- rotation too: tiled phase correlation (issue 15 item 7) -----------------------------------
+// The full-frame correlation gives one translation: the motion of the image centre. Heading then
+// needs a model (the arc model of a camera ahead of the axle, 4.1.1), which fails with the camera
+// at the rotation centre, on a vehicle that slides sideways, and under-reads turns by the peak's
+// rotation blur. TiledPhaseRegistration measures the local translation at several points of the
+// frame instead: the full-frame shift (one correlation, spectrum reused as in PhaseCorrelator) is
+// the prior, then each tile of the current frame is correlated with the previous frame's crop
+// displaced by that prior (rounded to whole pixels), so a tile only has to find the small residual
+// the rotation leaves at its place. The tile vectors go through vo.ground_projection into a rigid
+// fit (vo.rigid_motion), which recovers rotation and translation for any camera position. Why
+// tiles and not Fourier-Mellin: per-frame rotations are milliradians, far below a log-polar
+// spectrum's angular resolution at this frame size (docs/vo.md "Phase correlation with
+// rotation" has the measurements); a rotation search needs a warp and a transform per candidate.
+struct TiledRegistrationParams {
+  int tiles_x = 3, tiles_y = 3;  // grid of tiles; their centres span the usable part of the frame
+  int tile_size = 64;            // px, square, even
+  double min_tile_response = 0.05;  // a tile whose peak is weaker gives no vector
+  // Residuals beyond this fraction of the tile size are rejected: the Hanning-windowed tiles
+  // overlap too little there for a trustworthy peak.
+  double max_residual_fraction = 0.3;
+  PhaseCorrelatorParams global;  // the full-frame correlation that gives the prior
+};
+
+struct TileShift {
+  cv::Point2d centre;  // the tile's centre in the current frame, pixels (pixel-centre convention)
+  cv::Point2d shift;   // motion of the image content there, previous -> current, pixels
+  double response = 0.0;
+  bool valid = false;
+};
+
+struct TiledShift {
+  PhaseShift global;  // the full-frame correlation (the prior)
+  std::vector<TileShift> tiles;
+  int valid_tiles = 0;
+  bool reset = false;
+};
+
+// One instance per stream (not thread-safe). The prior is the full-frame shift when its peak is
+// valid, else each tile's own shift of the previous frame (constant velocity: a fast turn blurs
+// the full-frame peak more than a tile's), else zero.
+class TiledPhaseRegistration {
+ public:
+  explicit TiledPhaseRegistration(TiledRegistrationParams params = {});
+  // Same frame types as PhaseCorrelator::process.
+  TiledShift process(const cv::Mat& frame);
+  void reset();
+  const TiledRegistrationParams& params() const { return params_; }
+
+ private:
+  TiledRegistrationParams params_;
+  PhaseCorrelator global_;
+  RealFft2d tile_fft_;
+  cv::Mat tile_window_;           // CV_32F, tile_size^2
+  cv::Mat prev_, cur_;            // CV_32F grey frames
+  std::vector<TileShift> last_;   // previous frame's tiles, for the constant-velocity prior
+  bool has_prev_ = false;
+};
 
 // Heading change from the displacement of the camera's ground point (thesis 4.1.1, fig. 4.4).
 // A differential-drive body moves along an arc: the axle centre travels ds with heading change

@@ -1,6 +1,7 @@
 #include "vo/phase_correlation_node.hpp"
 
 #include <cmath>
+#include <stdexcept>
 
 #include "furrow/plugin.hpp"
 
@@ -16,6 +17,17 @@ PhaseCorrelatorParams to_core(const PhaseCorrelationNode::Params& p) {
   c.min_texture_stddev = p.min_texture_stddev;
   c.reset_on_size_change = true;
   return c;
+}
+
+TiledRegistrationParams to_tiled(const PhaseCorrelationNode::Params& p) {
+  TiledRegistrationParams t;
+  t.tiles_x = p.tiles_x;
+  t.tiles_y = p.tiles_y;
+  t.tile_size = p.tile_size;
+  t.min_tile_response = p.min_tile_response;
+  t.max_residual_fraction = p.max_residual_fraction;
+  t.global = to_core(p);
+  return t;
 }
 
 }  // namespace
@@ -48,9 +60,30 @@ void PhaseCorrelationNode::declare(Contract<Params>& c) {
           "frames with less grey-level spread have no texture to correlate")
       .range(0.0, 255.0)
       .unit("grey levels");
+  c.param(&Params::tiles_x, "tiles_x",
+          "tiles across: 1 x 1 = one full-frame vector (vo.arc_motion); more = one vector per tile "
+          "(vo.rigid_motion: rotation for any camera position)")
+      .range(1, 16);
+  c.param(&Params::tiles_y, "tiles_y", "tiles down (see tiles_x)").range(1, 16);
+  c.param(&Params::tile_size, "tile_size", "tile side, even; each tile is correlated with the "
+          "previous frame displaced by the full-frame shift")
+      .range(16, 512)
+      .unit("px");
+  c.param(&Params::min_tile_response, "min_tile_response",
+          "a tile whose peak is weaker gives no vector")
+      .range(0.0, 1.0);
+  c.param(&Params::max_residual_fraction, "max_residual_fraction",
+          "a tile whose shift differs from the prior by more than this share of tile_size gives "
+          "no vector")
+      .range(0.01, 0.5);
 }
 
-PhaseCorrelationNode::PhaseCorrelationNode(const Params& p) : p_(p), correlator_(to_core(p)) {}
+PhaseCorrelationNode::PhaseCorrelationNode(const Params& p) : p_(p), correlator_(to_core(p)) {
+  if (p.tiles_x * p.tiles_y > 1) {
+    if (p.tile_size % 2 != 0) throw std::invalid_argument("tile_size must be even");
+    tiled_ = std::make_unique<TiledPhaseRegistration>(to_tiled(p));
+  }
+}
 
 Status PhaseCorrelationNode::open(Context& ctx) {
   ctx_ = &ctx;
@@ -61,7 +94,10 @@ Status PhaseCorrelationNode::process(const InputSet& in, OutputSet& out) {
   const msg::ImageFrame& frame = *in.get(kImage);
   const FrameGate::Verdict v = gate_.check(*ctx_, in.stamp(), frame.image);
   if (v == FrameGate::Verdict::kReject) return Status::ok();
-  if (v == FrameGate::Verdict::kSizeChanged) correlator_.reset();
+  if (v == FrameGate::Verdict::kSizeChanged) {
+    correlator_.reset();
+    if (tiled_) tiled_->reset();
+  }
 
   msg::FlowField field;
   field.camera = frame.camera;
@@ -69,6 +105,28 @@ Status PhaseCorrelationNode::process(const InputSet& in, OutputSet& out) {
   field.dt = gate_.dt();
   if (frame.image.empty()) {
     ctx_->degraded("empty_frame");
+  } else if (tiled_) {
+    const TiledShift s = tiled_->process(frame.image);
+    double sum = 0.0;
+    for (const TileShift& ts : s.tiles) {
+      if (!ts.valid) continue;
+      msg::Track t;
+      t.cur = cv::Point2f(static_cast<float>(ts.centre.x), static_cast<float>(ts.centre.y));
+      t.prev = cv::Point2f(static_cast<float>(ts.centre.x - ts.shift.x),
+                           static_cast<float>(ts.centre.y - ts.shift.y));
+      t.quality = static_cast<float>(std::min(1.0, std::max(0.0, ts.response)));
+      t.age = 1;
+      sum += t.quality;
+      field.tracks.push_back(t);
+    }
+    const int n = p_.tiles_x * p_.tiles_y;
+    field.confidence = sum / n;
+    if (s.valid_tiles < 2 && !s.reset) {
+      // Rotation needs two vectors; say why there are not.
+      ctx_->degraded(s.global.response > 0.0 ? "weak_peak" : "no_texture");
+      field.tracks.clear();
+      field.confidence = 0.0;
+    }
   } else {
     const PhaseShift s = correlator_.process(frame.image);
     if (s.valid && std::isfinite(s.shift.x) && std::isfinite(s.shift.y) &&

@@ -1,4 +1,5 @@
 #pragma once
+#include <memory>
 #include <string>
 
 #include "furrow/messages.hpp"
@@ -19,6 +20,10 @@ namespace furrow::vo {
 // of thesis 4.1.1 (lateral shift of a camera ahead of the axle) is vo.arc_motion's job, after
 // vo.ground_projection has turned the vector into metres.
 //
+// With `tiles_x` x `tiles_y` > 1 the field has one vector per tile instead (TiledPhaseRegistration:
+// the local shift at each tile's centre, prior = the full-frame shift), so vo.rigid_motion measures
+// rotation and translation for any camera position (at the rotation centre, sliding sideways).
+//
 //   - id: phase
 //     type: vo.phase_correlation
 //     params: {min_response: 0.05, subpixel: sinc}
@@ -31,6 +36,12 @@ class PhaseCorrelationNode : public Node {
     int centroid_radius = 2;
     double min_response = 0.03;
     double min_texture_stddev = 0.5;
+    // Tiled registration (issue 15 item 7): 1 x 1 is the thesis' one full-frame vector for
+    // vo.arc_motion; more tiles give one vector per tile, for vo.rigid_motion (rotation too).
+    int tiles_x = 1, tiles_y = 1;
+    int tile_size = 64;
+    double min_tile_response = 0.05;
+    double max_residual_fraction = 0.3;
   };
   static constexpr Input<msg::ImageFrame> kImage{"image", "camera frames in stamp order"};
   static constexpr Output<msg::FlowField> kFlow{
@@ -44,6 +55,7 @@ class PhaseCorrelationNode : public Node {
  private:
   Params p_;
   PhaseCorrelator correlator_;
+  std::unique_ptr<TiledPhaseRegistration> tiled_;  // when tiles_x * tiles_y > 1
   FrameGate gate_;
   Context* ctx_ = nullptr;
 };

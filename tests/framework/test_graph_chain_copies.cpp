@@ -157,7 +157,9 @@ const std::vector<Copy> kCopies = {
 // be added to kCopies or here (GraphsWithChainNodesAreListed).
 const std::map<std::string, std::string> kNotCopies = {
     {"vo_klt_rigid.yaml", "VO method variant (vo.rigid_motion) of vo_klt_icr.yaml"},
-    {"vo_phase_correlation.yaml", "VO method variant (phase correlation) of vo_klt_icr.yaml"},
+    {"vo_phase_correlation.yaml", "VO method variant (phase correlation, tiles) of vo_klt_icr.yaml"},
+    {"vo_phase_correlation_arc.yaml", "VO method variant (phase correlation, arc model) of vo_klt_icr.yaml"},
+    {"vo_klt_homography.yaml", "VO method variant (vo.homography) of vo_klt_icr.yaml"},
     {"vo_two_camera.yaml", "two-camera VO (down + front), its own per-camera tuning"},
     {"vo_opencv_baseline.yaml", "the plain OpenCV VO baseline (docs/vo.md), not the thesis chain"},
 };

@@ -11,6 +11,7 @@
 // test properties. Skips with a message when ../shared/data is absent (users' clones).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -177,6 +178,92 @@ TEST_F(RealRecording, EveryDownwardGraphRunsOnEveryFrame) {
     EXPECT_LE(f.no_motion, b.max_no_motion_share * kFrames) << b.graph;
     EXPECT_LT(f.incr_1s_rms_deg, b.max_incr_deg) << b.graph;
     EXPECT_LT(f.heading_rms_deg, b.max_heading_deg) << b.graph;
+  }
+}
+
+// Which frame the ground truth is in: a rotation of the mocap world (its quaternion inverted) and a
+// mirrored mocap world (x, -y) give the same heading increments, so heading metrics cannot tell
+// them apart; the direction of travel can. Over 0.5 s windows of the flight (after the take-off,
+// ground-truth displacement >= 5 cm), the direction of the VO's displacement in its own body frame
+// (scale-free, independent of any start pose) is compared with the ground truth's displacement
+// rotated into the ground truth's body frame, once as imported and once mirrored. Under the right
+// frame the two agree window after window (mean resultant near 1, mean near 0); under the wrong
+// one the difference turns with twice the direction of travel. docs/dataset.md "Worked example"
+// keeps the figures this prints.
+struct Agreement {
+  std::size_t windows = 0;
+  double mean_deg = 0, resultant = 0, within_30deg = 0;
+};
+
+Agreement direction_agreement(const eval::Trajectory& est, const eval::Trajectory& gt,
+                              bool mirror_gt) {
+  auto gt_at = [&](std::int64_t t) {
+    auto it = std::lower_bound(gt.begin(), gt.end(), t,
+                               [](const eval::StampedPose2& p, std::int64_t v) { return p.t_ns < v; });
+    if (it == gt.begin()) return *it;
+    if (it == gt.end()) return gt.back();
+    const eval::StampedPose2& b = *it;
+    const eval::StampedPose2& a = *(it - 1);
+    const double w = static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+    eval::StampedPose2 p = a;
+    p.x += w * (b.x - a.x);
+    p.y += w * (b.y - a.y);
+    p.yaw += w * std::remainder(b.yaw - a.yaw, 2 * M_PI);
+    return p;
+  };
+  constexpr std::int64_t kWindow = 500'000'000, kTakeOff = 4'000'000'000;
+  double c = 0, s = 0;
+  std::size_t within = 0;
+  Agreement r;
+  std::size_t i = 0;
+  while (i < est.size()) {
+    std::size_t j = i;
+    while (j < est.size() && est[j].t_ns < est[i].t_ns + kWindow) ++j;
+    if (j >= est.size()) break;
+    const eval::StampedPose2 &a = est[i], &b = est[j];
+    i = j;
+    if (a.t_ns - est.front().t_ns < kTakeOff) continue;
+    const double ex = b.x - a.x, ey = b.y - a.y;
+    const double vx = std::cos(a.yaw) * ex + std::sin(a.yaw) * ey;
+    const double vy = -std::sin(a.yaw) * ex + std::cos(a.yaw) * ey;
+    const eval::StampedPose2 ga = gt_at(a.t_ns), gb = gt_at(b.t_ns);
+    const double gx = gb.x - ga.x, gy = (gb.y - ga.y) * (mirror_gt ? -1.0 : 1.0);
+    if (std::hypot(gx, gy) < 0.05 || std::hypot(vx, vy) <= 0.0) continue;
+    const double bx = std::cos(ga.yaw) * gx + std::sin(ga.yaw) * gy;
+    const double by = -std::sin(ga.yaw) * gx + std::cos(ga.yaw) * gy;
+    const double d = std::remainder(std::atan2(vy, vx) - std::atan2(by, bx), 2 * M_PI);
+    c += std::cos(d);
+    s += std::sin(d);
+    if (std::fabs(d) < 30.0 / kDeg) ++within;
+    ++r.windows;
+  }
+  if (r.windows == 0) return r;
+  r.mean_deg = std::atan2(s, c) * kDeg;
+  r.resultant = std::hypot(c, s) / static_cast<double>(r.windows);
+  r.within_30deg = static_cast<double>(within) / static_cast<double>(r.windows);
+  return r;
+}
+
+TEST_F(RealRecording, GroundTruthIsARotatedNotAMirroredWorld) {
+  for (const char* graph : {"vo_opencv_baseline", "vo_klt_icr"}) {
+    const Figures f = run(graph);
+    ASSERT_TRUE(f.ran) << graph << ": " << f.error;
+    const fs::path out = imported().string() + "_out_" + graph;
+    const eval::Trajectory est = eval::read_tum(out / "trajectory.tum");
+    const eval::Trajectory gt = eval::read_tum(imported() / "groundtruth.tum");
+    const Agreement as_imported = direction_agreement(est, gt, false);
+    const Agreement mirrored = direction_agreement(est, gt, true);
+    for (const auto& [name, a] : {std::pair{"as imported", as_imported}, {"mirrored", mirrored}}) {
+      std::cout << "[ figures  ] real opticflow_direct_dev " << graph
+                << ": direction of travel, VO against ground truth " << name << ": " << a.windows
+                << " windows of 0.5 s, mean difference " << a.mean_deg << " deg, mean resultant "
+                << a.resultant << ", " << 100.0 * a.within_30deg << " % within 30 deg\n";
+    }
+    ASSERT_GT(as_imported.windows, 20u) << graph;
+    EXPECT_GT(as_imported.resultant, 0.8) << graph;
+    EXPECT_LT(std::fabs(as_imported.mean_deg), 15.0) << graph;
+    EXPECT_GT(as_imported.within_30deg, 0.7) << graph;
+    EXPECT_LT(mirrored.resultant, as_imported.resultant - 0.3) << graph;
   }
 }
 
