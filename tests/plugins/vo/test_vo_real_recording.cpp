@@ -162,10 +162,15 @@ struct Bound {
 
 TEST_F(RealRecording, EveryDownwardGraphRunsOnEveryFrame) {
   const Bound bounds[] = {
-      // measured: 6.67 deg, 31.7 deg, 365 frames (26.7 %; no_tracks 53, too_few_tracks 312)
-      {"vo_klt_icr", 8.7, 41.0, 0.35},
-      // measured: 7.12 deg, 26.2 deg, 365 frames (26.7 %)
-      {"vo_klt_rigid", 9.3, 34.0, 0.35},
+      // measured 21 Dec (wt-vo2, default graphs): 2.37 deg, 12.8 deg, 5 frames (0.4 %:
+      // no_tracks 2, too_few_tracks 3, all in the blurred take-off)
+      {"vo_klt_icr", 3.1, 17.0, 0.01},
+      // measured: 5.49 deg, 29.8 deg, 5 frames (0.4 %)
+      {"vo_klt_rigid", 7.2, 39.0, 0.01},
+      // measured: 2.37 deg, 6.28 deg, 21 frames (1.5 %: fit_failed 15 in the take-off)
+      {"vo_klt_homography", 3.1, 8.2, 0.025},
+      // measured: 2.81 deg, 11.5 deg, 0 frames (3x3 tiles + rigid fit)
+      {"vo_phase_correlation", 3.7, 15.0, 0.005},
       // measured: 2.69 deg, 14.4 deg, 2 frames (0.1 %)
       {"vo_opencv_baseline", 3.5, 19.0, 0.01},
   };
@@ -181,15 +186,18 @@ TEST_F(RealRecording, EveryDownwardGraphRunsOnEveryFrame) {
   }
 }
 
-// Which frame the ground truth is in: a rotation of the mocap world (its quaternion inverted) and a
-// mirrored mocap world (x, -y) give the same heading increments, so heading metrics cannot tell
-// them apart; the direction of travel can. Over 0.5 s windows of the flight (after the take-off,
-// ground-truth displacement >= 5 cm), the direction of the VO's displacement in its own body frame
-// (scale-free, independent of any start pose) is compared with the ground truth's displacement
-// rotated into the ground truth's body frame, once as imported and once mirrored. Under the right
-// frame the two agree window after window (mean resultant near 1, mean near 0); under the wrong
-// one the difference turns with twice the direction of travel. docs/dataset.md "Worked example"
-// keeps the figures this prints.
+// Which frame the ground truth is in (docs/dataset.md "Worked example", "Which frame"): the
+// recording's README says the image turns by minus the change of the mocap yaw, which two
+// conventions explain: the quaternion rotates world into camera coordinates (inverted), or the
+// mocap world is mirrored (x, -y). Both give the same heading increments, so heading metrics
+// cannot tell them apart; the direction of travel can. The import reads the quaternion as
+// inverted (`gt-orientation: world-in-tracked`), and this test asserts that the ground truth it
+// writes is the frame the images move in: over 0.5 s windows of the flight (after the take-off,
+// ground-truth displacement >= 5 cm), the direction of the VO's displacement in its own body
+// frame (scale-free, independent of any start pose) agrees with the ground truth's displacement
+// rotated into the ground truth's body frame (mean resultant near 1, mean near 0). The mirrored
+// reading is printed beside it for the record (0.42-0.48 resultant, the difference turning with
+// twice the direction of travel), not asserted: it is not what the import writes.
 struct Agreement {
   std::size_t windows = 0;
   double mean_deg = 0, resultant = 0, within_30deg = 0;
@@ -244,7 +252,7 @@ Agreement direction_agreement(const eval::Trajectory& est, const eval::Trajector
   return r;
 }
 
-TEST_F(RealRecording, GroundTruthIsARotatedNotAMirroredWorld) {
+TEST_F(RealRecording, ImportedGroundTruthMovesAsTheImages) {
   for (const char* graph : {"vo_opencv_baseline", "vo_klt_icr"}) {
     const Figures f = run(graph);
     ASSERT_TRUE(f.ran) << graph << ": " << f.error;
@@ -252,32 +260,28 @@ TEST_F(RealRecording, GroundTruthIsARotatedNotAMirroredWorld) {
     const eval::Trajectory est = eval::read_tum(out / "trajectory.tum");
     const eval::Trajectory gt = eval::read_tum(imported() / "groundtruth.tum");
     const Agreement as_imported = direction_agreement(est, gt, false);
-    const Agreement mirrored = direction_agreement(est, gt, true);
+    const Agreement mirrored = direction_agreement(est, gt, true);  // printed only
     for (const auto& [name, a] : {std::pair{"as imported", as_imported}, {"mirrored", mirrored}}) {
       std::cout << "[ figures  ] real opticflow_direct_dev " << graph
                 << ": direction of travel, VO against ground truth " << name << ": " << a.windows
                 << " windows of 0.5 s, mean difference " << a.mean_deg << " deg, mean resultant "
                 << a.resultant << ", " << 100.0 * a.within_30deg << " % within 30 deg\n";
     }
+    // measured: 29 windows, mean -2.0 / -1.7 deg, resultant 0.94 / 0.95, 83 % within 30 deg
     ASSERT_GT(as_imported.windows, 20u) << graph;
-    EXPECT_GT(as_imported.resultant, 0.8) << graph;
-    EXPECT_LT(std::fabs(as_imported.mean_deg), 15.0) << graph;
+    EXPECT_GT(as_imported.resultant, 0.85) << graph;
+    EXPECT_LT(std::fabs(as_imported.mean_deg), 10.0) << graph;
     EXPECT_GT(as_imported.within_30deg, 0.7) << graph;
-    EXPECT_LT(mirrored.resultant, as_imported.resultant - 0.3) << graph;
   }
 }
 
-// The phase-correlation chain measures heading from the lateral shift of a camera ahead of the
-// axle (thesis 4.1.1). This camera is at the rotation centre, so vo.arc_motion refuses the
-// geometry with a clear error instead of reading noise as rotation; a registration that recovers
-// rotation (issue 15 item 7) will make it run, and then this test gets bounds like the others.
-TEST_F(RealRecording, PhaseCorrelationSaysWhyItCannotMeasureHeadingHere) {
-  const Figures f = run("vo_phase_correlation");
-  if (f.ran) {
-    EXPECT_EQ(f.poses, static_cast<std::int64_t>(kFrames));
-    GTEST_SKIP() << "vo_phase_correlation runs on this recording now: give it bounds (1 s "
-                    "increment RMS " << f.incr_1s_rms_deg << " deg)";
-  }
+// The thesis' arc model (graphs/vo_phase_correlation_arc.yaml) measures heading from the lateral
+// shift of a camera ahead of the axle (thesis 4.1.1). This camera is at the rotation centre, so
+// vo.arc_motion refuses the geometry with a clear error instead of reading noise as rotation;
+// the default vo_phase_correlation.yaml (tiles + rigid fit) runs here and is bounded above.
+TEST_F(RealRecording, ArcModelSaysWhyItCannotMeasureHeadingHere) {
+  const Figures f = run("vo_phase_correlation_arc");
+  ASSERT_FALSE(f.ran) << "the arc model ran with the camera at the rotation centre";
   EXPECT_NE(f.error.find("ahead of the axle"), std::string::npos) << f.error;
 }
 
