@@ -199,6 +199,38 @@ void BM_PhaseCorrelator(benchmark::State& state) {
   record_accuracy(state, errors);
 }
 
+// The default graph's registration (graphs/vo_phase_correlation.yaml: the full-frame shift as
+// prior, then 3 x 3 tiles of 64 px), per pair; accuracy is the mean tile shift's error against the
+// known step (the sequence has no rotation, so every tile should read the step).
+void BM_TiledPhaseRegistration(benchmark::State& state) {
+  state.SetLabel(furrow::vo::RealFft2d::backend());
+  const Sequence& seq = pc_sequence(static_cast<int>(state.range(0)));
+  furrow::vo::TiledPhaseRegistration reg;
+  std::vector<double> errors;
+  const int n = static_cast<int>(seq.frames.size());
+  reg.process(seq.frames[0]);
+  int k = 1;
+  for (auto _ : state) {
+    const furrow::vo::TiledShift s = reg.process(seq.frames[k]);
+    benchmark::DoNotOptimize(s.valid_tiles);
+    if (errors.size() < 1000 && s.valid_tiles > 0) {
+      cv::Point2d mean(0, 0);
+      for (const furrow::vo::TileShift& t : s.tiles)
+        if (t.valid) mean += t.shift;
+      mean *= 1.0 / s.valid_tiles;
+      errors.push_back(std::hypot(mean.x - seq.step.x, mean.y - seq.step.y));
+    }
+    if (++k == n) {  // restart the sequence (outside the registration of a pair)
+      state.PauseTiming();
+      reg.reset();
+      reg.process(seq.frames[0]);
+      k = 1;
+      state.ResumeTiming();
+    }
+  }
+  record_accuracy(state, errors);
+}
+
 // The correlator's two transforms alone at 320x240: one forward DFT, and the cross power with its
 // inverse DFT (the back end is the label; -DFURROW_WITH_FFTW=OFF gives cv::dft's figures).
 void BM_RealFft2d(benchmark::State& state) {
@@ -250,6 +282,11 @@ BENCHMARK(BM_NaiveDetectTrack_320x240)
 BENCHMARK(BM_PhaseCorrelator)
     ->Arg(320)
     ->Arg(640)
+    ->Unit(benchmark::kMicrosecond)
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
+BENCHMARK(BM_TiledPhaseRegistration)
+    ->Arg(320)
     ->Unit(benchmark::kMicrosecond)
     ->Repetitions(5)
     ->ReportAggregatesOnly(true);
