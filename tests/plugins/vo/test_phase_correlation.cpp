@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 #include <opencv2/imgproc.hpp>
 
 #include "vo/phase_correlation.hpp"
@@ -120,6 +121,69 @@ TEST(PhaseCorrelation, RejectsUnrelatedFrames) {
   const PhaseShift s = phase_correlate(a, b);
   EXPECT_LT(s.response, 0.03);
   EXPECT_FALSE(s.valid);
+}
+
+// Tiles give the local motion of a rotating frame (issue 15 item 7): the frame turned by 3 deg
+// (a fast pivot turn at 30 fps) about its centre and moved by (3, -2) px, so corner tiles have to
+// find about 6 px of residual beyond the full-frame shift. Each tile's shift must be the true
+// content motion at its centre, and the rotation a least-squares fit of the tile vectors reads
+// must be the 3 deg within 5 %. Measured: read 1.1 % (gravel), 1.8 % (grass), 3.2 % (brick) short,
+// tiles within 0.58-0.83 px: the tiles still under-read a turn (issue 15 item 7, not yet fixed;
+// a second correlation at each tile's own rounded shift did not help, since the corner tiles sit
+// at the frame edge where the re-displaced crop does not fit).
+TEST(TiledPhaseRegistration, TileShiftsFollowARotation) {
+  FURROW_REQUIRE_SHARED_DATA("textures/gravel.png");
+  const double angle = 3.0 * M_PI / 180.0;
+  const cv::Point2d step(3.0, -2.0);
+  for (const char* name : {"gravel.png", "grass.png", "brick.png"}) {
+    const cv::Mat tex = load_texture(name);
+    ASSERT_FALSE(tex.empty()) << name;
+    const cv::Rect crop(96, 136, 320, 240);
+    const cv::Point2d c(crop.x + 159.5, crop.y + 119.5);  // texture pixels
+    const cv::Mat a = tex(crop).clone();
+    const cv::Mat b = shifted_crop(
+        test::rotated_crop(tex, angle, c, cv::Rect(0, 0, tex.cols, tex.rows)), step.x, step.y, crop);
+    TiledPhaseRegistration reg;
+    reg.process(a);
+    const TiledShift s = reg.process(b);
+    ASSERT_EQ(s.tiles.size(), 9u);
+    EXPECT_EQ(s.valid_tiles, 9) << name;
+    double worst = 0;
+    std::vector<cv::Point2d> from, to;
+    for (const TileShift& t : s.tiles) {
+      if (!t.valid) continue;
+      // The content now at the tile's centre q came from R^-1 (q - step - c) + c.
+      const cv::Point2d q(t.centre.x + crop.x, t.centre.y + crop.y);
+      const cv::Point2d r = q - step - c;
+      const cv::Point2d origin(std::cos(angle) * r.x + std::sin(angle) * r.y + c.x,
+                               -std::sin(angle) * r.x + std::cos(angle) * r.y + c.y);
+      const cv::Point2d truth = q - origin;
+      worst = std::max(worst, std::hypot(t.shift.x - truth.x, t.shift.y - truth.y));
+      from.push_back(q - t.shift);
+      to.push_back(q);
+    }
+    ASSERT_GE(from.size(), 3u) << name;
+    // Least-squares rotation between the centred point sets (2-D Procrustes).
+    cv::Point2d mf(0, 0), mt(0, 0);
+    for (std::size_t k = 0; k < from.size(); ++k) {
+      mf += from[k];
+      mt += to[k];
+    }
+    mf *= 1.0 / from.size();
+    mt *= 1.0 / to.size();
+    double sc = 0, ss = 0;
+    for (std::size_t k = 0; k < from.size(); ++k) {
+      const cv::Point2d u = from[k] - mf, v = to[k] - mt;
+      sc += u.x * v.x + u.y * v.y;
+      ss += u.x * v.y - u.y * v.x;
+    }
+    const double read = std::atan2(ss, sc);
+    std::cout << "[ figures  ] " << name << " 3 deg turn: worst tile error " << worst
+              << " px, rotation read " << read * 180.0 / M_PI << " deg ("
+              << 100.0 * (read - angle) / angle << " %)\n";
+    EXPECT_LT(worst, 1.0) << name;
+    EXPECT_NEAR(read, angle, 0.05 * angle) << name;
+  }
 }
 
 TEST(Heading, ArcModelRoundTrip) {
