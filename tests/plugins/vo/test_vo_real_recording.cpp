@@ -11,6 +11,7 @@
 // test properties. Skips with a message when ../shared/data is absent (users' clones).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -161,10 +162,15 @@ struct Bound {
 
 TEST_F(RealRecording, EveryDownwardGraphRunsOnEveryFrame) {
   const Bound bounds[] = {
-      // measured: 6.67 deg, 31.7 deg, 365 frames (26.7 %; no_tracks 53, too_few_tracks 312)
-      {"vo_klt_icr", 8.7, 41.0, 0.35},
-      // measured: 7.12 deg, 26.2 deg, 365 frames (26.7 %)
-      {"vo_klt_rigid", 9.3, 34.0, 0.35},
+      // measured 21 Dec (wt-vo2, default graphs): 2.37 deg, 12.8 deg, 5 frames (0.4 %:
+      // no_tracks 2, too_few_tracks 3, all in the blurred take-off)
+      {"vo_klt_icr", 3.1, 17.0, 0.01},
+      // measured: 5.49 deg, 29.8 deg, 5 frames (0.4 %)
+      {"vo_klt_rigid", 7.2, 39.0, 0.01},
+      // measured: 2.37 deg, 6.28 deg, 21 frames (1.5 %: fit_failed 15 in the take-off)
+      {"vo_klt_homography", 3.1, 8.2, 0.025},
+      // measured: 2.81 deg, 11.5 deg, 0 frames (3x3 tiles + rigid fit)
+      {"vo_phase_correlation", 3.7, 15.0, 0.005},
       // measured: 2.69 deg, 14.4 deg, 2 frames (0.1 %)
       {"vo_opencv_baseline", 3.5, 19.0, 0.01},
   };
@@ -180,17 +186,102 @@ TEST_F(RealRecording, EveryDownwardGraphRunsOnEveryFrame) {
   }
 }
 
-// The phase-correlation chain measures heading from the lateral shift of a camera ahead of the
-// axle (thesis 4.1.1). This camera is at the rotation centre, so vo.arc_motion refuses the
-// geometry with a clear error instead of reading noise as rotation; a registration that recovers
-// rotation (issue 15 item 7) will make it run, and then this test gets bounds like the others.
-TEST_F(RealRecording, PhaseCorrelationSaysWhyItCannotMeasureHeadingHere) {
-  const Figures f = run("vo_phase_correlation");
-  if (f.ran) {
-    EXPECT_EQ(f.poses, static_cast<std::int64_t>(kFrames));
-    GTEST_SKIP() << "vo_phase_correlation runs on this recording now: give it bounds (1 s "
-                    "increment RMS " << f.incr_1s_rms_deg << " deg)";
+// Which frame the ground truth is in (docs/dataset.md "Worked example", "Which frame"): the
+// recording's README says the image turns by minus the change of the mocap yaw, which two
+// conventions explain: the quaternion rotates world into camera coordinates (inverted), or the
+// mocap world is mirrored (x, -y). Both give the same heading increments, so heading metrics
+// cannot tell them apart; the direction of travel can. The import reads the quaternion as
+// inverted (`gt-orientation: world-in-tracked`), and this test asserts that the ground truth it
+// writes is the frame the images move in: over 0.5 s windows of the flight (after the take-off,
+// ground-truth displacement >= 5 cm), the direction of the VO's displacement in its own body
+// frame (scale-free, independent of any start pose) agrees with the ground truth's displacement
+// rotated into the ground truth's body frame (mean resultant near 1, mean near 0). The mirrored
+// reading is printed beside it for the record (0.42-0.48 resultant, the difference turning with
+// twice the direction of travel), not asserted: it is not what the import writes.
+struct Agreement {
+  std::size_t windows = 0;
+  double mean_deg = 0, resultant = 0, within_30deg = 0;
+};
+
+Agreement direction_agreement(const eval::Trajectory& est, const eval::Trajectory& gt,
+                              bool mirror_gt) {
+  auto gt_at = [&](std::int64_t t) {
+    auto it = std::lower_bound(gt.begin(), gt.end(), t,
+                               [](const eval::StampedPose2& p, std::int64_t v) { return p.t_ns < v; });
+    if (it == gt.begin()) return *it;
+    if (it == gt.end()) return gt.back();
+    const eval::StampedPose2& b = *it;
+    const eval::StampedPose2& a = *(it - 1);
+    const double w = static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+    eval::StampedPose2 p = a;
+    p.x += w * (b.x - a.x);
+    p.y += w * (b.y - a.y);
+    p.yaw += w * std::remainder(b.yaw - a.yaw, 2 * M_PI);
+    return p;
+  };
+  constexpr std::int64_t kWindow = 500'000'000, kTakeOff = 4'000'000'000;
+  double c = 0, s = 0;
+  std::size_t within = 0;
+  Agreement r;
+  std::size_t i = 0;
+  while (i < est.size()) {
+    std::size_t j = i;
+    while (j < est.size() && est[j].t_ns < est[i].t_ns + kWindow) ++j;
+    if (j >= est.size()) break;
+    const eval::StampedPose2 &a = est[i], &b = est[j];
+    i = j;
+    if (a.t_ns - est.front().t_ns < kTakeOff) continue;
+    const double ex = b.x - a.x, ey = b.y - a.y;
+    const double vx = std::cos(a.yaw) * ex + std::sin(a.yaw) * ey;
+    const double vy = -std::sin(a.yaw) * ex + std::cos(a.yaw) * ey;
+    const eval::StampedPose2 ga = gt_at(a.t_ns), gb = gt_at(b.t_ns);
+    const double gx = gb.x - ga.x, gy = (gb.y - ga.y) * (mirror_gt ? -1.0 : 1.0);
+    if (std::hypot(gx, gy) < 0.05 || std::hypot(vx, vy) <= 0.0) continue;
+    const double bx = std::cos(ga.yaw) * gx + std::sin(ga.yaw) * gy;
+    const double by = -std::sin(ga.yaw) * gx + std::cos(ga.yaw) * gy;
+    const double d = std::remainder(std::atan2(vy, vx) - std::atan2(by, bx), 2 * M_PI);
+    c += std::cos(d);
+    s += std::sin(d);
+    if (std::fabs(d) < 30.0 / kDeg) ++within;
+    ++r.windows;
   }
+  if (r.windows == 0) return r;
+  r.mean_deg = std::atan2(s, c) * kDeg;
+  r.resultant = std::hypot(c, s) / static_cast<double>(r.windows);
+  r.within_30deg = static_cast<double>(within) / static_cast<double>(r.windows);
+  return r;
+}
+
+TEST_F(RealRecording, ImportedGroundTruthMovesAsTheImages) {
+  for (const char* graph : {"vo_opencv_baseline", "vo_klt_icr"}) {
+    const Figures f = run(graph);
+    ASSERT_TRUE(f.ran) << graph << ": " << f.error;
+    const fs::path out = imported().string() + "_out_" + graph;
+    const eval::Trajectory est = eval::read_tum(out / "trajectory.tum");
+    const eval::Trajectory gt = eval::read_tum(imported() / "groundtruth.tum");
+    const Agreement as_imported = direction_agreement(est, gt, false);
+    const Agreement mirrored = direction_agreement(est, gt, true);  // printed only
+    for (const auto& [name, a] : {std::pair{"as imported", as_imported}, {"mirrored", mirrored}}) {
+      std::cout << "[ figures  ] real opticflow_direct_dev " << graph
+                << ": direction of travel, VO against ground truth " << name << ": " << a.windows
+                << " windows of 0.5 s, mean difference " << a.mean_deg << " deg, mean resultant "
+                << a.resultant << ", " << 100.0 * a.within_30deg << " % within 30 deg\n";
+    }
+    // measured: 29 windows, mean -2.0 / -1.7 deg, resultant 0.94 / 0.95, 83 % within 30 deg
+    ASSERT_GT(as_imported.windows, 20u) << graph;
+    EXPECT_GT(as_imported.resultant, 0.85) << graph;
+    EXPECT_LT(std::fabs(as_imported.mean_deg), 10.0) << graph;
+    EXPECT_GT(as_imported.within_30deg, 0.7) << graph;
+  }
+}
+
+// The thesis' arc model (graphs/vo_phase_correlation_arc.yaml) measures heading from the lateral
+// shift of a camera ahead of the axle (thesis 4.1.1). This camera is at the rotation centre, so
+// vo.arc_motion refuses the geometry with a clear error instead of reading noise as rotation;
+// the default vo_phase_correlation.yaml (tiles + rigid fit) runs here and is bounded above.
+TEST_F(RealRecording, ArcModelSaysWhyItCannotMeasureHeadingHere) {
+  const Figures f = run("vo_phase_correlation_arc");
+  ASSERT_FALSE(f.ran) << "the arc model ran with the camera at the rotation centre";
   EXPECT_NE(f.error.find("ahead of the axle"), std::string::npos) << f.error;
 }
 
