@@ -10,6 +10,7 @@
 
 #include "sim/render/renderer.hpp"
 #include "sim/render/stereo_station.hpp"
+#include "sim/render/terrain.hpp"
 
 namespace {
 
@@ -104,6 +105,93 @@ void BM_StereoPair(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_StereoPair)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// The thesis-conditions downward frame (scenarios/thesis_field_test.yaml's sources that touch the
+// renderer): rolling shutter (a pose per row), tilled relief under the camera (parallax offsets
+// on the illumination grid), lens dust, the body rocking per row on the terrain and the engine.
+void BM_DownwardFrameThesis(benchmark::State& state) {
+  RealismParams realism;
+  realism.readout_time_s = 0.030;
+  realism.lens_dust_spots = 8;
+  realism.lens_dust_opacity = 0.3;
+  GroundCameraRenderer renderer(tractor_downward_setup(), soil(), realism);
+  TerrainParams tp;
+  tp.ridge_amplitude_m = 0.015;
+  tp.clod_rms_m = 0.012;
+  tp.clod_size_m = 0.06;
+  tp.sinkage_mean_m = 0.02;
+  tp.sinkage_std_m = 0.008;
+  const auto terrain = std::make_shared<Terrain>(tp);
+  renderer.set_terrain(terrain);
+  static const VibrationGenerator vibration;
+  cv::Mat image;
+  std::int64_t i = 0;
+  for (auto _ : state) {
+    FrameState f = frame_at(i++, true);
+    const double x = f.world_T_body.translation().x(), y = f.world_T_body.translation().y();
+    const double t = f.time_s;
+    f.perturbation_at = [&, x, y, t](double dt) {
+      PosePerturbation p = vibration.at(t + dt);
+      const PosePerturbation a = terrain->vehicle_attitude(x + 0.955 * dt, y + 0.296 * dt, 0.3);
+      p.dz_m += a.dz_m;
+      p.roll_rad += a.roll_rad;
+      p.pitch_rad += a.pitch_rad + 0.003 * std::sin(2 * M_PI * 19 * (t + dt));
+      return p;
+    };
+    renderer.render(f, image);
+    benchmark::DoNotOptimize(image.data);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_DownwardFrameThesis)->Unit(benchmark::kMillisecond);
+
+// The thesis-conditions stereo pair: both cameras as built (own intrinsics, k1 -0.29, turned a few
+// mrad), a tilted rig, rolling shutter, each camera at its own exposure time through state_at,
+// the operator in the scene, per-camera gains.
+void BM_StereoPairThesis(benchmark::State& state) {
+  static const StereoStation station = [] {
+    StationParams p;
+    StationCameraBuild l, r;
+    l.fx = l.fy = 703.2;
+    l.cx = 331.0;
+    l.cy = 233.0;
+    l.distortion.k1 = -0.29;
+    l.distortion.k2 = 0.1;
+    l.yaw_rad = 0.003;
+    r = l;
+    r.fx = r.fy = 697.9;
+    r.cx = 312.4;
+    r.yaw_rad = -0.002;
+    r.pitch_rad = 0.004;
+    p.left_build = l;
+    p.right_build = r;
+    p.rig_roll_rad = 0.006;
+    p.readout_time_s = 0.030;
+    p.draw_operator = true;
+    return StereoStation(p);
+  }();
+  std::int64_t i = 0;
+  for (auto _ : state) {
+    StationFrame f;
+    f.index = i;
+    f.time_s = i / 5.0;
+    const Eigen::Isometry3d body = world_T_body_from_planar(6.0 + 0.01 * i, 7.0, 0.4);
+    f.world_T_body = body;
+    f.pan_rad = -0.7;
+    f.left_time_s = f.time_s - 0.012;
+    f.right_time_s = f.time_s - 0.031;
+    f.state_at = [&body, t0 = f.time_s](double t, double* pan, Eigen::Isometry3d* b) {
+      *pan = -0.7 + 0.01 * (t - t0);
+      *b = body * world_T_body_from_planar(1.3 * (t - t0), 0, 0);
+    };
+    f.left_gain_bgr = Eigen::Vector3d(1.04, 1.0, 0.97);
+    f.right_gain_bgr = Eigen::Vector3d(0.95, 1.0, 1.06);
+    ++i;
+    StereoImages pair = station.render(f);
+    benchmark::DoNotOptimize(pair.left.data);
+  }
+}
+BENCHMARK(BM_StereoPairThesis)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 void BM_ProceduralTextureBuild(benchmark::State& state) {
   for (auto _ : state) {

@@ -12,6 +12,7 @@
 
 #include "io/dataset.hpp"
 #include "sim/render/stereo_station.hpp"
+#include "sim/render/terrain.hpp"
 
 namespace fs = std::filesystem;
 
@@ -182,6 +183,184 @@ std::vector<Eigen::Vector2d> rotate_path(const std::vector<Eigen::Vector2d>& loc
   return out;
 }
 
+// One source of the error budget: `name: true|false`, or a map of its magnitudes (which switches
+// it on unless `enabled: false`).
+struct Field {
+  const char* key;
+  double* value;
+  double lo, hi;
+};
+void parse_source(Checker& c, const YAML::Node& rl, const char* name, bool& on,
+                  std::vector<Field> fields, std::string* text = nullptr,
+                  const char* text_key = nullptr) {
+  const YAML::Node n = rl[name];
+  if (!n) return;
+  if (n.IsScalar()) {
+    try {
+      on = n.as<bool>();
+    } catch (const std::exception&) {
+      c.error(n, std::string("'") + name + "' must be true, false or a map of its magnitudes");
+    }
+    return;
+  }
+  std::vector<std::string> keys = {"enabled"};
+  for (const Field& f : fields) keys.push_back(f.key);
+  if (text_key) keys.push_back(text_key);
+  if (!c.keys(n, std::string("realism.") + name, keys)) return;
+  on = c.boolean(n, "enabled", true);
+  for (const Field& f : fields) *f.value = c.number(n, f.key, *f.value, f.lo, f.hi);
+  if (text_key && text) *text = c.string(n, text_key, *text);
+}
+
+void parse_error_budget(Checker& c, const YAML::Node& rl, ErrorBudget& b) {
+  StereoCalibrationSource& sc = b.stereo_calibration;
+  parse_source(c, rl, "stereo_calibration", sc.on,
+               {{"focal_spread", &sc.focal_spread, 0, 0.2},
+                {"principal_point_std_px", &sc.principal_point_std_px, 0, 100},
+                {"k1", &sc.k1, -1, 1},
+                {"k2", &sc.k2, -1, 1},
+                {"k1_spread", &sc.k1_spread, 0, 0.5},
+                {"rotation_std_rad", &sc.rotation_std_rad, 0, 0.1},
+                {"baseline_std_m", &sc.baseline_std_m, 0, 0.05},
+                {"alignment_std_px", &sc.alignment_std_px, 0, 50},
+                {"calib_focal_std", &sc.calib_focal_std, 0, 0.1},
+                {"calib_row_std_rad", &sc.calib_row_std_rad, 0, 0.05},
+                {"calib_disparity_std_rad", &sc.calib_disparity_std_rad, 0, 0.05},
+                {"calib_baseline_std", &sc.calib_baseline_std, 0, 0.1},
+                {"curve_min_m", &sc.curve_min_m, 0.5, 100},
+                {"curve_max_m", &sc.curve_max_m, 0.5, 100},
+                {"curve_step_m", &sc.curve_step_m, 0.05, 50},
+                {"tape_std_m", &sc.tape_std_m, 0, 1}},
+               &sc.curve_model, "curve_model");
+  if (sc.curve_model != "poly2" && sc.curve_model != "inverse")
+    c.error(rl["stereo_calibration"], "curve_model must be poly2 or inverse");
+  if (sc.curve_max_m < sc.curve_min_m + 2 * sc.curve_step_m)
+    c.error(rl["stereo_calibration"], "the range calibration needs at least 3 ranges");
+  StereoSyncSource& sy = b.stereo_sync;
+  parse_source(c, rl, "stereo_sync", sy.on,
+               {{"camera_fps", &sy.camera_fps, 1, 240},
+                {"clock_ppm_std", &sy.clock_ppm_std, 0, 1e4},
+                {"transfer_s", &sy.transfer_s, 0, 1}});
+  {
+    bool on = b.rolling_shutter_readout_s > 0;
+    double readout = on ? b.rolling_shutter_readout_s : 0.030;
+    parse_source(c, rl, "rolling_shutter", on, {{"readout_s", &readout, 0, 0.2}});
+    b.rolling_shutter_readout_s = on ? readout : 0.0;
+  }
+  AutoExposureSource& ae = b.auto_exposure;
+  parse_source(c, rl, "auto_exposure", ae.on,
+               {{"time_constant_s", &ae.time_constant_s, 0.01, 60},
+                {"awb_std", &ae.awb_std, 0, 0.5},
+                {"awb_time_s", &ae.awb_time_s, 0.1, 1e3}});
+  BallOcclusionSource& bo = b.ball_occlusion;
+  parse_source(c, rl, "ball_occlusion", bo.on,
+               {{"behind_m", &bo.behind_m, 0, 10},
+                {"radius_m", &bo.radius_m, 0.01, 2},
+                {"height_m", &bo.height_m, 0.1, 3}});
+  parse_source(c, rl, "ball_highlight", b.ball_highlight, {});
+  ServoSource& sv = b.servo;
+  parse_source(c, rl, "servo", sv.on,
+               {{"max_rate_rad_s", &sv.max_rate_rad_s, 0.01, 100},
+                {"deadband_rad", &sv.deadband_rad, 0, 0.5},
+                {"backlash_rad", &sv.backlash_rad, 0, 0.5},
+                {"readback_std_rad", &sv.readback_std_rad, 0, 0.5},
+                {"tracker_gain", &sv.tracker_gain, 0, 2},
+                {"tracker_deadband_rad", &sv.tracker_deadband_rad, 0, 0.5},
+                {"processing_s", &sv.processing_s, 0, 5}});
+  parse_source(c, rl, "rig_level", b.rig_level.on,
+               {{"tilt_std_rad", &b.rig_level.tilt_std_rad, 0, 0.2}});
+  ClockSource& ck = b.clock;
+  parse_source(c, rl, "clock", ck.on,
+               {{"offset_std_s", &ck.offset_std_s, 0, 10},
+                {"drift_ppm_std", &ck.drift_ppm_std, 0, 1e5},
+                {"resolution_s", &ck.resolution_s, 0, 1}});
+  TerrainSource& te = b.terrain;
+  parse_source(c, rl, "terrain", te.on,
+               {{"ridge_amplitude_m", &te.ridge_amplitude_m, 0, 0.2},
+                {"ridge_spacing_m", &te.ridge_spacing_m, 0.05, 10},
+                {"clod_rms_m", &te.clod_rms_m, 0, 0.2},
+                {"clod_size_m", &te.clod_size_m, 0.01, 1}});
+  SinkageSource& sk = b.sinkage;
+  parse_source(c, rl, "sinkage", sk.on,
+               {{"mean_m", &sk.mean_m, 0, 0.3}, {"std_m", &sk.std_m, 0, 0.2},
+                {"patch_m", &sk.patch_m, 0.1, 100}});
+  EngineVibrationSource& ev = b.engine_vibration;
+  parse_source(c, rl, "engine_vibration", ev.on,
+               {{"frequency_hz", &ev.frequency_hz, 1, 200},
+                {"pitch_rad", &ev.pitch_rad, 0, 0.1},
+                {"roll_rad", &ev.roll_rad, 0, 0.1},
+                {"height_m", &ev.height_m, 0, 0.05}});
+  DustSource& du = b.dust;
+  double spots = du.spots;
+  parse_source(c, rl, "dust", du.on,
+               {{"spots", &spots, 0, 200}, {"opacity", &du.opacity, 0, 1},
+                {"radius_px", &du.radius_px, 1, 500}});
+  du.spots = static_cast<int>(spots);
+  GrassMotionSource& gm = b.grass_motion;
+  parse_source(c, rl, "grass_motion", gm.on,
+               {{"sway_m", &gm.sway_m, 0, 0.1}, {"gust_hz", &gm.gust_hz, 0, 50},
+                {"size_m", &gm.size_m, 0.005, 10}});
+  parse_source(c, rl, "illumination", b.illumination.on, {});
+  FrameTimingSource& ft = b.frame_timing;
+  parse_source(c, rl, "frame_timing", ft.on,
+               {{"drop_probability", &ft.drop_probability, 0, 0.9},
+                {"jitter_std_s", &ft.jitter_std_s, 0, 0.1},
+                {"latency_s", &ft.latency_s, 0, 1},
+                {"resolution_s", &ft.resolution_s, 0, 0.1}});
+  CameraCalibrationSource& cc = b.camera_calibration;
+  parse_source(c, rl, "camera_calibration", cc.on,
+               {{"k1", &cc.k1, -1, 1}, {"k2", &cc.k2, -1, 1},
+                {"calib_focal_std", &cc.calib_focal_std, 0, 0.1},
+                {"calib_k1_std", &cc.calib_k1_std, 0, 0.2},
+                {"height_std_m", &cc.height_std_m, 0, 0.2},
+                {"yaw_std_rad", &cc.yaw_std_rad, 0, 0.5},
+                {"tilt_std_rad", &cc.tilt_std_rad, 0, 0.5}});
+}
+
+// Deep merge: maps key by key (recursively), anything else replaced by `over`.
+YAML::Node merge_yaml(const YAML::Node& base, const YAML::Node& over) {
+  if (!base.IsMap() || !over.IsMap()) return YAML::Clone(over);
+  YAML::Node out = YAML::Clone(base);
+  for (auto it = over.begin(); it != over.end(); ++it) {
+    const std::string k = it->first.Scalar();
+    out[k] = out[k] ? merge_yaml(out[k], it->second) : YAML::Clone(it->second);
+  }
+  return out;
+}
+
+// Loads `path` (following its own `base`) after checking it alone, so that an error in a base
+// file is reported with that file's name and line.
+bool load_base_scenario(const std::string& path, YAML::Node& out, std::vector<std::string>& errors) {
+  std::ifstream f(path);
+  if (!f) {
+    errors.push_back(path + ": cannot read base scenario file");
+    return false;
+  }
+  std::stringstream ss;
+  ss << f.rdbuf();
+  ScenarioLoad alone = parse_scenario(ss.str(), path, fs::path(path).parent_path().string());
+  if (!alone.ok()) {
+    errors.insert(errors.end(), alone.errors.begin(), alone.errors.end());
+    return false;
+  }
+  try {
+    out = YAML::Load(ss.str());
+  } catch (const YAML::Exception&) {
+    return false;  // reported by parse_scenario above
+  }
+  if (const YAML::Node b = out["base"]) {
+    fs::path bp = b.Scalar();
+    if (bp.is_relative()) bp = fs::path(path).parent_path() / bp;
+    YAML::Node parent;
+    if (!load_base_scenario(bp.string(), parent, errors)) return false;
+    const bool own_name = static_cast<bool>(out["name"]);
+    out = merge_yaml(parent, out);
+    out.remove("base");
+    if (!own_name) out.remove("name");
+  }
+  return true;
+}
+
 }  // namespace
 
 ScenarioLoad parse_scenario(const std::string& text, const std::string& source,
@@ -199,6 +378,31 @@ ScenarioLoad parse_scenario(const std::string& text, const std::string& source,
   if (!root || !root.IsMap()) {
     r.errors.push_back(source + ": a scenario must be a YAML map");
     return r;
+  }
+  if (const YAML::Node b = root["base"]) {
+    // `base: other.yaml`: that scenario, with this file's keys on top (maps merged key by key).
+    if (!b.IsScalar()) {
+      c.error(b, "'base' must be a scenario file name");
+      r.errors = std::move(c.errors);
+      return r;
+    }
+    fs::path bp = b.Scalar();
+    if (bp.is_relative()) bp = fs::path(base_dir) / bp;
+    // A chain of bases is followed at most 8 deep (this also stops a cycle).
+    static thread_local int depth = 0;
+    if (depth >= 8) {
+      r.errors.push_back(bp.string() + ": 'base' nested deeper than 8 files (a cycle?)");
+      return r;
+    }
+    ++depth;
+    YAML::Node base_root;
+    const bool ok = load_base_scenario(bp.string(), base_root, r.errors);
+    --depth;
+    if (!ok) return r;
+    const bool own_name = static_cast<bool>(root["name"]);
+    root = merge_yaml(base_root, root);
+    root.remove("base");
+    if (!own_name) root.remove("name");  // the default name is this file's, not the base's
   }
   Scenario sc;
   sc.file = source;
@@ -391,10 +595,21 @@ ScenarioLoad parse_scenario(const std::string& text, const std::string& source,
   sc.texel_size_m = c.number(root, "texel_size_m", sc.texel_size_m, 1e-4, 0.1);
   if (const YAML::Node rl = root["realism"]) {
     RealismParams& r = sc.realism;
-    if (c.keys(rl, "realism",
-               {"vibration", "exposure_time_s", "read_noise_dn", "gain_drift", "vignetting",
-                "cloud_cover", "cloud_opacity", "shadow_strength", "ambient_fraction",
-                "sun_azimuth_rad", "sun_elevation_rad", "white_level_dn"})) {
+    std::vector<std::string> allowed = {
+        "preset", "vibration", "exposure_time_s", "read_noise_dn", "gain_drift", "vignetting",
+        "cloud_cover", "cloud_opacity", "shadow_strength", "ambient_fraction", "sun_azimuth_rad",
+        "sun_elevation_rad", "white_level_dn"};
+    for (const auto& n : ErrorBudget::source_names()) allowed.push_back(n);
+    if (c.keys(rl, "realism", allowed)) {
+      if (const YAML::Node pr = rl["preset"]) {
+        const std::string preset = c.string(rl, "preset", "");
+        if (preset == "thesis") {
+          sc.errors = ErrorBudget::thesis();
+          sc.preset = preset;
+        } else if (preset != "clean") {
+          c.error(pr, "unknown realism preset '" + preset + "' (expected thesis or clean)");
+        }
+      }
       sc.vibration = c.boolean(rl, "vibration", true);
       r.exposure_time_s = c.number(rl, "exposure_time_s", r.exposure_time_s, 0, 0.1);
       r.read_noise_dn = c.number(rl, "read_noise_dn", r.read_noise_dn, 0, 50);
@@ -407,6 +622,7 @@ ScenarioLoad parse_scenario(const std::string& text, const std::string& source,
       r.sun_azimuth_rad = c.number(rl, "sun_azimuth_rad", r.sun_azimuth_rad, -10, 10);
       r.sun_elevation_rad = c.number(rl, "sun_elevation_rad", r.sun_elevation_rad, 0.01, 1.5707);
       r.white_level_dn = c.number(rl, "white_level_dn", r.white_level_dn, 1, 10000);
+      parse_error_budget(c, rl, sc.errors);
     }
   }
   if (c.errors.empty() && !sc.down.enabled && !sc.front.enabled && !sc.station.enabled) {
@@ -514,321 +730,6 @@ ActuatorCommand PathFollower::update(const PlanarPose& pose) {
     if (std::abs(err) > sharp) cmd.brake = 1;
   }
   return cmd;
-}
-
-// ------------------------------------------------------------------------------------------------
-// Generator
-
-namespace {
-
-io::CameraCalibration calibration_of(const CameraModel& c) {
-  io::CameraCalibration k;
-  k.width = c.width();
-  k.height = c.height();
-  const Eigen::Matrix3d m = c.camera_matrix();
-  for (int r = 0; r < 3; ++r)
-    for (int q = 0; q < 3; ++q) k.camera_matrix(r, q) = m(r, q);
-  const Distortion& d = c.distortion();
-  k.distortion = {d.k1, d.k2, d.p1, d.p2, d.k3};
-  return k;
-}
-
-io::CameraMounting mounting_of(const Eigen::Isometry3d& body_T_camera) {
-  io::CameraMounting m;
-  const Eigen::Vector3d t = body_T_camera.translation();
-  const Eigen::Vector3d axis = body_T_camera.linear().col(2);
-  m.x = t.x();
-  m.y = t.y();
-  m.z = t.z();
-  m.pitch_down_rad = std::asin(std::clamp(-axis.z(), -1.0, 1.0));
-  const double horiz = std::hypot(axis.x(), axis.y());
-  m.yaw_rad = horiz > 1e-9 ? std::atan2(axis.y(), axis.x()) : 0.0;
-  return m;
-}
-
-// Independent seeds for each random source, from the scenario seed.
-std::uint64_t sub_seed(std::uint64_t seed, std::uint64_t stream) {
-  return detail::hash64(seed, stream, 0x5eed);
-}
-
-struct StreamClock {
-  double rate_hz = 0;
-  std::int64_t k = 0;
-  std::int64_t next() const { return from_seconds(static_cast<double>(k) / rate_hz); }
-};
-
-class Progress {
- public:
-  Progress(std::ostream& os, bool on) : os_(os), on_(on) {}
-  void update(double fraction, double t_s) {
-    if (!on_) return;
-    const int pct = static_cast<int>(std::clamp(fraction, 0.0, 1.0) * 100.0);
-    if (pct == last_) return;
-    last_ = pct;
-    const int bar = pct * 30 / 100;
-    os_ << "\r[" << std::string(bar, '#') << std::string(30 - bar, '.') << "] " << pct
-        << "%  t = " << static_cast<int>(t_s * 10) / 10.0 << " s   " << std::flush;
-  }
-  void finish() {
-    if (on_ && last_ >= 0) os_ << "\n";
-  }
-
- private:
-  std::ostream& os_;
-  bool on_;
-  int last_ = -1;
-};
-
-}  // namespace
-
-Status generate_dataset(const Scenario& sc, const std::string& out_dir,
-                        const GenerateOptions& options, std::ostream& progress_os,
-                        GenerateResult* result) {
-  const PowerTillerParams params;
-  PowerTillerModel model(params);
-  model.reset(state_at_axle_pose(params, sc.start));
-
-  // Sensors.
-  std::string err;
-  std::shared_ptr<const GroundTexture> texture;
-  if (sc.down.enabled || sc.front.enabled) {
-    texture = make_texture(sc.texture, sub_seed(sc.seed, 1), sc.texel_size_m, &err);
-    if (!texture) return Status::error("texture: " + err);
-  }
-  std::unique_ptr<GroundCameraRenderer> down, front;
-  CameraSetup down_setup, front_setup;
-  if (sc.down.enabled) {
-    if (!make_camera_setup(sc.down.preset, sc.down.width, sc.down.height, down_setup, &err))
-      return Status::error(err);
-    down = std::make_unique<GroundCameraRenderer>(down_setup, texture, sc.realism,
-                                                  sub_seed(sc.seed, 2));
-  }
-  if (sc.front.enabled) {
-    if (!make_camera_setup(sc.front.preset, sc.front.width, sc.front.height, front_setup, &err))
-      return Status::error(err);
-    front = std::make_unique<GroundCameraRenderer>(front_setup, texture, sc.realism,
-                                                   sub_seed(sc.seed, 3));
-  }
-  std::optional<VibrationGenerator> vibration;
-  if (sc.vibration) vibration.emplace(VibrationParams{}, sub_seed(sc.seed, 4));
-  std::optional<StereoStation> station;
-  LaggedPanTracker tracker(sc.station.lag_s);
-  if (sc.station.enabled) {
-    StationParams sp;
-    sp.width = sc.station.width;
-    sp.height = sc.station.height;
-    sp.focal_px = sc.station.focal_px;
-    sp.baseline_m = sc.station.baseline_m;
-    sp.mount_height_m = sc.station.mount_height_m;
-    sp.seed = sub_seed(sc.seed, 5);
-    station.emplace(sp);
-  }
-
-  // Clocks.
-  double gt_rate = sc.groundtruth_rate_hz;
-  if (gt_rate <= 0) {
-    gt_rate = std::max(sc.down.enabled ? sc.down.rate_hz : 0.0,
-                       sc.front.enabled ? sc.front.rate_hz : 0.0);
-    if (gt_rate <= 0) gt_rate = 30.0;
-  }
-  StreamClock gt_clock{gt_rate},
-      act_clock{sc.actuators_rate_hz > 0 ? sc.actuators_rate_hz : gt_rate};
-  StreamClock down_clock{sc.down.rate_hz}, front_clock{sc.front.rate_hz},
-      station_clock{sc.station.rate_hz};
-  std::optional<PathFollower> follower;
-  StreamClock control_clock{sc.controller.rate_hz};
-  if (!sc.path.empty()) follower.emplace(sc.path, sc.controller);
-
-  std::int64_t end_ns = sc.duration_s > 0 ? from_seconds(sc.duration_s) : 0;
-  std::int64_t limit_ns = end_ns;
-  if (end_ns == 0 && sc.manoeuvre) end_ns = limit_ns = sc.manoeuvre->end_ns;
-  if (end_ns == 0 && follower) {
-    // Ends `settle_s` after the stop; the limit catches a vehicle that never gets there.
-    limit_ns = from_seconds(follower->length() / 0.3 + 60.0);
-  }
-
-  io::DatasetWriter writer;
-  Status st = writer.open(out_dir, options.force);
-  if (!st) return st;
-  auto fail = [&](const Status& s) {
-    writer.abort();
-    return s;
-  };
-  if (sc.down.enabled) st = writer.write_calibration("down", calibration_of(down_setup.camera));
-  if (st && sc.front.enabled)
-    st = writer.write_calibration("front", calibration_of(front_setup.camera));
-  if (st && station) {
-    io::CameraCalibration k = calibration_of(station->camera());
-    k.stereo = true;
-    k.baseline_m = sc.station.baseline_m;
-    k.T = cv::Vec3d(-sc.station.baseline_m, 0, 0);
-    st = writer.write_calibration("stereo", k);
-  }
-  if (!st) return fail(st);
-
-  Progress bar(progress_os, options.progress);
-  GenerateResult res;
-  ActuatorCommand cmd = sc.manoeuvre ? sc.manoeuvre->command_at(0) : ActuatorCommand{};
-  std::int64_t t = 0;
-  std::optional<std::int64_t> stop_ns;
-  std::int64_t tracker_last = -1;
-  double best_along = -1.0;
-  std::int64_t best_along_ns = 0;
-  std::size_t next_switch = 1;
-  cv::Mat img;
-  try {
-    for (;;) {
-      const std::int64_t horizon = end_ns > 0 ? end_ns : limit_ns;
-      std::int64_t next = INT64_MAX;
-      auto consider = [&](bool on, const StreamClock& c) {
-        if (on && c.next() <= horizon) next = std::min(next, c.next());
-      };
-      consider(true, gt_clock);
-      consider(true, act_clock);
-      consider(sc.down.enabled, down_clock);
-      consider(sc.front.enabled, front_clock);
-      consider(sc.station.enabled, station_clock);
-      consider(follower.has_value(), control_clock);
-      if (sc.manoeuvre && next_switch < sc.manoeuvre->segments.size()) {
-        const std::int64_t s = sc.manoeuvre->segments[next_switch].start_ns;
-        if (s <= horizon) next = std::min(next, s);
-      }
-      if (next == INT64_MAX) break;
-      if (next > t) model.step(cmd, to_seconds(next - t));
-      t = next;
-      if (sc.manoeuvre) {
-        while (next_switch < sc.manoeuvre->segments.size() &&
-               sc.manoeuvre->segments[next_switch].start_ns <= t)
-          ++next_switch;
-        cmd = sc.manoeuvre->command_at(t);
-      }
-      const State& s = model.state();
-      if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.theta)) {
-        return fail(Status::error(
-            "vehicle model state is not finite at t = " + std::to_string(to_seconds(t)) + " s"));
-      }
-      const PlanarPose pose = axle_pose(params, s);
-      if (follower && control_clock.next() == t) {
-        cmd = follower->update(pose);
-        ++control_clock.k;
-        // Watchdog: a vehicle circling a point it cannot reach makes no progress along the path.
-        const double along = follower->progress() * follower->length();
-        if (along > best_along + 0.1) {
-          best_along = along;
-          best_along_ns = t;
-        } else if (!follower->done() && t - best_along_ns > from_seconds(20.0)) {
-          bar.finish();
-          return fail(Status::error(
-              "the vehicle made no progress along the planned path for 20 s (stuck at x = " +
-              std::to_string(pose.x) + ", y = " + std::to_string(pose.y) +
-              " m, t = " + std::to_string(to_seconds(t)) + " s); check the controller settings"));
-        }
-        if (follower->done() && !stop_ns) {
-          stop_ns = t;
-          if (end_ns == 0) end_ns = t + from_seconds(sc.controller.settle_s);
-        }
-      }
-      if (gt_clock.next() == t) {
-        msg::Pose2D p;
-        p.x = pose.x;
-        p.y = pose.y;
-        p.theta = pose.theta;
-        st = writer.write_groundtruth(t, p);
-        if (!st) return fail(st);
-        ++gt_clock.k;
-        ++res.poses;
-        tracker.add(t, pose.x, pose.y);
-        tracker_last = t;
-      }
-      if (act_clock.next() == t) {
-        msg::ActuatorCommand m;
-        m.left_clutch = cmd.left_clutch;
-        m.right_clutch = cmd.right_clutch;
-        m.main_clutch = cmd.main_clutch;
-        m.brake = cmd.brake;
-        m.throttle = cmd.throttle;
-        m.gear = cmd.gear;
-        st = writer.write_actuators(t, m);
-        if (!st) return fail(st);
-        ++act_clock.k;
-      }
-      auto frame_state = [&](std::int64_t index) {
-        FrameState f;
-        f.index = index;
-        f.time_s = to_seconds(t);
-        f.world_T_body = world_T_body_from_planar(pose.x, pose.y, pose.theta);
-        if (vibration) f.perturbation = vibration->at(f.time_s);
-        axle_twist(params, s, f.forward_speed_m_s, f.lateral_speed_m_s, f.yaw_rate_rad_s);
-        return f;
-      };
-      if (sc.down.enabled && down_clock.next() == t) {
-        down->render(frame_state(down_clock.k), img);
-        st = writer.write_image(io::kDown, t, img);
-        if (!st) return fail(st);
-        ++down_clock.k;
-        ++res.frames_down;
-      }
-      if (sc.front.enabled && front_clock.next() == t) {
-        front->render(frame_state(front_clock.k), img);
-        st = writer.write_image(io::kFront, t, img);
-        if (!st) return fail(st);
-        ++front_clock.k;
-        ++res.frames_front;
-      }
-      if (station && station_clock.next() == t) {
-        if (tracker_last != t) tracker.add(t, pose.x, pose.y);
-        tracker_last = t;
-        StationFrame f;
-        f.index = station_clock.k;
-        f.time_s = to_seconds(t);
-        f.pan_rad = tracker.applied_pan(t);
-        f.world_T_body = world_T_body_from_planar(pose.x, pose.y, pose.theta);
-        StereoImages pair = station->render(f);
-        st = writer.write_stereo(t, pair.left, pair.right);
-        if (!st) return fail(st);
-        msg::ServoCommand servo;
-        servo.pan_angle = tracker.commanded_pan();
-        servo.applied_pan_angle = f.pan_rad;
-        st = writer.write_servo(t, servo);
-        if (!st) return fail(st);
-        ++station_clock.k;
-        ++res.pairs;
-      }
-      const double frac =
-          follower && sc.duration_s <= 0
-              ? follower->progress()
-              : static_cast<double>(t) / static_cast<double>(std::max<std::int64_t>(horizon, 1));
-      bar.update(frac, to_seconds(t));
-    }
-  } catch (const std::exception& e) {
-    bar.finish();
-    return fail(Status::error(std::string("simulation failed at t = ") +
-                              std::to_string(to_seconds(t)) + " s: " + e.what()));
-  }
-  bar.finish();
-  if (follower && !follower->done() && sc.duration_s <= 0) {
-    return fail(Status::error("the vehicle did not reach the end of the planned path within " +
-                              std::to_string(to_seconds(limit_ns)) + " s (controller settings?)"));
-  }
-  res.simulated_s = to_seconds(t);
-
-  io::DatasetInfo info;
-  info.name = sc.name;
-  info.scenario = sc.file;
-  info.seed = sc.seed;
-  info.generator = "furrow sim";
-  if (sc.down.enabled) info.cameras["down"] = mounting_of(down_setup.body_T_camera);
-  if (sc.front.enabled) info.cameras["front"] = mounting_of(front_setup.body_T_camera);
-  if (station) {
-    io::StationInfo si;
-    si.mount_height_m = sc.station.mount_height_m;
-    si.baseline_m = sc.station.baseline_m;
-    info.station = si;
-  }
-  st = writer.finish(info);
-  if (!st) return st;
-  if (result) *result = res;
-  return Status::ok();
 }
 
 }  // namespace furrow::sim

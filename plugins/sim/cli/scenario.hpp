@@ -19,6 +19,7 @@
 
 #include "furrow/status.hpp"
 #include "sim/manoeuvre.hpp"
+#include "sensor_errors.hpp"
 #include "sim/nodes/scene.hpp"
 #include "sim/render/renderer.hpp"
 
@@ -71,6 +72,10 @@ struct Scenario {
   double texel_size_m = 0.001;
   RealismParams realism;
   bool vibration = true;
+  // The error budget of the thesis's hardware (sensor_errors.hpp); all off unless the scenario
+  // says `realism: {preset: thesis}` or names a source.
+  ErrorBudget errors;
+  std::string preset = "clean";
 };
 
 struct ScenarioLoad {
@@ -113,6 +118,7 @@ struct GenerateOptions {
 struct GenerateResult {
   double simulated_s = 0;
   std::int64_t frames_down = 0, frames_front = 0, pairs = 0, poses = 0;
+  double range_curve_r_squared = 0;  // of the simulated thesis range calibration (0: none)
 };
 // Writes the dataset to `out_dir` (via `<out_dir>.partial`, renamed at the end; nothing is left
 // behind on error). Progress goes to `progress`.

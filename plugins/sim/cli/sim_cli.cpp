@@ -91,6 +91,10 @@ int run_sim_cli(const std::vector<std::string>& args, std::ostream& out, std::os
   out << "wrote " << out_dir << ": " << res.simulated_s << " s simulated, " << res.frames_down
       << " down, " << res.frames_front << " front, " << res.pairs << " stereo pairs, " << res.poses
       << " poses in " << wall << " s\n";
+  if (res.range_curve_r_squared > 0) {
+    out << "station range calibration (thesis 5.5, calib/range_curve.yaml): R^2 = "
+        << res.range_curve_r_squared << "\n";
+  }
   return 0;
 }
 

@@ -4,7 +4,8 @@ add_library(furrow_sim_render STATIC
   camera_model.cpp
   ground_texture.cpp
   renderer.cpp
-  stereo_station.cpp)
+  stereo_station.cpp
+  terrain.cpp)
 add_library(Furrow::sim_render ALIAS furrow_sim_render)
 set_target_properties(furrow_sim_render PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_features(furrow_sim_render PUBLIC cxx_std_17)

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "sim/render/simd_internal.hpp"
+#include "sim/render/terrain.hpp"
 
 namespace furrow::sim {
 
@@ -172,6 +173,24 @@ GroundCameraRenderer::GroundCameraRenderer(CameraSetup setup,
       vignette_.push_back(static_cast<float>(1.0 - realism_.vignetting * 0.5 * (rho2 + rho2 * rho2)));
     }
   }
+  if (realism_.lens_dust_spots > 0 && realism_.lens_dust_opacity > 0) {
+    // Out-of-focus dust on the lens: each spot a Gaussian dimming fixed in the image.
+    const double scale = w / 640.0;
+    for (int k = 0; k < realism_.lens_dust_spots; ++k) {
+      const double sx = w * hash_unit(hash64(seed_, 0xd057, k, 1));
+      const double sy = h * hash_unit(hash64(seed_, 0xd057, k, 2));
+      const double rad =
+          realism_.lens_dust_radius_px * scale * (0.5 + hash_unit(hash64(seed_, 0xd057, k, 3)));
+      const double depth = realism_.lens_dust_opacity * (0.4 + 0.6 * hash_unit(hash64(seed_, 0xd057, k, 4)));
+      for (int j = 0; j < grid_h_; ++j) {
+        for (int i = 0; i < grid_w_; ++i) {
+          const double dx = i * kGridStep - sx, dy = j * kGridStep - sy;
+          vignette_[static_cast<size_t>(j) * grid_w_ + i] *=
+              static_cast<float>(1.0 - depth * std::exp(-(dx * dx + dy * dy) / (rad * rad)));
+        }
+      }
+    }
+  }
   const int cw = (grid_w_ - 1) / kCloudEvery + 2, ch = (grid_h_ - 1) / kCloudEvery + 2;
   for (int j = 0; j < ch; ++j) {
     for (int i = 0; i < cw; ++i) {
@@ -193,6 +212,10 @@ GroundCameraRenderer::GroundCameraRenderer(CameraSetup setup,
   row_dy_.resize(w);
   row_fp_.resize(w);
   row_sky_.resize(w);
+}
+
+void GroundCameraRenderer::set_terrain(std::shared_ptr<const Terrain> terrain) {
+  terrain_ = std::move(terrain);
 }
 
 Eigen::Isometry3d GroundCameraRenderer::world_T_camera(const FrameState& frame) const {
@@ -299,15 +322,19 @@ bool projective_rays_avx2(const RayRow& row, const float* m) {
 
 }  // namespace
 
-void GroundCameraRenderer::render_albedo(const Eigen::Isometry3d& world_T_camera, float* albedo,
-                                         int stride) {
+void GroundCameraRenderer::render_albedo(const std::vector<Eigen::Isometry3d>& rows,
+                                         float* albedo, int stride) {
   const CameraModel& cam = setup_.camera;
   const int w = cam.width(), h = cam.height();
-  const Eigen::Matrix3d r = world_T_camera.linear();
-  const Eigen::Vector3d c = world_T_camera.translation();
+  const bool per_row = rows.size() > 1;
+  const Eigen::Isometry3d& mid = rows[per_row ? rows.size() / 2 : 0];
+  Eigen::Matrix3d r = mid.linear();
+  Eigen::Vector3d c = mid.translation();
   // A camera whose optical axis is exactly vertical maps rays to the ground affinely.
-  const bool affine = std::abs(r(2, 0)) < 1e-12 && std::abs(r(2, 1)) < 1e-12 && r(2, 2) < 0 &&
-                      c.z() > 0;
+  auto vertical = [](const Eigen::Matrix3d& rr, const Eigen::Vector3d& cc) {
+    return std::abs(rr(2, 0)) < 1e-12 && std::abs(rr(2, 1)) < 1e-12 && rr(2, 2) < 0 && cc.z() > 0;
+  };
+  bool affine = vertical(r, c);
 
   // Ground footprint of one pixel along the image axes (Jacobian of the ray/plane map).
   auto footprint_at = [&](double nx, double ny, bool* sky) {
@@ -343,17 +370,51 @@ void GroundCameraRenderer::render_albedo(const Eigen::Isometry3d& world_T_camera
   batch.footprint = constant_fp ? nullptr : row_fp_.data();
   batch.constant_footprint = static_cast<float>(fp_max);
   batch.smooth_row = true;
-  const float r00 = static_cast<float>(r(0, 0)), r01 = static_cast<float>(r(0, 1)),
-              r02 = static_cast<float>(r(0, 2));
-  const float r10 = static_cast<float>(r(1, 0)), r11 = static_cast<float>(r(1, 1)),
-              r12 = static_cast<float>(r(1, 2));
-  const float r20 = static_cast<float>(r(2, 0)), r21 = static_cast<float>(r(2, 1)),
-              r22 = static_cast<float>(r(2, 2));
-  const float cz = static_cast<float>(c.z());
+  float r00, r01, r02, r10, r11, r12, r20, r21, r22, cz;
+  auto set_pose = [&](const Eigen::Isometry3d& pose) {
+    r = pose.linear();
+    c = pose.translation();
+    r00 = static_cast<float>(r(0, 0)), r01 = static_cast<float>(r(0, 1)),
+    r02 = static_cast<float>(r(0, 2));
+    r10 = static_cast<float>(r(1, 0)), r11 = static_cast<float>(r(1, 1)),
+    r12 = static_cast<float>(r(1, 2));
+    r20 = static_cast<float>(r(2, 0)), r21 = static_cast<float>(r(2, 1)),
+    r22 = static_cast<float>(r(2, 2));
+    cz = static_cast<float>(c.z());
+    batch.origin = c.head<2>();
+  };
+  set_pose(mid);
   float* dxr = row_dx_.data();
   float* dyr = row_dy_.data();
   const bool use_simd = detail::simd_enabled();
+  const bool offsets = !off_x_.empty();
+  auto add_offsets = [&](int y) {
+    // Node offsets interpolated down the grid column, then along the row.
+    const int j = y / kGridStep;
+    const float fy = static_cast<float>(y % kGridStep) / kGridStep;
+    const float* a = off_x_.data() + static_cast<size_t>(j) * grid_w_;
+    const float* b = off_y_.data() + static_cast<size_t>(j) * grid_w_;
+    for (int i = 0; i < grid_w_; ++i) {
+      row_off_x_[i] = a[i] + fy * (a[i + grid_w_] - a[i]);
+      row_off_y_[i] = b[i] + fy * (b[i + grid_w_] - b[i]);
+    }
+    for (int x0 = 0, i = 0; x0 < w; x0 += kGridStep, ++i) {
+      const float ax = row_off_x_[i], sx = (row_off_x_[i + 1] - ax) / kGridStep;
+      const float ay = row_off_y_[i], sy = (row_off_y_[i + 1] - ay) / kGridStep;
+      const int n = std::min(kGridStep, w - x0);
+      float* __restrict ox = dxr + x0;
+      float* __restrict oy = dyr + x0;
+      for (int k = 0; k < n; ++k) {
+        ox[k] += ax + static_cast<float>(k) * sx;
+        oy[k] += ay + static_cast<float>(k) * sy;
+      }
+    }
+  };
   for (int y = 0; y < h; ++y) {
+    if (per_row) {
+      set_pose(rows[y]);
+      affine = vertical(r, c);
+    }
     const float* nx = ray_x_.data() + static_cast<size_t>(y) * w;
     const float* ny = ray_y_.data() + static_cast<size_t>(y) * w;
     RayRow row{nx, ny, w, dxr, dyr, row_sky_.data()};
@@ -365,12 +426,14 @@ void GroundCameraRenderer::render_albedo(const Eigen::Isometry3d& world_T_camera
       } else {
         affine_rays_scalar(row, a);
       }
+      if (offsets) add_offsets(y);
       texture_->sample(batch, albedo + static_cast<size_t>(y) * stride);
       continue;
     }
     const float m[10] = {r00, r01, r02, r10, r11, r12, r20, r21, r22, cz};
     const bool row_has_sky =
         use_simd ? projective_rays_avx2(row, m) : projective_rays_scalar(row, m);
+    if (offsets) add_offsets(y);
     if (!constant_fp) {
       for (int x = 0; x < w; ++x) {
         bool sky = false;
@@ -385,6 +448,64 @@ void GroundCameraRenderer::render_albedo(const Eigen::Isometry3d& world_T_camera
         // Sky: brighter towards the horizon.
         if (row_sky_[x] > 0) out[x] = static_cast<float>(realism_.sky_albedo * (1.0 - 0.2 * (row_sky_[x] - 1.0f)));
       }
+    }
+  }
+}
+
+void GroundCameraRenderer::ground_offsets(const FrameState& frame,
+                                          const std::vector<Eigen::Isometry3d>& rows) {
+  const RealismParams& p = realism_;
+  const bool relief = terrain_ && terrain_->has_relief();
+  const bool sway = p.grass_sway_m > 0;
+  if (!relief && !sway) {
+    off_x_.clear();
+    off_y_.clear();
+    return;
+  }
+  const int h = setup_.camera.height();
+  off_x_.assign(static_cast<size_t>(grid_w_) * grid_h_, 0.0f);
+  off_y_.assign(off_x_.size(), 0.0f);
+  row_off_x_.resize(grid_w_);
+  row_off_y_.resize(grid_w_);
+  const std::uint64_t sx = hash64(seed_, 0x9a55), sy = hash64(seed_, 0x9a56);
+  const double inv_size = 1.0 / std::max(1e-3, p.grass_sway_size_m);
+  for (int j = 0; j < grid_h_; ++j) {
+    const int y = std::min(j * kGridStep, h - 1);
+    const Eigen::Isometry3d& pose = rows.size() > 1 ? rows[y] : rows[0];
+    const Eigen::Matrix3d r = pose.linear();
+    const Eigen::Vector3d c = pose.translation();
+    const double t_row = frame.time_s + (rows.size() > 1 ? (y + 0.5 - 0.5 * h) * p.readout_time_s / h : 0.0);
+    for (int i = 0; i < grid_w_; ++i) {
+      const size_t n = static_cast<size_t>(j) * grid_w_ + i;
+      const Eigen::Vector3d d = r * Eigen::Vector3d(node_ray_x_[n], node_ray_y_[n], 1);
+      if (!(d.z() < -1e-9)) continue;
+      const double t0 = -c.z() / d.z();
+      if (t0 * d.norm() > kMaxRangeM) continue;
+      Eigen::Vector2d p0 = c.head<2>() + t0 * d.head<2>(), q = p0;
+      if (relief) {
+        // Fixed-point ray / surface intersection: converges while the relief's slope times the
+        // ray's tangent from the vertical stays below 1 (a downward camera: always). Towards
+        // the horizon (a tilted camera's upper rows) it may not: stop at the first step that
+        // grows, which keeps the surface lifted by its height where the ray met the plane.
+        double last_step = 1e18;
+        for (int it = 0; it < 3; ++it) {
+          const double t = (terrain_->height(q.x(), q.y()) - c.z()) / d.z();
+          const Eigen::Vector2d next = c.head<2>() + t * d.head<2>();
+          const double step = (next - q).norm();
+          if (it > 0 && step >= last_step) break;
+          last_step = step;
+          q = next;
+        }
+      }
+      if (sway) {
+        // Gusts travel over the grass as waves (Taylor's frozen pattern advected at
+        // grass_sway_hz patches per second).
+        const double a = p.grass_sway_hz * t_row;
+        q.x() += p.grass_sway_m * detail::gradient_noise(p0.x() * inv_size + a, p0.y() * inv_size, sx);
+        q.y() += p.grass_sway_m * detail::gradient_noise(p0.x() * inv_size, p0.y() * inv_size + a, sy);
+      }
+      off_x_[n] = static_cast<float>(q.x() - p0.x());
+      off_y_[n] = static_cast<float>(q.y() - p0.y());
     }
   }
 }
@@ -417,9 +538,10 @@ void GroundCameraRenderer::illumination_grid(const FrameState& frame,
   const Eigen::Matrix3d r = world_T_camera.linear();
   const Eigen::Vector3d c = world_T_camera.translation();
   // Slow auto-exposure drift.
-  const double gain = 1.0 + p.gain_drift * detail::gradient_noise(
-                                               frame.time_s / std::max(1e-6, p.gain_drift_time_s),
-                                               0.37, hash64(seed_, 0x6a1));
+  double gain = 1.0 + p.gain_drift * detail::gradient_noise(
+                                         frame.time_s / std::max(1e-6, p.gain_drift_time_s),
+                                         0.37, hash64(seed_, 0x6a1));
+  if (frame.exposure_gain != 1.0) gain *= frame.exposure_gain;
   // Shadow of the vehicle box on the ground, cast along the sun direction.
   const Eigen::Vector3d sun(std::cos(p.sun_elevation_rad) * std::cos(p.sun_azimuth_rad),
                             std::cos(p.sun_elevation_rad) * std::sin(p.sun_azimuth_rad),
@@ -855,6 +977,41 @@ void GroundCameraRenderer::finish(const FrameState& frame, const BlurPlan* blur,
 void GroundCameraRenderer::render(const FrameState& frame, cv::Mat& out) {
   const int w = setup_.camera.width(), h = setup_.camera.height();
   const Eigen::Isometry3d world_T_cam = world_T_camera(frame);
+  // Camera pose of every row: one for a global shutter, else each row at its own time (the
+  // body moved by the twist, perturbed by the vibration and terrain of that moment).
+  const bool rolling = realism_.readout_time_s > 0;
+  if (!rolling) {
+    row_poses_.assign(1, frame.perturbation_at
+                             ? perturbed(frame.world_T_body, frame.perturbation_at(0.0)) *
+                                   setup_.body_T_camera
+                             : world_T_cam);
+  } else {
+    row_poses_.resize(static_cast<size_t>(h));
+    auto dt_of = [&](double y) { return (y + 0.5 - 0.5 * h) * realism_.readout_time_s / h; };
+    // The perturbation at every kGridStep-th row, linear in between (the readout is 1 ms per 16
+    // rows at VGA: even the engine's 19 Hz is smooth at that spacing).
+    std::vector<PosePerturbation> knots;
+    if (frame.perturbation_at) {
+      for (int y = 0; y < h + kGridStep; y += kGridStep) knots.push_back(frame.perturbation_at(dt_of(y)));
+    }
+    for (int y = 0; y < h; ++y) {
+      const double dt = dt_of(y);
+      const Eigen::Isometry3d body =
+          frame.world_T_body * planar_motion(frame.forward_speed_m_s * dt,
+                                             frame.lateral_speed_m_s * dt, frame.yaw_rate_rad_s * dt);
+      PosePerturbation pert = frame.perturbation;
+      if (!knots.empty()) {
+        const PosePerturbation& a = knots[y / kGridStep];
+        const PosePerturbation& b = knots[y / kGridStep + 1];
+        const double w = static_cast<double>(y % kGridStep) / kGridStep;
+        pert.dz_m = a.dz_m + w * (b.dz_m - a.dz_m);
+        pert.roll_rad = a.roll_rad + w * (b.roll_rad - a.roll_rad);
+        pert.pitch_rad = a.pitch_rad + w * (b.pitch_rad - a.pitch_rad);
+      }
+      row_poses_[y] = perturbed(body, pert) * setup_.body_T_camera;
+    }
+  }
+  ground_offsets(frame, row_poses_);
   const Eigen::Vector2d blur = blur_vector(frame);
   const bool blurred = blur.norm() > 0.25;
   BlurPlan plan;
@@ -873,7 +1030,7 @@ void GroundCameraRenderer::render(const FrameState& frame, cv::Mat& out) {
     albedo_.assign(static_cast<size_t>(albedo_stride_) * h, 0.0f);
   }
   float* albedo = albedo_.data() + albedo_margin_;
-  render_albedo(world_T_cam, albedo, albedo_stride_);
+  render_albedo(row_poses_, albedo, albedo_stride_);
   if (blurred) {
     for (int y = 0; y < h; ++y) {
       float* row = albedo + static_cast<size_t>(y) * albedo_stride_;

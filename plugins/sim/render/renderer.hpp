@@ -17,6 +17,7 @@
 // Thread safety: render() uses scratch buffers held by the instance; do not call it concurrently
 // on one instance (use one renderer per thread). Everything else is const.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -88,17 +89,38 @@ struct RealismParams {
   Eigen::Vector3d shadow_box_min{-0.9, -0.45, 0.25};  // body frame, metres
   Eigen::Vector3d shadow_box_max{0.45, 0.45, 1.10};
   double sky_albedo = 0.8;               // brightness of sky pixels (tilted cameras)
+  // Thesis-conditions sources (docs/simulator.md, "Error budget"); the defaults switch them off
+  // and leave the frames exactly as without them.
+  // Rolling shutter: rows are read one after the other over this time, top row first; row y is
+  // exposed (y + 0.5 - h / 2) / h * readout_time_s after the frame time (the centre row).
+  double readout_time_s = 0.0;
+  // Dust on the lens: out-of-focus dark spots fixed in the image (on the vignetting grid).
+  int lens_dust_spots = 0;
+  double lens_dust_opacity = 0.0;        // peak light loss of a spot
+  double lens_dust_radius_px = 30.0;     // 1/e radius at 640 px image width (scales with it)
+  // Cut grass moved by the wind: the visible blades shift by up to about this much on the ground.
+  double grass_sway_m = 0.0;
+  double grass_sway_hz = 1.5;            // gust frequency
+  double grass_sway_size_m = 0.08;       // size of the patches that move together
 };
+
+class Terrain;
 
 struct FrameState {
   std::int64_t index = 0;   // frame number: with the renderer seed, seeds the sensor noise
   double time_s = 0.0;      // drives clouds and gain drift
   Eigen::Isometry3d world_T_body = Eigen::Isometry3d::Identity();  // at mid-exposure
   PosePerturbation perturbation;
-  // Body twist during the exposure (motion blur): forward, leftward speed, yaw rate.
+  // Body twist during the exposure (motion blur): forward, leftward speed, yaw rate. With a
+  // rolling shutter (RealismParams::readout_time_s) it also moves the body from row to row.
   double forward_speed_m_s = 0.0;
   double lateral_speed_m_s = 0.0;
   double yaw_rate_rad_s = 0.0;
+  // Perturbation dt seconds after time_s (rolling shutter: each row its own vibration and
+  // terrain attitude). Empty: `perturbation` for every row.
+  std::function<PosePerturbation(double dt)> perturbation_at;
+  // Auto-exposure gain applied to the whole frame (1: none).
+  double exposure_gain = 1.0;
 };
 
 struct CameraSetup {
@@ -120,6 +142,8 @@ class GroundCameraRenderer {
  public:
   GroundCameraRenderer(CameraSetup setup, std::shared_ptr<const GroundTexture> texture,
                        RealismParams realism = {}, std::uint64_t seed = 1);
+  // Uneven ground (parallax) instead of the plane z = 0; null = the plane.
+  void set_terrain(std::shared_ptr<const Terrain> terrain);
 
   // Renders the frame into `out` (CV_8UC1 at the camera size, reallocated only when needed).
   void render(const FrameState& frame, cv::Mat& out);
@@ -145,7 +169,10 @@ class GroundCameraRenderer {
   };
 
  private:
-  void render_albedo(const Eigen::Isometry3d& world_T_camera, float* albedo, int stride);
+  // world_T_camera of every row (one entry: the same for all rows).
+  void render_albedo(const std::vector<Eigen::Isometry3d>& rows, float* albedo, int stride);
+  // Ground offsets (parallax of the relief, swaying grass) on the illumination grid's nodes.
+  void ground_offsets(const FrameState& frame, const std::vector<Eigen::Isometry3d>& rows);
   BlurPlan blur_plan(const Eigen::Vector2d& blur) const;
   void illumination_grid(const FrameState& frame, const Eigen::Isometry3d& world_T_camera);
   // Per row: motion blur (when `blur`), illumination x gain x vignetting, noise, quantization.
@@ -167,6 +194,10 @@ class GroundCameraRenderer {
   std::vector<std::uint64_t> noise_words_;
   std::vector<float> row_dx_, row_dy_, row_fp_, row_sky_;
   int grid_w_ = 0, grid_h_ = 0;
+  std::shared_ptr<const Terrain> terrain_;
+  std::vector<float> off_x_, off_y_;          // per grid node, metres (empty: no offsets)
+  std::vector<float> row_off_x_, row_off_y_;  // one row, per grid node
+  std::vector<Eigen::Isometry3d> row_poses_;
 };
 
 }  // namespace furrow::sim

@@ -83,6 +83,54 @@ StereoStation::StereoStation(StationParams params, BallParams ball)
   tp.texel_size_m = 0.004;
   tp.tile_size = 512;
   soil_ = std::make_shared<ProceduralGroundTexture>(tp);
+  ideal_ = !params_.left_build && !params_.right_build && params_.rig_roll_rad == 0 &&
+           params_.rig_pitch_rad == 0 && params_.readout_time_s <= 0 && !params_.draw_operator;
+  auto build = [&](const std::optional<StationCameraBuild>& b, CameraModel& cam,
+                   std::vector<double>& rays) {
+    if (!b) {
+      cam = camera_;
+      return;
+    }
+    cam = CameraModel(params_.width, params_.height, b->fx, b->fy, b->cx, b->cy, b->distortion);
+    if (b->distortion.is_zero()) return;
+    // Undistorted ray of every pixel centre, once (Newton per pixel is too slow per frame).
+    rays.resize(2 * static_cast<size_t>(params_.width) * params_.height);
+    for (int y = 0; y < params_.height; ++y) {
+      for (int x = 0; x < params_.width; ++x) {
+        const Vec3 r = cam.ray({static_cast<double>(x), static_cast<double>(y)});
+        const size_t i = 2 * (static_cast<size_t>(y) * params_.width + x);
+        rays[i] = r.x();
+        rays[i + 1] = r.y();
+      }
+    }
+  };
+  build(params_.left_build, left_cam_, left_rays_);
+  build(params_.right_build, right_cam_, right_rays_);
+}
+
+Eigen::Isometry3d StereoStation::rig_T_camera_built(bool right) const {
+  const std::optional<StationCameraBuild>& b = right ? params_.right_build : params_.left_build;
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translation() = Vec3((right ? 0.5 : -0.5) * params_.baseline_m, 0, 0);
+  if (b) {
+    t.translation() += b->offset_m;
+    t.linear() = (Eigen::AngleAxisd(b->yaw_rad, Vec3::UnitY()) *
+                  Eigen::AngleAxisd(b->pitch_rad, Vec3::UnitX()) *
+                  Eigen::AngleAxisd(b->roll_rad, Vec3::UnitZ()))
+                     .toRotationMatrix();
+  }
+  return t;
+}
+
+Eigen::Isometry3d StereoStation::world_T_rig_built(double pan_rad) const {
+  Eigen::Isometry3d t = world_T_rig(pan_rad);
+  if (params_.rig_roll_rad != 0 || params_.rig_pitch_rad != 0) {
+    t.linear() = (Eigen::AngleAxisd(params_.rig_roll_rad, Vec3::UnitX()) *
+                  Eigen::AngleAxisd(params_.rig_pitch_rad, Vec3::UnitY()))
+                     .toRotationMatrix() *
+                 t.linear();
+  }
+  return t;
 }
 
 Eigen::Isometry3d StereoStation::world_T_rig(double pan_rad) const {
@@ -122,6 +170,11 @@ std::optional<Eigen::Vector2d> StereoStation::project_right(const Eigen::Vector3
   return camera_.project(p);
 }
 
+double StereoStation::sun_factor(double time_s) const {
+  const double cloud = smoothstep(0.1, 0.4, detail::gradient_noise(time_s / params_.cloud_period_s, 0.5, hash64(params_.seed, 0x5c)));
+  return 1.0 - params_.cloud_opacity * cloud;
+}
+
 double StereoStation::predicted_disparity(const Eigen::Vector3d& world, double pan_rad) const {
   const double z = (world_T_rig(pan_rad).inverse() * world).z();
   return camera_.fx() * params_.baseline_m / z;
@@ -153,6 +206,26 @@ Eigen::Vector3d StereoStation::shade_ray(const Vec3& o, const Vec3& d, double pi
         best = t;
         what = 2;
         normal = body_T_world.linear().transpose() * nb;
+      }
+    }
+  }
+  if (p.draw_operator) {
+    // The operator: a vertical cylinder in the body frame (ray in body coordinates ob, db).
+    const Eigen::Vector2d c0 = ob.head<2>() - p.operator_body_xy;
+    const Eigen::Vector2d dd = db.head<2>();
+    const double qa = dd.squaredNorm();
+    if (qa > 1e-12) {
+      const double qb = 2 * c0.dot(dd), qc = c0.squaredNorm() - p.operator_radius_m * p.operator_radius_m;
+      const double disc = qb * qb - 4 * qa * qc;
+      if (disc >= 0) {
+        const double t = (-qb - std::sqrt(disc)) / (2 * qa);
+        const double z = ob.z() + t * db.z();
+        if (t > 1e-9 && t < best && z >= 0 && z <= p.operator_height_m) {
+          best = t;
+          what = 5;
+          const Eigen::Vector2d n2 = (c0 + t * dd).normalized();
+          normal = body_T_world.linear().transpose() * Vec3(n2.x(), n2.y(), 0);
+        }
       }
     }
   }
@@ -239,6 +312,11 @@ Eigen::Vector3d StereoStation::shade_ray(const Vec3& o, const Vec3& d, double pi
       const double lit = sun_factor * sunlit(x + Vec3(0, 0, 1e-6));
       return colour * (amb + (1 - amb) * lit);
     }
+    case 5: {
+      // Work clothes, dark blue-grey.
+      const double lit = sun_factor * sunlit(x + 1e-6 * normal);
+      return Vec3(0.16, 0.12, 0.10) * (amb + (1 - amb) * lit * std::max(0.0, normal.dot(sun)));
+    }
     case 4: {
       const double phi = std::atan2(x.y(), x.x());
       const double s = phi * p.hedge_distance_m;
@@ -266,32 +344,26 @@ Eigen::Vector3d StereoStation::shade_ray(const Vec3& o, const Vec3& d, double pi
   }
 }
 
-cv::Mat StereoStation::render_view(const StationFrame& frame,
-                                   const Eigen::Isometry3d& world_T_camera,
+cv::Mat StereoStation::render_view(const StationFrame& frame, bool right,
                                    std::uint64_t noise_seed) const {
   const StationParams& p = params_;
   const int w = p.width, h = p.height;
-  const Vec3 ball_centre = ball_world(frame.world_T_body);
-  const Eigen::Isometry3d body_T_world = frame.world_T_body.inverse();
-  // Lighting change: clouds passing the sun and auto-exposure drift, the same for both cameras.
-  const double cloud = smoothstep(0.1, 0.4, detail::gradient_noise(frame.time_s / p.cloud_period_s, 0.5, hash64(p.seed, 0x5c)));
-  const double sun_factor = 1.0 - p.cloud_opacity * cloud;
+  const CameraModel& cam = right ? right_cam_ : left_cam_;
+  const std::vector<double>& rays = right ? right_rays_ : left_rays_;
+  const Eigen::Isometry3d rig_T_cam = rig_T_camera_built(right);
+  const double t_cam = std::isnan(right ? frame.right_time_s : frame.left_time_s)
+                           ? frame.time_s
+                           : (right ? frame.right_time_s : frame.left_time_s);
+  const Eigen::Vector3d& gain_bgr = right ? frame.right_gain_bgr : frame.left_gain_bgr;
+  // Lighting: clouds passing the sun and auto-exposure drift, the same for both cameras (the
+  // pair's time).
+  const double sun_factor = this->sun_factor(frame.time_s);
   const double gain = 1.0 + p.gain_drift * detail::gradient_noise(frame.time_s / 6.0, 1.5, hash64(p.seed, 0x6a));
-  const Eigen::Matrix3d r = world_T_camera.linear();
-  const Vec3 o = world_T_camera.translation();
-  const double f = camera_.fx(), cx = camera_.cx(), cy = camera_.cy();
-  // The ball's image circle, supersampled 4x4 to get exact-looking edges.
-  const Vec3 bc = world_T_camera.inverse() * ball_centre;
-  Eigen::Vector2d ball_px(-1e9, -1e9);
-  double ball_r_px = 0;
-  if (bc.z() > ball_.radius_m) {
-    ball_px = camera_.project(bc);
-    ball_r_px = f * ball_.radius_m / std::sqrt(std::max(1e-9, bc.squaredNorm() - ball_.radius_m * ball_.radius_m)) * 1.15 + 2.0;
-  }
+  const double fx = cam.fx(), fy = cam.fy(), cx = cam.cx(), cy = cam.cy();
+  const bool distorted = !rays.empty();
   cv::Mat out(h, w, CV_8UC3);
   std::uint64_t state = noise_seed | 1;
   auto next_gauss = [&state]() {
-    // Irwin-Hall of 12 uniforms: mean 0, variance 1, platform-independent.
     double s = 0;
     for (int k = 0; k < 3; ++k) {
       state ^= state >> 12;
@@ -302,8 +374,26 @@ cv::Mat StereoStation::render_view(const StationFrame& frame,
     }
     return s - 6.0;
   };
-  const double corner2 = cx * cx + cy * cy;
+  const double ccx = 0.5 * (w - 1), ccy = 0.5 * (h - 1);
+  const double corner2 = ccx * ccx + ccy * ccy;
   for (int y = 0; y < h; ++y) {
+    // This row's exposure: rig and tractor at that moment.
+    const double t_row = t_cam + (y + 0.5 - 0.5 * h) * p.readout_time_s / h;
+    double pan = frame.pan_rad;
+    Eigen::Isometry3d world_T_body = frame.world_T_body;
+    if (frame.state_at) frame.state_at(t_row, &pan, &world_T_body);
+    const Eigen::Isometry3d world_T_camera = world_T_rig_built(pan) * rig_T_cam;
+    const Eigen::Matrix3d r = world_T_camera.linear();
+    const Vec3 o = world_T_camera.translation();
+    const Vec3 ball_centre = ball_world(world_T_body);
+    const Eigen::Isometry3d body_T_world = world_T_body.inverse();
+    const Vec3 bc = world_T_camera.inverse() * ball_centre;
+    Eigen::Vector2d ball_px(-1e9, -1e9);
+    double ball_r_px = 0;
+    if (bc.z() > ball_.radius_m) {
+      ball_px = cam.project(bc);
+      ball_r_px = fx * ball_.radius_m / std::sqrt(std::max(1e-9, bc.squaredNorm() - ball_.radius_m * ball_.radius_m)) * 1.15 + 2.0;
+    }
     cv::Vec3b* row = out.ptr<cv::Vec3b>(y);
     for (int x = 0; x < w; ++x) {
       const bool near_ball = std::abs(x - ball_px.x()) <= ball_r_px && std::abs(y - ball_px.y()) <= ball_r_px;
@@ -311,17 +401,27 @@ cv::Mat StereoStation::render_view(const StationFrame& frame,
       Vec3 radiance = Vec3::Zero();
       for (int sy = 0; sy < ss; ++sy) {
         for (int sx = 0; sx < ss; ++sx) {
-          const double u = x + (ss > 1 ? (sx + 0.5) / ss - 0.5 : 0.0);
-          const double v = y + (ss > 1 ? (sy + 0.5) / ss - 0.5 : 0.0);
-          const Vec3 d = (r * Vec3((u - cx) / f, (v - cy) / f, 1.0)).normalized();
-          radiance += shade_ray(o, d, 1.0 / f, ball_centre, body_T_world, sun_factor);
+          Vec3 ray;
+          if (ss == 1) {
+            if (distorted) {
+              const size_t i = 2 * (static_cast<size_t>(y) * w + x);
+              ray = Vec3(rays[i], rays[i + 1], 1.0);
+            } else {
+              ray = Vec3((x - cx) / fx, (y - cy) / fy, 1.0);
+            }
+          } else {
+            const double u = x + (sx + 0.5) / ss - 0.5, v = y + (sy + 0.5) / ss - 0.5;
+            ray = distorted ? cam.ray({u, v}) : Vec3((u - cx) / fx, (v - cy) / fy, 1.0);
+          }
+          const Vec3 d = (r * ray).normalized();
+          radiance += shade_ray(o, d, 1.0 / fx, ball_centre, body_T_world, sun_factor);
         }
       }
       radiance /= ss * ss;
-      const double rho2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / corner2;
+      const double rho2 = ((x - ccx) * (x - ccx) + (y - ccy) * (y - ccy)) / corner2;
       const double scale = p.white_level_dn * gain * (1.0 - p.vignetting * 0.5 * (rho2 + rho2 * rho2));
       for (int ch = 0; ch < 3; ++ch) {
-        const double s = std::max(0.0, radiance[ch] * scale);
+        const double s = std::max(0.0, radiance[ch] * scale * gain_bgr[ch]);
         const double sigma = std::sqrt(p.read_noise_dn * p.read_noise_dn + s / p.conversion_gain_e_per_dn);
         row[x][ch] = static_cast<std::uint8_t>(std::clamp(s + sigma * next_gauss(), 0.0, 255.0) + 0.5);
       }
@@ -332,8 +432,7 @@ cv::Mat StereoStation::render_view(const StationFrame& frame,
 
 StereoImages StereoStation::render(const StationFrame& frame) const {
   const std::uint64_t base = hash64(params_.seed, static_cast<std::uint64_t>(frame.index), 0x57e);
-  return {render_view(frame, world_T_left(frame.pan_rad), hash64(base, 1)),
-          render_view(frame, world_T_right(frame.pan_rad), hash64(base, 2))};
+  return {render_view(frame, false, hash64(base, 1)), render_view(frame, true, hash64(base, 2))};
 }
 
 }  // namespace furrow::sim

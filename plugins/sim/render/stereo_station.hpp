@@ -18,8 +18,11 @@
 //
 // Thread safety: render() is const and reentrant.
 #include <cstdint>
+#include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -36,6 +39,17 @@ struct BallParams {
   Eigen::Vector3d albedo_bgr{0.06, 0.05, 0.78};    // saturated red
   double specular = 0.55;                          // highlight strength (white)
   double shininess = 60.0;                         // Blinn-Phong exponent
+};
+
+// One camera of the rig as built (thesis 5.2: two separate web cameras fixed on a platform,
+// never rectified): its own intrinsics and lens distortion, and a small rotation and position
+// error against the ideal camera at -B/2 (left) or +B/2 (right) of the rig centre. Angles in the
+// camera's optical frame: yaw about y (down), pitch about x (right), roll about z (optical axis).
+struct StationCameraBuild {
+  double fx = 700.0, fy = 700.0, cx = 319.5, cy = 239.5;
+  Distortion distortion;
+  double yaw_rad = 0.0, pitch_rad = 0.0, roll_rad = 0.0;
+  Eigen::Vector3d offset_m = Eigen::Vector3d::Zero();
 };
 
 struct StationParams {
@@ -58,6 +72,18 @@ struct StationParams {
   double vignetting = 0.2;
   bool draw_tractor = true;
   std::uint64_t seed = 7;
+  // Thesis-conditions sources (docs/simulator.md, "Error budget"); the defaults give the ideal
+  // rectified, synchronized, global-shutter pair above, byte for byte.
+  std::optional<StationCameraBuild> left_build, right_build;  // nullopt: the ideal camera
+  double rig_roll_rad = 0.0;   // tilt of the pan axis (tripod not level): about world x
+  double rig_pitch_rad = 0.0;  // about world y
+  double readout_time_s = 0.0;  // rolling shutter, top row first (as the ground cameras)
+  // The operator walking behind the tractor (thesis 7: manual driving of a walking tractor):
+  // a vertical cylinder in the body frame that can hide the ball.
+  bool draw_operator = false;
+  Eigen::Vector2d operator_body_xy{-1.3, 0.0};
+  double operator_radius_m = 0.22;
+  double operator_height_m = 1.75;
 };
 
 struct StationFrame {
@@ -65,6 +91,15 @@ struct StationFrame {
   double time_s = 0.0;
   double pan_rad = -M_PI / 4;  // looking along the field diagonal
   Eigen::Isometry3d world_T_body = Eigen::Isometry3d::Identity();  // the tractor
+  // Optional realism. Each camera's exposure time (centre row; NaN = time_s): unsynchronized
+  // web cameras expose up to a frame apart. state_at(t, pan, world_T_body) gives the rig's pan and
+  // the tractor at any time (exposure offsets, rolling shutter); empty = pan_rad and
+  // world_T_body throughout. Per-channel gains (BGR) of each camera: auto exposure x white balance.
+  double left_time_s = std::numeric_limits<double>::quiet_NaN();
+  double right_time_s = std::numeric_limits<double>::quiet_NaN();
+  std::function<void(double t, double* pan_rad, Eigen::Isometry3d* world_T_body)> state_at;
+  Eigen::Vector3d left_gain_bgr = Eigen::Vector3d::Ones();
+  Eigen::Vector3d right_gain_bgr = Eigen::Vector3d::Ones();
 };
 
 struct StereoImages {
@@ -79,6 +114,12 @@ class StereoStation {
   StereoImages render(const StationFrame& frame) const;
 
   const CameraModel& camera() const { return camera_; }
+  // The cameras as built (== camera() when ideal) and their pose in the rig frame.
+  const CameraModel& camera_built(bool right) const { return right ? right_cam_ : left_cam_; }
+  Eigen::Isometry3d rig_T_camera_built(bool right) const;
+  // world_T_rig with the pan axis tilted by rig_roll / rig_pitch.
+  Eigen::Isometry3d world_T_rig_built(double pan_rad) const;
+  bool ideal() const { return ideal_; }
   const StationParams& params() const { return params_; }
   const BallParams& ball() const { return ball_; }
   // Rig centre frame and the two cameras at a pan angle.
@@ -89,12 +130,14 @@ class StereoStation {
   // Pixel of a world point in each camera; nullopt behind it.
   std::optional<Eigen::Vector2d> project_left(const Eigen::Vector3d& world, double pan_rad) const;
   std::optional<Eigen::Vector2d> project_right(const Eigen::Vector3d& world, double pan_rad) const;
+  // Share of direct sun reaching the field at time t (passing clouds), as the images are lit.
+  double sun_factor(double time_s) const;
   // Eq. 5.12: d = f B / Z, Z the depth of the point in the rig frame.
   double predicted_disparity(const Eigen::Vector3d& world, double pan_rad) const;
 
  private:
-  cv::Mat render_view(const StationFrame& frame, const Eigen::Isometry3d& world_T_camera,
-                      std::uint64_t noise_seed) const;
+  // One camera (as built) at its own exposure time, row by row (rolling shutter), with its gains.
+  cv::Mat render_view(const StationFrame& frame, bool right, std::uint64_t noise_seed) const;
   Eigen::Vector3d shade_ray(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
                             double pixel_angle, const Eigen::Vector3d& ball_centre,
                             const Eigen::Isometry3d& body_T_world, double sun_factor) const;
@@ -102,6 +145,9 @@ class StereoStation {
   StationParams params_;
   BallParams ball_;
   CameraModel camera_;
+  bool ideal_ = true;
+  CameraModel left_cam_, right_cam_;
+  std::vector<double> left_rays_, right_rays_;  // undistorted (x, y) per pixel, distorted cameras
   std::shared_ptr<const ProceduralGroundTexture> soil_;
 };
 

@@ -13,6 +13,7 @@
 #include "sim/render/ground_texture.hpp"
 #include "sim/render/renderer.hpp"
 #include "sim/render/stereo_station.hpp"
+#include "sim/render/terrain.hpp"
 #include "test_data.hpp"
 
 namespace furrow::sim {
@@ -416,6 +417,161 @@ TEST(SimRenderStereo, ClutterIsRedDishButNotTheBall) {
   const StereoImages again = station.render(f);
   EXPECT_EQ(cv::norm(pair.left, again.left, cv::NORM_INF), 0.0);
   EXPECT_EQ(cv::norm(pair.right, again.right, cv::NORM_INF), 0.0);
+}
+
+
+// Rolling shutter (RealismParams::readout_time_s): each row sees the ground where the vehicle was
+// when that row was read. Driving forward (the ground moving down the image) the top rows are
+// read earlier, so against a global-shutter frame of the centre row's time the top band is
+// shifted up and the bottom band down by speed x readout / 2 on the ground.
+TEST(SimRenderImage, RollingShutterShiftsEachRowByItsReadTime) {
+  RealismParams gs;
+  gs.shadow_strength = 0;
+  gs.exposure_time_s = 0;
+  RealismParams rs = gs;
+  rs.readout_time_s = 0.030;
+  GroundCameraRenderer global(tractor_downward_setup(), soil(), gs, 3);
+  GroundCameraRenderer rolling(tractor_downward_setup(), soil(), rs, 3);
+  FrameState f;
+  f.index = 4;
+  f.time_s = 2.0;
+  f.world_T_body = world_T_body_from_planar(5.0, 5.0, 0.2);
+  f.forward_speed_m_s = 1.3;
+  const cv::Mat a = global.render(f), b = rolling.render(f);
+  // 1.3 m/s x 15 ms = 19.5 mm = 19.5 px at 1 mm per pixel (image top = forward, so a point seen
+  // earlier lies further up).
+  const double expect = 1.3 * 0.015 / 0.001;
+  auto band_shift = [&](int y0) {
+    const cv::Rect r(0, y0, 640, 160);
+    return ncc_shift(a(r).clone(), b(r).clone(), 64, 30);
+  };
+  // Band centres at rows 80, 240 and 400: read 159.5 / 240 x 15 ms before, 0.5 / 240 x 15 ms
+  // after and 160.5 / 240 x 15 ms after the centre row.
+  const Eigen::Vector2d top = band_shift(0), bottom = band_shift(320);
+  EXPECT_NEAR(top.y(), -expect * (159.5 / 240), 1.5) << top.transpose();
+  EXPECT_NEAR(bottom.y(), expect * (160.5 / 240), 1.5) << bottom.transpose();
+  EXPECT_NEAR(top.x(), 0.0, 1.0);
+  // The centre row is the frame time: no shift there.
+  const Eigen::Vector2d mid = band_shift(160);
+  EXPECT_NEAR(mid.y(), 0.0, 1.0) << mid.transpose();
+}
+
+// Parallax of the relief: the ground raised by h under a camera at height H is seen magnified
+// by H / (H - h) about the foot of the camera, so points off the image centre move outwards.
+TEST(SimRenderImage, TerrainReliefMagnifiesNearerGround) {
+  RealismParams p;
+  p.shadow_strength = 0;
+  p.exposure_time_s = 0;
+  GroundCameraRenderer flat(tractor_downward_setup(), soil(), p, 3);
+  GroundCameraRenderer raised(tractor_downward_setup(), soil(), p, 3);
+  TerrainParams tp;
+  tp.ridge_amplitude_m = 0.05;
+  tp.ridge_spacing_m = 1000.0;  // a crest 5 cm high, flat over the camera's view
+  raised.set_terrain(std::make_shared<Terrain>(tp));
+  FrameState f;
+  f.index = 2;
+  f.world_T_body = world_T_body_from_planar(4.25, 0.0, 0.0);  // camera at x = 5, y = 0: the crest
+  const cv::Mat a = flat.render(f), b = raised.render(f);
+  const double zoom = 0.60 / (0.60 - 0.05);
+  // A patch 160 px right of the centre moves out by 160 (zoom - 1) = 14.5 px.
+  const cv::Rect r(319 + 160 - 60, 239 - 60, 120, 120);
+  const Eigen::Vector2d s = ncc_shift(a(r).clone(), b(r).clone(), 48, 24);
+  EXPECT_NEAR(s.x(), 160 * (zoom - 1), 1.5) << s.transpose();
+  EXPECT_NEAR(s.y(), 0.0, 1.0) << s.transpose();
+  const cv::Rect c(319 - 60, 239 - 60, 120, 120);
+  const Eigen::Vector2d sc = ncc_shift(a(c).clone(), b(c).clone(), 48, 24);
+  EXPECT_NEAR(sc.norm(), 0.0, 1.0) << sc.transpose();
+}
+
+// Lens dust darkens fixed spots of the image, the same in every frame.
+TEST(SimRenderImage, LensDustIsFixedInTheImage) {
+  RealismParams p;
+  p.shadow_strength = 0;
+  p.lens_dust_spots = 6;
+  p.lens_dust_opacity = 0.5;
+  RealismParams clean = p;
+  clean.lens_dust_spots = 0;
+  GroundCameraRenderer dusty(tractor_downward_setup(), soil(), p, 8), plain(tractor_downward_setup(), soil(), clean, 8);
+  cv::Mat ratio_sum(480, 640, CV_64F, cv::Scalar(0));
+  for (int k = 0; k < 2; ++k) {
+    FrameState f;
+    f.index = k;
+    f.time_s = k;
+    f.world_T_body = world_T_body_from_planar(3.0 + 0.7 * k, 2.0, 0.1);
+    cv::Mat a, b;
+    dusty.render(f).convertTo(a, CV_64F);
+    plain.render(f).convertTo(b, CV_64F);
+    cv::Mat ra, rb;
+    cv::blur(a, ra, cv::Size(31, 31));
+    cv::blur(b, rb, cv::Size(31, 31));
+    cv::Mat ratio = ra / (rb + 1.0);
+    double lo = 0;
+    cv::Point where;
+    cv::minMaxLoc(ratio, &lo, nullptr, &where);
+    EXPECT_LT(lo, 0.85) << "frame " << k;
+    ratio_sum += ratio;
+  }
+  double lo = 0;
+  cv::minMaxLoc(ratio_sum / 2, &lo);
+  EXPECT_LT(lo, 0.85);  // the darkest spot is where it was in both frames
+}
+
+// Unsynchronised cameras: the right camera exposed 33 ms after the left while the tractor
+// crosses the view at 1.3 m/s; the ball moves f x 4.3 cm / Z in the right image only, and the
+// measured disparity is off by that much.
+TEST(SimRenderStereo, UnsynchronisedExposureShiftsTheDisparity) {
+  const StereoStation station;
+  StationFrame f;
+  f.index = 3;
+  f.time_s = 5.0;
+  const double range = 8.0, bearing = 0.8;
+  f.world_T_body = world_T_body_from_planar(range * std::cos(bearing), range * std::sin(bearing), bearing + M_PI / 2);
+  const Eigen::Vector3d ball = station.ball_world(f.world_T_body);
+  f.pan_rad = std::atan2(ball.y(), ball.x()) - M_PI / 2;
+  const StereoImages sync = station.render(f);
+  StationFrame u = f;
+  const Eigen::Isometry3d body0 = f.world_T_body;
+  u.left_time_s = 5.0;
+  u.right_time_s = 5.0 + 1.0 / 30;
+  u.state_at = [&](double t, double* pan, Eigen::Isometry3d* body) {
+    *pan = f.pan_rad;
+    *body = body0 * world_T_body_from_planar(1.3 * (t - 5.0), 0, 0);  // forward = across the view
+  };
+  const StereoImages unsync = station.render(u);
+  int n = 0;
+  const auto l0 = red_centroid(sync.left, &n), r0 = red_centroid(sync.right, &n);
+  const auto l1 = red_centroid(unsync.left, &n), r1 = red_centroid(unsync.right, &n);
+  ASSERT_TRUE(l0 && r0 && l1 && r1);
+  EXPECT_NEAR(l1->x(), l0->x(), 0.3);  // the left camera saw the same moment
+  const double z = (station.world_T_rig(f.pan_rad).inverse() * ball).z();
+  const double shift = station.camera().fx() * 1.3 / 30 / z;  // 3.8 px
+  EXPECT_NEAR(std::abs((l1->x() - r1->x()) - (l0->x() - r0->x())), shift, 0.5);
+}
+
+// The rig as built: the right camera turned by 5 mrad about the vertical moves the ball by
+// f x 5 mrad = 3.5 px in the right image only (a disparity offset the range law has to absorb).
+TEST(SimRenderStereo, BuiltCameraTurnedOnThePlatformShiftsItsImage) {
+  StationParams p;
+  StationCameraBuild right;
+  right.yaw_rad = 0.005;
+  p.right_build = right;
+  const StereoStation built(p);
+  const StereoStation ideal;
+  EXPECT_FALSE(built.ideal());
+  EXPECT_TRUE(ideal.ideal());
+  StationFrame f;
+  f.index = 1;
+  f.world_T_body = world_T_body_from_planar(5.0, 6.0, 0.3);
+  const Eigen::Vector3d ball = ideal.ball_world(f.world_T_body);
+  f.pan_rad = std::atan2(ball.y(), ball.x()) - M_PI / 2;
+  const StereoImages a = ideal.render(f), b = built.render(f);
+  int n = 0;
+  const auto la = red_centroid(a.left, &n), ra = red_centroid(a.right, &n);
+  const auto lb = red_centroid(b.left, &n), rb = red_centroid(b.right, &n);
+  ASSERT_TRUE(la && ra && lb && rb);
+  EXPECT_NEAR(lb->x(), la->x(), 0.05);
+  EXPECT_NEAR(std::abs(rb->x() - ra->x()), 700 * 0.005, 0.3);
+  EXPECT_NEAR(rb->y(), ra->y(), 0.3);
 }
 
 }  // namespace

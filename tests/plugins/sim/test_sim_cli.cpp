@@ -11,6 +11,7 @@
 #include "io/dataset.hpp"
 #include "scenario.hpp"
 #include "sim_cli.hpp"
+#include "sim_cli_test_util.hpp"
 #include "test_data.hpp"
 
 namespace fs = std::filesystem;
@@ -18,26 +19,10 @@ using namespace furrow::sim;
 
 namespace {
 
-fs::path temp_dir(const std::string& name) {
-  const fs::path p =
-      fs::temp_directory_path() / ("furrow_simcli_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
-
-std::string read_bytes(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
+fs::path temp_dir(const std::string& name) { return test::temp_dir("furrow_simcli_", name); }
+using test::read_bytes;
 int run(const std::vector<std::string>& args, std::string* err_text = nullptr) {
-  std::ostringstream out, err;
-  const int rc = run_sim_cli(args, out, err);
-  if (err_text) *err_text = err.str();
-  return rc;
+  return test::run_sim(args, err_text);
 }
 
 // A shorter copy of small_default (same sensors) so the test stays quick.
