@@ -46,6 +46,9 @@ void MatchNode::declare(Contract<Params>& c) {
       .choices({"redness", "intensity"});
   c.param(&Params::refine_centroid, "refine_centroid",
           "refine the disparity on the tag-coloured blob centroids of both images");
+  c.param(&Params::grow_template, "grow_template",
+          "a tag larger than the template grows the template to the tag plus 8 px (false: always "
+          "template_size, as the thesis)");
   c.param(&Params::refine_max_shift, "refine_max_shift",
           "largest change of disparity the centroid refinement may make").unit("px").range(0, 50);
   c.param(&Params::hue_min, "hue_min", "tag colour for the template size and the refinement (keep equal to tag_detect)")
@@ -133,7 +136,7 @@ msg::TagObservation MatchNode::match(const Params& p, const TagDetector& colour_
   // A near tag is larger than the template: the template grows to the blob plus a margin, so it
   // holds the tag's outline rather than a patch of smooth shading.
   ScanlineMatchParams mp = matcher_params(p);
-  if (blob_r) {
+  if (blob_r && p.grow_template) {
     // Largest side that still fits around right_px (the window must lie inside the image).
     const double room = std::min({tag.right_px.x, right.cols - 1 - tag.right_px.x, tag.right_px.y,
                                   right.rows - 1 - tag.right_px.y});

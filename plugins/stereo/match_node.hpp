@@ -38,6 +38,7 @@ class MatchNode : public Node {
     std::string feature = "redness";
     bool refine_centroid = true;
     double refine_max_shift = 3.0;
+    bool grow_template = true;
     double hue_min = 345.0;
     double hue_max = 10.0;
     double sat_min = 0.80;

@@ -42,6 +42,10 @@ void RangeBearingNode::declare(Contract<Params>& c) {
   c.param(&Params::station_x, "station_x", "station position in the world (thesis: the field corner)").unit("m");
   c.param(&Params::station_y, "station_y", "station position in the world").unit("m");
   c.param(&Params::station_theta, "station_theta", "rotation of the station frame in the world (0: pan and bearing as in eq. 5.13)").unit("rad");
+  c.param(&Params::pan, "pan",
+          "pan angle of eq. 5.13 from the servo packet: applied (the angle it reports having "
+          "reached) or commanded (the target sent, all a servo without read-back tells: the thesis)")
+      .choices({"applied", "commanded"});
 }
 
 Status RangeBearingNode::open(Context& ctx) {
@@ -106,7 +110,12 @@ Status RangeBearingNode::process(const InputSet& in, OutputSet& out) {
   const msg::ServoCommand* servo = in.get(kServo);
   std::string reason;
   msg::RangeBearing m;
-  if (tag) m = measure(*tag, servo ? servo->applied_pan_angle : tag->pan_angle, &reason);
+  if (tag) {
+    const double pan = !servo                  ? tag->pan_angle
+                       : p_.pan == "commanded" ? servo->pan_angle
+                                               : servo->applied_pan_angle;
+    m = measure(*tag, pan, &reason);
+  }
   if (!m.valid) ctx_->count(reason.empty() ? "invalid" : reason);
   out.emit(kRange, in.stamp(), m);
   return Status::ok();

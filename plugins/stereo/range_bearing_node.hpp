@@ -47,6 +47,7 @@ class RangeBearingNode : public Node {
     double station_x = 0.0;
     double station_y = 0.0;
     double station_theta = 0.0;
+    std::string pan = "applied";
   };
   static constexpr Input<msg::TagObservation> kTag{"tag", "matched tag (disparity, left_px, right_px)"};
   static constexpr Input<msg::ServoCommand> kServo{

@@ -45,6 +45,10 @@ void TagDetectNode::declare(Contract<Params>& c) {
       .choices({"largest", "nearest"});
   c.param(&Params::ambiguity_penalty, "ambiguity_penalty",
           "confidence loss when a rival blob is as large as the chosen one").range(0, 1);
+  c.param(&Params::position, "position",
+          "where the tag is: centroid (sub-pixel mean of the blob) or peak (the thesis' Pmax, the "
+          "first maximum of the smoothed mask, whole pixels)")
+      .choices({"centroid", "peak"});
 }
 
 TagDetectorParams TagDetectNode::detector_params(const Params& p) {
@@ -77,12 +81,13 @@ Status TagDetectNode::process(const InputSet& in, OutputSet& out) {
   msg::TagObservation tag;
   const TagDetection d = pair ? detector_.detect(pair->right.image, previous_) : TagDetection{};
   if (d.found) {
-    if (template_window(pair->right.image.size(), d.center, p_.template_size).area() == 0) {
+    const cv::Point2d at = p_.position == "peak" ? cv::Point2d(d.peak.x, d.peak.y) : d.center;
+    if (template_window(pair->right.image.size(), at, p_.template_size).area() == 0) {
       ctx_->count("template_outside");
     } else {
       tag.found = true;
       tag.confidence = d.confidence;
-      tag.right_px = d.center;
+      tag.right_px = at;
       previous_ = d.center;
       if (d.candidates > 1) ctx_->count("ambiguous");
     }

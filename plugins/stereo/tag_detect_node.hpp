@@ -37,6 +37,7 @@ class TagDetectNode : public Node {
     int max_blob_count = 4;
     std::string selection = "largest";
     double ambiguity_penalty = 0.5;
+    std::string position = "centroid";
   };
   static constexpr Input<msg::ImagePair> kStereo{"stereo", "rectified BGR stereo pair"};
   static constexpr Output<msg::TagObservation> kTag{

@@ -7,6 +7,7 @@ furrow_add_test(test_stereo
     test_geometry.cpp
     test_bad_input.cpp
     test_servo.cpp
+    test_thesis_params.cpp
   LIBS furrow_stereo_nodes furrow_stereo_core opencv_imgcodecs)
 
 if(TARGET furrow_sim_render)
