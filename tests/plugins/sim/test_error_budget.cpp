@@ -330,6 +330,37 @@ TEST(ErrorBudget, ThesisDatasetAndIndependentSources) {
   fs::remove_all(root);
 }
 
+// Every source on (the forward camera and the wind in the cut grass too): the same scenario and
+// seed give the same bytes in every file, another seed gives other draws. The sources draw from
+// hashed seed streams, never from a shared generator, so this holds whatever the render order.
+TEST(ErrorBudget, ThesisDatasetSameSeedIsBitIdentical) {
+  const fs::path root = temp_dir("thesis_twice");
+  std::ofstream(root / "s.yaml")
+      << kTiny << "  front: {preset: forward, rate_hz: 15, width: 160, height: 120}\n"
+      << "texture: cut_grass\nrealism: {preset: thesis}\n";
+  std::string err;
+  for (const char* out : {"a", "b"})
+    ASSERT_EQ(run({(root / "s.yaml").string(), "--out", (root / out).string(), "--quiet"}, &err), 0)
+        << err;
+  ASSERT_EQ(run({(root / "s.yaml").string(), "--out", (root / "c").string(), "--seed", "2",
+                 "--quiet"},
+                &err),
+            0)
+      << err;
+  std::size_t files = 0;
+  for (const auto& e : fs::recursive_directory_iterator(root / "a")) {
+    if (!e.is_regular_file()) continue;
+    const fs::path rel = fs::relative(e.path(), root / "a");
+    EXPECT_EQ(read_bytes(e.path()), read_bytes(root / "b" / rel)) << rel;
+    ++files;
+  }
+  EXPECT_GT(files, 40u);  // down, front, both station cameras, calibrations, csv files
+  EXPECT_NE(dataset_digest(root / "a"), dataset_digest(root / "c"));
+  EXPECT_NE(read_bytes(root / "a" / "calib" / "stereo.yaml"),
+            read_bytes(root / "c" / "calib" / "stereo.yaml"));  // another rig as built
+  fs::remove_all(root);
+}
+
 TEST(ErrorBudget, TerrainReliefSinkageAndAttitude) {
   TerrainParams p;
   p.clod_rms_m = 0.012;
