@@ -1,5 +1,6 @@
 // furrow: the command-line front end. `furrow --help` lists the verbs.
 #include <atomic>
+#include <chrono>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
@@ -8,7 +9,9 @@
 #include <iostream>
 #include <map>
 #include <optional>
+#include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "cli_common.hpp"
@@ -30,17 +33,26 @@
 #ifdef FURROW_HAVE_AB_CLI
 #include "ab_cli.hpp"
 #endif
+#ifdef FURROW_HAVE_VIEW_CLI
+#include "furrow/view/view.hpp"
+#endif
+#ifdef FURROW_HAVE_IMPORT_CLI
+#include "import_cli.hpp"
+#endif
 
 namespace {
 
 std::atomic<bool> g_stop{false};
+std::atomic<bool> g_force{false};
 
+// First Ctrl-C / SIGTERM: stop the sources and drain. Second: stop draining at once (outputs are
+// still closed and kept). Third: the default action, the process ends now (output files still
+// hold every line up to a fraction of a second before, in their .partial names).
 extern "C" void on_signal(int sig) {
-  if (g_stop.exchange(true)) {
-    // Second Ctrl-C: the user means it.
-    std::signal(sig, SIG_DFL);
-    std::raise(sig);
-  }
+  if (!g_stop.exchange(true)) return;
+  if (!g_force.exchange(true)) return;
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
 }
 
 constexpr const char* kUsage = R"(usage: furrow <verb> [options]
@@ -51,11 +63,14 @@ Verbs:
   dot GRAPH      print the graph as Graphviz DOT
   freeze GRAPH   write the graph with every ${var}, --set and default pinned (-o FILE, or stdout),
                  for deployment (docs/deploy.md)
-  nodes [TYPE]   list node types found on the plugin path, or describe one
+  nodes [TYPE]   list node types found on the plugin path, or describe one (a type whose ports
+                 come from its parameters, python.node, with them: --set module=F.py --set class=C)
   eval           compare an estimated trajectory with ground truth (furrow eval --help)
   sim            simulate a scenario into a dataset (furrow sim --help)
   calibrate      chessboard camera / stereo calibration (furrow calibrate --help)
   ab             run an A/B experiment: variants x datasets -> report (furrow ab --help)
+  view OUT       replay a finished run's output folder in the browser (furrow view --help)
+  import         turn an outside recording into a dataset (furrow import --help)
 
 Graph options (run, check, dot, freeze):
   --var NAME=VALUE        set ${NAME} in the graph file (repeatable)
@@ -67,9 +82,24 @@ Run options:
   --realtime F            live mode: replay recorded sources at F x recorded speed (default 1)
   --stats                 print per-node calls, latency p50/p99, queue depth, drops
   --trace FILE            write a Chrome trace-event JSON (open it in Perfetto)
+  --view PORT             serve the live view at http://127.0.0.1:PORT/ (0: any free port);
+                          writes ${out}/view.json at the end for `furrow view` (docs/view.md)
+  --view-bind ADDR        address the view listens on (default 127.0.0.1, loopback only)
+  --view-wait             start the run once a browser has connected to the view
+  --drain-timeout S       after Ctrl-C or a failure, wait at most S seconds (default 5) for
+                          queued work; a node still stuck then is named and the run exits 1
+  --allow-insecure-plugins  load plugin folders/files that every user may write (refused by
+                          default; also FURROW_ALLOW_INSECURE_PLUGINS=1)
+  --max-degraded F        fail (exit 1) when a node had no usable output on more than this share
+                          of its calls, e.g. 0.05 (overrides the graph's `max_degraded`). Every
+                          run warns once per node above 5 % and ends with a summary of them.
 
 Plugins are searched in FURROW_PLUGIN_PATH (colon-separated) and next to this binary.
-Exit status: 0 success, 1 the run failed, 2 bad usage or an invalid graph.
+Ctrl-C (SIGINT) or SIGTERM drains and stops (exit 130); a second one stops without draining.
+Output files are written as <file>.partial while running and renamed when the run ends well;
+a failed run keeps its .partial and leaves an earlier result alone (docs/graph_yaml.md).
+Exit status: 0 success, 1 the run failed (a node error, a crash, a stuck node), 2 bad usage or
+an invalid graph, 130 stopped by a signal.
 )";
 
 struct Args {
@@ -81,6 +111,10 @@ struct Args {
   std::string output;  // freeze -o
   std::vector<std::string> graph_args;  // the --var/--set given, as typed (freeze header)
   bool help = false;
+  int view_port = -1;  // --view: -1 = no view
+  bool view_wait = false;
+  std::string view_bind = "127.0.0.1";
+  bool allow_insecure_plugins = false;
 };
 
 int usage_error(const std::string& msg) {
@@ -151,8 +185,47 @@ std::optional<Args> parse_args(int argc, char** argv, int& status) {
         return std::nullopt;
       }
       a.run.realtime_factor = f;
+    } else if (s == "--view-wait") {
+      a.view_wait = true;
+    } else if (s == "--view" || s == "--view-bind") {
+      auto x = value(s.c_str());
+      if (!x) return std::nullopt;
+      if (s == "--view-bind") {
+        a.view_bind = *x;
+      } else {
+        char* end = nullptr;
+        const long p = std::strtol(x->c_str(), &end, 10);
+        if (*end != '\0' || p < 0 || p > 65535) {
+          status = usage_error("--view expects a port 0..65535, got '" + *x + "'");
+          return std::nullopt;
+        }
+        a.view_port = static_cast<int>(p);
+      }
+    } else if (s == "--drain-timeout") {
+      auto x = value("--drain-timeout");
+      if (!x) return std::nullopt;
+      char* end = nullptr;
+      const double t = std::strtod(x->c_str(), &end);
+      if (*end != '\0' || !(t >= 0) || t > 3600) {
+        status = usage_error("--drain-timeout expects seconds in [0, 3600], got '" + *x + "'");
+        return std::nullopt;
+      }
+      a.run.drain_timeout_s = t;
+    } else if (s == "--allow-insecure-plugins") {
+      a.allow_insecure_plugins = true;
     } else if (s == "--stats") {
       a.run.collect_stats = true;
+    } else if (s == "--max-degraded") {
+      auto x = value("--max-degraded");
+      if (!x) return std::nullopt;
+      char* end = nullptr;
+      const double f = std::strtod(x->c_str(), &end);
+      if (x->empty() || *end != '\0' || !(f >= 0.0 && f <= 1.0)) {
+        status = usage_error("--max-degraded expects a share from 0 to 1 (e.g. 0.05), got '" + *x +
+                             "'");
+        return std::nullopt;
+      }
+      a.run.max_degraded = f;
     } else if (s == "--trace") {
       auto x = value("--trace");
       if (!x) return std::nullopt;
@@ -177,6 +250,7 @@ std::optional<Args> parse_args(int argc, char** argv, int& status) {
 }
 
 void load_plugins(furrow::NodeRegistry& registry, const Args& a) {
+  registry.set_allow_insecure(a.allow_insecure_plugins);
   for (const auto& d : a.plugin_dirs) registry.load_directory(d);
   registry.load_default_path();
 }
@@ -195,6 +269,7 @@ std::optional<furrow::ValidatedGraph> load_graph(const Args& a, const furrow::No
   }
   try {
     furrow::GraphSpec spec = furrow::parse_graph_file(a.positional[0], a.graph);
+    for (const auto& note : spec.notes) std::cerr << note << "\n";
     return furrow::validate_graph(spec, registry);
   } catch (const furrow::GraphError& e) {
     std::cerr << e.what() << "\n";
@@ -226,6 +301,28 @@ int cmd_nodes(const Args& a) {
       rc = 2;
       continue;
     }
+    if (t->info->specialize && !a.graph.sets.empty()) {
+      // A type whose ports come from its parameters (python.node): describe it with those given
+      // as --set PARAM=VALUE, as a graph would make it.
+      std::string yaml;
+      for (const auto& s : a.graph.sets) {
+        const auto eq = s.find('=');
+        if (eq == std::string::npos) return usage_error("--set expects PARAM=VALUE, got '" + s + "'");
+        yaml += s.substr(0, eq) + ": " + s.substr(eq + 1) + "\n";
+      }
+      try {
+        std::map<std::string, furrow::ParamValue> values;
+        furrow::make_params_from_yaml(*t->info, yaml, "--set", &values);
+        furrow::RegisteredType special = *t;
+        const auto info = t->info->specialize(values, std::filesystem::current_path());
+        special.info = info.get();
+        std::cout << furrow::cli::describe_type(special) << "\n";
+      } catch (const std::exception& e) {
+        std::cerr << "furrow: " << name << ": " << e.what() << "\n";
+        rc = 2;
+      }
+      continue;
+    }
     std::cout << furrow::cli::describe_type(*t) << "\n";
   }
   return rc;
@@ -237,6 +334,8 @@ int cmd_graph(const Args& a) {
   int status = 0;
   auto graph = load_graph(a, registry, status);
   if (!graph) return status;
+  // The graph does not need them, but a library that failed to load is worth a word.
+  print_plugin_errors(registry);
   if (a.verb == "check") {
     std::cout << a.positional[0] << ": ok (" << graph->nodes.size() << " nodes, "
               << graph->edges.size() << " edges)\n";
@@ -278,8 +377,68 @@ int cmd_graph(const Args& a) {
   std::signal(SIGTERM, on_signal);
   furrow::RunOptions options = a.run;
   options.stop_flag = &g_stop;
+#ifdef FURROW_HAVE_VIEW_CLI
+  std::unique_ptr<furrow::view::ViewServer> view;
+  if (a.view_port >= 0) {
+    // The view taps the graph with one more sink (view.tap), wired to what the page shows.
+    try {
+      furrow::view::ViewOptions vo;
+      vo.bind = a.view_bind;
+      vo.port = a.view_port;
+      view = std::make_unique<furrow::view::ViewServer>(vo);
+      registry.add(view->tap_type(), "furrow --view");
+      std::vector<std::string> taps;
+      const furrow::GraphSpec spec = furrow::view::add_taps(*graph, &taps);
+      graph = furrow::validate_graph(spec, registry);
+      view->set_info(graph->spec.name, a.positional[0], furrow::to_string(options.mode));
+      std::cerr << "furrow: view at " << view->url() << " (" << (taps.empty() ? "stats only" : "");
+      for (std::size_t i = 0; i < taps.size(); ++i) std::cerr << (i ? ", " : "") << taps[i];
+      std::cerr << ")" << std::endl;
+      if (a.view_wait) {
+        std::cerr << "furrow: waiting for a browser at " << view->url() << std::endl;
+        while (view->clients() == 0 && !g_stop) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        std::cerr << "furrow: a browser is connected, running" << std::endl;
+      }
+    } catch (const furrow::GraphError& e) {
+      std::cerr << e.what() << "\n";
+      return 2;
+    } catch (const std::exception& e) {
+      std::cerr << "furrow: " << e.what() << "\n";
+      return 1;
+    }
+    options.collect_stats = true;  // node latencies for the page
+    options.on_progress = [&view](const furrow::RunResult& r) { view->on_progress(r); };
+  }
+#else
+  if (a.view_port >= 0) return usage_error("this furrow was built without the view (libboost-dev)");
+#endif
+  options.force_stop_flag = &g_force;
+  options.on_stuck = [&](const furrow::RunResult& r) {
+    std::cerr << "furrow: run failed: " << r.status.message() << "\n";
+    std::cerr.flush();
+    std::_Exit(1);
+  };
   const furrow::RunResult result = furrow::run_graph(*graph, options);
-  if (options.collect_stats) std::cerr << furrow::format_stats(result);
+  if (a.run.collect_stats) std::cerr << furrow::format_stats(result);
+#ifdef FURROW_HAVE_VIEW_CLI
+  if (view) {
+    view->finish(result);
+    // For `furrow view OUT` later: the run as the page showed it.
+    const auto out = graph->spec.vars.find("out");
+    if (out != graph->spec.vars.end() && std::filesystem::is_directory(out->second)) {
+      const std::filesystem::path file = std::filesystem::path(out->second) / "view.json";
+      std::ofstream f(file, std::ios::trunc);
+      f << view->history_json() << "\n";
+      if (f) std::cerr << "furrow: view history in " << file.string() << "\n";
+    }
+  }
+#endif
+  // Always, with or without --stats: a node that produced nothing usable must not go unnoticed.
+  const std::string degraded = furrow::format_degraded(result);
+  if (!degraded.empty()) {
+    std::istringstream lines(degraded);
+    for (std::string l; std::getline(lines, l);) std::cerr << "furrow: degraded: " << l << "\n";
+  }
   if (result.status.is_error()) {
     std::cerr << "furrow: run failed: " << result.status.message() << "\n";
     return 1;
@@ -295,6 +454,8 @@ int cmd_graph(const Args& a) {
 
 int main(int argc, char** argv) {
   furrow::keep_freed_memory();
+  // A crash or an exit() inside plugin code says where it happened and keeps the outputs.
+  furrow::install_crash_handlers();
   int status = 0;
   // Verbs with their own options, implemented in their own libraries.
   if (argc >= 2) {
@@ -311,6 +472,12 @@ int main(int argc, char** argv) {
 #endif
 #ifdef FURROW_HAVE_AB_CLI
     if (verb == "ab") return furrow::ab::run_ab_cli(rest, std::cout, std::cerr);
+#endif
+#ifdef FURROW_HAVE_VIEW_CLI
+    if (verb == "view") return furrow::view::run_view_cli(rest, std::cout, std::cerr);
+#endif
+#ifdef FURROW_HAVE_IMPORT_CLI
+    if (verb == "import") return furrow::importer::run_import_cli(rest, std::cout, std::cerr);
 #endif
   }
   auto args = parse_args(argc, argv, status);

@@ -8,6 +8,7 @@
 //   frame (x forward, y left, origin at the axle centre): `prev` in body(k-1), `cur` the same ground
 //   point in body(k). vo.ground_projection emits these; vo.icr, vo.rigid_motion and vo.arc_motion
 //   accept only these. `camera` keeps the camera id either way.
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,13 @@ class FrameGate {
 // Zero motion, zero confidence: what a motion node emits when it has nothing to say.
 msg::GroundDisplacement no_motion(const std::string& camera);
 
+// Tells the runtime (Context::degraded) why a motion node emits no motion for field `f`, of which
+// `usable` tracks were usable: "no_tracks", "too_few_tracks" (fewer than `min_tracks`) or
+// "zero_confidence". A field without tracks is not reported when it is the first the node sees
+// (`first_field`): the first frame of a stream has nothing to be tracked from.
+void report_no_motion(Context& ctx, const msg::FlowField& f, std::size_t usable,
+                      std::size_t min_tracks, bool first_field);
+
 struct MotionStatistics {
   double var_dx = 0.0, var_dy = 0.0, var_dtheta = 0.0;
 };
@@ -58,6 +66,13 @@ MotionStatistics motion_statistics(const std::vector<Eigen::Vector2d>& prev,
                                    VarianceMode mode, double min_variance, double fallback_var);
 
 VarianceMode parse_variance_mode(const std::string& s);
+
+// The camera matrix and its image size from an OpenCV calibration YAML (camera_matrix,
+// image_width, image_height); the error names the file and what is missing.
+Status load_camera_matrix(const std::filesystem::path& path, cv::Matx33d& k, cv::Size& size);
+// That camera matrix for an image of `size` (the undistort node may resize), in the pixel-centre
+// convention: c' = (c + 0.5) * scale - 0.5.
+cv::Matx33d scale_camera_matrix(const cv::Matx33d& k, cv::Size calibrated, cv::Size size);
 
 // Replaces non-finite fields of a displacement by zero motion with zero confidence.
 bool displacement_is_finite(const msg::GroundDisplacement& d);

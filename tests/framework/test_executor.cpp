@@ -292,11 +292,15 @@ nodes:
   for (const char* key : {"f_src", "f_boom", "f_rec"}) {
     EXPECT_EQ(Store::get().events(key), (std::vector<std::string>{"open", "close"})) << key;
   }
-  // The csv sink was closed: its file holds the header and one complete line per packet it got.
+  // The csv sink was closed: the run failed, so its lines are kept in out.csv.partial (out.csv
+  // is not created), one complete line for each of the 10 packets before the failing one (in
+  // replay exactly those, whatever the thread timing).
   const auto& sink = stats(r, "sink");
   EXPECT_LE(sink.calls, 10);
+  EXPECT_EQ(sink.calls, 10);
+  EXPECT_FALSE(fs::exists(csv));
   bool newline = false;
-  const auto lines = read_lines(csv, &newline);
+  const auto lines = read_lines(csv.string() + ".partial", &newline);
   EXPECT_TRUE(newline) << "last line incomplete: not flushed";
   ASSERT_EQ(static_cast<std::int64_t>(lines.size()), 1 + sink.calls);
   EXPECT_EQ(lines[0], "stamp_ns,type,value");
@@ -432,6 +436,88 @@ TEST_P(ExecutorStop, StopFlagEndsAnEndlessSourceAndClosesEveryNode) {
 INSTANTIATE_TEST_SUITE_P(Modes, ExecutorStop, ::testing::Values(RunMode::kReplay, RunMode::kLive),
                          [](const auto& info) { return std::string(furrow::to_string(info.param)); });
 
+// Live mode, a reentrant node whose first call finishes after later ones: what it emits still
+// reaches its successor in input order (before: later frames overtook, and a node that checks
+// its stamps rejected them, e.g. vo.klt behind the reentrant undistort).
+TEST(ExecutorLive, ReentrantNodeKeepsThePacketOrderOfItsSource) {
+  Store::get().clear();
+  const auto g2 = validate(R"(nodes:
+  - id: src
+    type: t.source
+    params: {count: 60, key: ov_src}
+  - id: ov
+    type: t.overtake
+    params: {key: ov}
+    inputs: {in: src.out}
+  - id: rec
+    type: t.record
+    params: {key: ov_rec}
+    inputs: {a: ov.out}
+)");
+  furrow::RunOptions o;
+  o.mode = RunMode::kLive;
+  o.realtime_factor = 0;
+  o.threads = 4;
+  const auto r = furrow::run_graph(g2, o);
+  ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+  const auto recs = Store::get().records("ov_rec");
+  ASSERT_EQ(recs.size(), 60u);
+  for (std::size_t i = 0; i < recs.size(); ++i) {
+    EXPECT_EQ(recs[i].value, static_cast<double>(i)) << "packet " << i << " out of order";
+  }
+  std::printf("calls that finished before the first one: %lld\n",
+              static_cast<long long>(Store::get().counter("ov.overtaken").load()));
+}
+
+// Live back-pressure holds a source back only for fifo lanes it feeds through fifo edges: a
+// blocked node on another source's branch, or behind a `latest` edge, must not stop it (before:
+// any full queue anywhere made every source wait; a slow logger tripped the actuator watchdog).
+// The blocked node is opened only once the fast branch got all its packets (or a guard expired).
+class ExecutorBackPressure : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ExecutorBackPressure, BlockedUnrelatedBranchDoesNotHoldTheSourceBack) {
+  Store::get().clear();
+  const std::string which = GetParam();
+  const std::string slow_branch =
+      which == std::string("other_source")
+          ? "  - id: other\n    type: t.source\n    params: {count: 20, key: bp_other}\n"
+            "  - id: gate\n    type: t.gate\n    params: {key: bp_gate}\n"
+            "    inputs: {in: {from: other.out, capacity: 1}}\n"
+          : "  - id: p\n    type: util.pass\n    inputs: {in: {from: src.out, queue: latest}}\n"
+            "  - id: gate\n    type: t.gate\n    params: {key: bp_gate}\n"
+            "    inputs: {in: {from: p.out, capacity: 1}}\n";
+  const auto g = validate("nodes:\n"
+                          "  - id: src\n    type: t.source\n    params: {count: 300, key: bp_src}\n"
+                          "  - id: rec\n    type: t.record\n    params: {key: bp_rec}\n"
+                          "    inputs: {a: src.out}\n" +
+                          slow_branch +
+                          "  - id: sink\n    type: t.record\n    params: {key: bp_sink}\n"
+                          "    inputs: {a: gate.out}\n");
+  std::atomic<std::size_t> at_release{0};
+  std::thread opener([&] {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (Store::get().records("bp_rec").size() < 300 &&
+           std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    at_release = Store::get().records("bp_rec").size();
+    Store::get().counter("bp_gate.open") = 1;
+  });
+  furrow::RunOptions o;
+  o.mode = RunMode::kLive;
+  o.realtime_factor = 0;
+  o.threads = 4;
+  const auto r = furrow::run_graph(g, o);
+  opener.join();
+  ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+  EXPECT_EQ(at_release.load(), 300u) << "the fast branch waited for the blocked one";
+  EXPECT_EQ(Store::get().records("bp_rec").size(), 300u);
+}
+
+INSTANTIATE_TEST_SUITE_P(Branches, ExecutorBackPressure,
+                         ::testing::Values("other_source", "behind_latest"),
+                         [](const auto& info) { return std::string(info.param); });
+
 TEST(Executor, StatsTableNamesEveryNode) {
   Store::get().clear();
   const auto g = validate(kDeterminism);
@@ -448,6 +534,121 @@ TEST(Executor, StatsTableNamesEveryNode) {
   const std::string table = furrow::format_stats(r);
   for (const auto& n : r.nodes) EXPECT_NE(table.find(n.id), std::string::npos) << n.id;
   EXPECT_NE(table.find("wall time"), std::string::npos);
+}
+
+// ---- Context::degraded ---------------------------------------------------------------------
+
+// 100 packets through t.degrade into a recorder; `params` go to the t.degrade node.
+std::string degrade_graph(const std::string& params, const std::string& top = "") {
+  return top + R"(nodes:
+  - id: src
+    type: util.counter
+    params: {count: 100, rate_hz: 10}
+  - id: d
+    type: t.degrade
+    params: )" + params + R"(
+    inputs: {in: src.out}
+  - id: rec
+    type: t.record
+    params: {key: degrade}
+    inputs: {a: d.out}
+)";
+}
+
+TEST(ExecutorDegraded, CountsPerReasonWarnsOnceAndSummarises) {
+  Store::get().clear();
+  const auto g = validate(degrade_graph("{every: 2, reason: no_tracks}"));
+  furrow::RunOptions o;
+  o.threads = 2;
+  ::testing::internal::CaptureStderr();
+  const auto r = furrow::run_graph(g, o);
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+  const auto& d = stats(r, "d");
+  EXPECT_EQ(d.calls, 100);
+  EXPECT_EQ(d.degraded, 50);
+  ASSERT_EQ(d.degraded_reasons.size(), 1u);
+  EXPECT_EQ(d.degraded_reasons.at("no_tracks"), 50);
+  EXPECT_EQ(d.counters.at("warnings"), 1);
+  // One warning line, at the first degraded call from the 20th on (call 21: 11 degraded), naming
+  // node and reason.
+  const auto first = err.find("[d] warning: 11 of the first 21 calls without usable output "
+                              "(no_tracks 11), more than 5 %");
+  EXPECT_NE(first, std::string::npos) << err;
+  EXPECT_EQ(err.find("[d] warning", first + 1), std::string::npos) << err;
+  EXPECT_EQ(furrow::format_degraded(r),
+            "d (t.degrade): 50 of 100 calls (50.0 %) without usable output: no_tracks 50\n");
+  EXPECT_NE(furrow::format_stats(r).find("degraded.no_tracks = 50"), std::string::npos);
+  EXPECT_EQ(stats(r, "src").degraded, 0);
+  EXPECT_EQ(Store::get().records("degrade").size(), 100u);  // degraded calls still emit
+}
+
+TEST(ExecutorDegraded, ASmallShareIsSummarisedWithoutAWarning) {
+  Store::get().clear();
+  // Calls 29, 59, 89: 3 % at each of them, under the 5 % warning share.
+  const auto g = validate(degrade_graph("{every: 30, from: 29, reason: weak_peak}"));
+  ::testing::internal::CaptureStderr();
+  const auto r = furrow::run_graph(g, furrow::RunOptions{});
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+  EXPECT_EQ(stats(r, "d").degraded, 3);
+  EXPECT_EQ(stats(r, "d").counters.count("warnings"), 0u);
+  EXPECT_EQ(err.find("warning"), std::string::npos) << err;
+  EXPECT_EQ(furrow::format_degraded(r),
+            "d (t.degrade): 3 of 100 calls (3.0 %) without usable output: weak_peak 3\n");
+}
+
+TEST(ExecutorDegraded, TheFirstCallsDoNotWarnOnTheirOwn) {
+  Store::get().clear();
+  // Only call 0 degrades: 100 % of the first call, 1 % of the run.
+  const auto g = validate(degrade_graph("{every: 1000, from: 0}"));
+  const auto r = furrow::run_graph(g, furrow::RunOptions{});
+  ASSERT_TRUE(r.status.is_ok());
+  EXPECT_EQ(stats(r, "d").degraded, 1);
+  EXPECT_EQ(stats(r, "d").counters.count("warnings"), 0u);
+}
+
+TEST(ExecutorDegraded, MaxDegradedFailsTheRunOnlyAfterEverythingRan) {
+  Store::get().clear();
+  const auto g = validate(degrade_graph("{every: 4, reason: too_few_tracks}"));  // 25 %
+  furrow::RunOptions o;
+  o.max_degraded = 0.2;
+  const auto r = furrow::run_graph(g, o);
+  ASSERT_TRUE(r.status.is_error());
+  EXPECT_NE(r.status.message().find("'d' (t.degrade) 25.0 %"), std::string::npos)
+      << r.status.message();
+  EXPECT_NE(r.status.message().find("max_degraded 20 %"), std::string::npos) << r.status.message();
+  EXPECT_NE(r.status.message().find("--max-degraded"), std::string::npos) << r.status.message();
+  EXPECT_EQ(Store::get().records("degrade").size(), 100u);  // nothing was cut short
+  Store::get().clear();
+  o.max_degraded = 0.25;  // at the limit is fine
+  EXPECT_TRUE(furrow::run_graph(g, o).status.is_ok());
+}
+
+TEST(ExecutorDegraded, TheGraphsMaxDegradedAppliesUnlessTheOptionOverridesIt) {
+  Store::get().clear();
+  const auto g = validate(degrade_graph("{every: 2}", "max_degraded: 0.1\n"));
+  ASSERT_TRUE(g.spec.max_degraded.has_value());
+  EXPECT_DOUBLE_EQ(*g.spec.max_degraded, 0.1);
+  const auto r = furrow::run_graph(g, furrow::RunOptions{});
+  ASSERT_TRUE(r.status.is_error());
+  EXPECT_NE(r.status.message().find("the graph's max_degraded"), std::string::npos)
+      << r.status.message();
+  furrow::RunOptions o;
+  o.max_degraded = 0.6;
+  EXPECT_TRUE(furrow::run_graph(g, o).status.is_ok());
+}
+
+TEST(ExecutorDegraded, ABadGraphMaxDegradedIsAnErrorAtItsLine) {
+  for (const char* bad : {"max_degraded: 1.5\n", "max_degraded: lots\n", "max_degraded: -0.1\n"}) {
+    try {
+      validate(degrade_graph("{every: 2}", std::string("name: x\n") + bad));
+      ADD_FAILURE() << "accepted " << bad;
+    } catch (const furrow::GraphError& e) {
+      EXPECT_NE(std::string(e.what()).find("test.yaml:2:"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("max_degraded"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace

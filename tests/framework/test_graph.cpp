@@ -2,6 +2,7 @@
 // phrase. Types: the real util plugin plus in-process test types (test_nodes.hpp).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -558,6 +559,136 @@ TEST_F(GraphTest, NonScalarKeysAreGraphErrors) {
       ADD_FAILURE() << "non-GraphError exception '" << e.what() << "' for:\n" << yaml;
     }
   }
+}
+
+// ---- variables read from a YAML file (the VO graphs' camera mounting from dataset.yaml) ----
+
+class FileVars : public GraphTest {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("furrow_file_vars_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    std::ofstream(dir_ / "dataset.yaml")
+        << "format: furrow-dataset\ncameras:\n  down: {position_body: [0.75, 0, 0.5], "
+           "pitch_down_rad: 1.5707963267949, yaw_rad: 0}\n";
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  // A graph whose util.scale gain is the camera height read from ${dataset}/dataset.yaml.
+  std::string graph(const std::string& var_line) const {
+    return "vars:\n  dataset: " + dir_.string() + "\n" + var_line +
+           "nodes:\n  - id: c\n    type: util.counter\n  - id: s\n    type: util.scale\n"
+           "    params: {gain: \"${h}\"}\n    inputs: {in: c.out}\n";
+  }
+  fs::path dir_;
+};
+
+TEST_F(FileVars, AValueFromTheDatasetAndAVarThatOverridesIt) {
+  const std::string yaml =
+      graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.down.position_body.2}\n");
+  auto g = check(yaml);
+  EXPECT_EQ(std::get<double>(g.nodes[1].values.at("gain")), 0.5);
+  EXPECT_EQ(g.spec.vars.at("h"), "0.5");
+  EXPECT_TRUE(g.spec.notes.empty());
+  furrow::GraphOptions o;
+  o.vars["h"] = "0.6";
+  EXPECT_EQ(std::get<double>(check(yaml, o).nodes[1].values.at("gain")), 0.6);
+}
+
+TEST_F(FileVars, AMissingFileTakesTheDefaultWithANoteOrIsAnError) {
+  furrow::GraphOptions o;
+  o.vars["dataset"] = (dir_ / "nowhere").string();
+  auto g = check(graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.down.position_body.2, "
+                       "default: \"0.60\"}\n"),
+                 o);
+  EXPECT_EQ(std::get<double>(g.nodes[1].values.at("gain")), 0.6);
+  ASSERT_EQ(g.spec.notes.size(), 1u);
+  EXPECT_NE(g.spec.notes[0].find("test.yaml:3:"), std::string::npos) << g.spec.notes[0];
+  EXPECT_NE(g.spec.notes[0].find("does not exist, using the default '0.60'"), std::string::npos);
+  expect_one(graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.down.position_body.2}\n"),
+             3, {"variable 'h' is read from", "nowhere/dataset.yaml", "does not exist",
+                 "--var h=VALUE"},
+             o);
+}
+
+TEST_F(FileVars, AMissingKeyOrABadSpecIsAnErrorAtTheVariable) {
+  // The file is there but lacks the key: an error even with a default (the dataset is wrong).
+  expect_one(graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.front.position_body.2, "
+                   "default: \"1\"}\n"),
+             3, {"has no 'cameras.front'", "--var h=VALUE"});
+  expect_one(graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.down.position_body.7}\n"),
+             3, {"has no 'cameras.down.position_body.7'"});
+  expect_one(graph("  h: {from: \"${dataset}/dataset.yaml\", key: cameras.down}\n"), 3,
+             {"is not a single value"});
+  expect_one(graph("  h: {from: \"${dataset}/dataset.yaml\"}\n"), 3, {"needs 'from'", "'key'"});
+  const auto d = errors(graph("  h: {from: x.yaml, key: a, units: m}\n"));
+  ASSERT_GE(d.size(), 1u);
+  EXPECT_NE(d[0].message.find("unknown key 'units'"), std::string::npos) << dump(d);
+  std::ofstream(dir_ / "broken.yaml") << "a: [1, 2\n";
+  expect_one(graph("  h: {from: \"${dataset}/broken.yaml\", key: a}\n"), 3, {"cannot read", "broken.yaml:"});
+}
+
+// A key twice in one mapping: YAML forbids it, yaml-cpp keeps the first silently. Every place:
+// a parameter, a node entry's key, the top level (a second `nodes:` used to be ignored whole).
+TEST_F(GraphTest, DuplicateKeysAreErrorsWithTheirLine) {
+  expect_one(R"(nodes:
+  - id: counter
+    type: util.counter
+    params:
+      count: 5
+      rate_hz: 10
+      count: 7
+)",
+             7, {"duplicate key 'count'", "first at line 5"});
+  expect_one(R"(nodes:
+  - id: counter
+    type: util.counter
+    type: util.pass
+)",
+             4, {"duplicate key 'type'", "first at line 3"});
+  expect_one(R"(nodes:
+  - id: a
+    type: util.counter
+nodes:
+  - id: b
+    type: util.counter
+)",
+             4, {"duplicate key 'nodes'", "first at line 1"});
+  const auto twice = errors(R"(nodes:
+  - id: a
+    type: util.counter
+  - id: s
+    type: util.csv_sink
+    params: {path: x.csv}
+    inputs: {in: a.out, in: a.out}
+)");
+  ASSERT_FALSE(twice.empty());
+  EXPECT_EQ(twice[0].where.line, 7);
+  EXPECT_NE(twice[0].message.find("duplicate key 'in'"), std::string::npos) << twice[0].str();
+  // The shared check used by the scenario and experiment loaders.
+  const auto d = furrow::duplicate_yaml_keys("seed: 1\nname: x\nseed: 2\n", "s.yaml");
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].str(), "s.yaml:3:1: error: duplicate key 'seed' (first at line 1): a key may "
+                        "appear only once in a mapping; remove or merge one of them");
+  EXPECT_TRUE(furrow::duplicate_yaml_keys("a: [1, {b: 1, c: 2}]\n", "x").empty());
+}
+
+// Seconds from a graph become int64 nanoseconds: 1e12 s does not fit (it used to give stamps of
+// -2^63). Every parameter with unit "s" is checked, whatever range the node declares.
+TEST_F(GraphTest, SecondsBeyondTheNanosecondRangeAreRefused) {
+  expect_one(R"(nodes:
+  - id: counter
+    type: util.counter
+    params: {start_s: 1e12}
+)",
+             4, {"parameter 'start_s'", "too large for a time stamp"});
+  EXPECT_NO_THROW(check("nodes:\n  - id: c\n    type: util.counter\n    params: {start_s: 1.7e9}\n"));
+  furrow::Timestamp t = 0;
+  EXPECT_FALSE(furrow::seconds_to_ns(1e12, t));
+  EXPECT_FALSE(furrow::seconds_to_ns(std::nan(""), t));
+  EXPECT_TRUE(furrow::seconds_to_ns(-2.5, t));
+  EXPECT_EQ(t, -2'500'000'000);
+  EXPECT_EQ(furrow::from_seconds(1e12), INT64_MAX) << "saturates instead of wrapping";
+  EXPECT_EQ(furrow::from_seconds(-1e12), INT64_MIN);
 }
 
 }  // namespace

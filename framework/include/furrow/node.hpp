@@ -34,6 +34,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -297,6 +298,16 @@ class Context {
   virtual void warning(const std::string& message) = 0;
   // A named counter shown in --stats (e.g. "rejected", "dropped_frames").
   virtual void count(const std::string& counter, std::int64_t delta = 1) = 0;
+  // This call produced no usable output, and why: `reason` is a short snake_case key
+  // ("no_tracks", "weak_peak"). Call it at most once per process()/produce() call, wherever the
+  // node emits a placeholder (zero motion, an empty field) instead of a result. The runtime counts
+  // it per node and reason (`degraded.<reason>` in --stats), prints one warning line when a node
+  // degrades on more than a small share of its calls (RunOptions::degraded_warn_share, 5 %), says
+  // in the end-of-run summary how many calls had no usable output and why, and fails the run when
+  // asked to (`furrow run --max-degraded`, graph key `max_degraded`). Not for the start of a
+  // stream (the first frame has nothing to compare with) nor for inputs the node drops on purpose.
+  // Appended in ABI 2.1 (docs/plugin_abi.md); the default counts it like count().
+  virtual void degraded(std::string_view reason) { count("degraded." + std::string(reason)); }
 };
 
 class Node {
@@ -321,6 +332,15 @@ struct NodeTypeInfo {
   // Builds a node from filled Params. May throw (e.g. a file named in the params is unreadable);
   // the runtime catches and reports with the node id.
   std::function<std::unique_ptr<Node>(const void* params)> create;
+  // Optional, for a type whose ports and parameters depend on the values of its own parameters
+  // (python.node: the Python class it runs declares them). The validator fills the parameters this
+  // contract declares, calls `specialize` with their values and the graph file's folder, and
+  // validates the node against the returned type (its contract must repeat these parameters),
+  // which also makes and creates it. Throws std::exception with a message naming what is wrong;
+  // the validator reports it at the node. Empty for ordinary types.
+  std::function<std::shared_ptr<const NodeTypeInfo>(
+      const std::map<std::string, ParamValue>& values, const std::filesystem::path& graph_dir)>
+      specialize;
 };
 
 template <class N>

@@ -8,11 +8,15 @@
 //   runtime lacks).
 #define FURROW_VERSION_STRING "0.1.0"
 // 2: PortInfo::type_param (Contract::output_typed_by) changed the layout of ContractInfo.
+// 3: NodeTypeInfo::specialize (types whose ports come from their parameters, python.node).
 #ifndef FURROW_PLUGIN_ABI_MAJOR
-#define FURROW_PLUGIN_ABI_MAJOR 2
+#define FURROW_PLUGIN_ABI_MAJOR 3
 #endif
+// Minor 1: Context::degraded(), appended to the Context vtable (plugins built for 2.0 never call
+// it; a 2.1 plugin is refused by a 2.0 runtime, which lacks it).
+//   Also OutputFile, run_failed() and seconds_to_ns() (helpers old plugins do not use).
 #ifndef FURROW_PLUGIN_ABI_MINOR
-#define FURROW_PLUGIN_ABI_MINOR 0
+#define FURROW_PLUGIN_ABI_MINOR 1
 #endif
 
 // The compiler and standard library a plugin was built with: C++ types cross the plugin

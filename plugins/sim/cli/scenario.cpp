@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include "furrow/graph.hpp"
 #include "io/dataset.hpp"
 #include "sim/render/stereo_station.hpp"
 #include "sim/render/terrain.hpp"
@@ -65,6 +66,17 @@ class Checker {
       v = n.as<double>();
     } catch (const std::exception&) {
       error(n, std::string("'") + key + "' must be a number, got '" + n.Scalar() + "'");
+      return def;
+    }
+    // Every "*_s" value becomes int64 nanoseconds (from_seconds): beyond kMaxStampSeconds it
+    // cannot, whatever range the caller allows.
+    const std::string k = key;
+    if (k.size() > 2 && k.compare(k.size() - 2, 2, "_s") == 0 && std::isfinite(v) &&
+        std::abs(v) > furrow::kMaxStampSeconds) {
+      std::ostringstream os;
+      os << "'" << key << "' = " << n.Scalar() << " s does not fit a time stamp (int64 ns; at most "
+         << furrow::kMaxStampSeconds << " s)";
+      error(n, os.str());
       return def;
     }
     if (!std::isfinite(v) || v < lo || v > hi || (lo_open && v == lo)) {
@@ -379,6 +391,10 @@ ScenarioLoad parse_scenario(const std::string& text, const std::string& source,
     r.errors.push_back(source + ": a scenario must be a YAML map");
     return r;
   }
+  // A key given twice (`seed` twice) is an error, not a silent first-one-wins (shared check).
+  for (const furrow::Diagnostic& d : furrow::duplicate_yaml_keys(text, source)) {
+    c.errors.push_back(d.where.str() + ": " + d.message);
+  }
   if (const YAML::Node b = root["base"]) {
     // `base: other.yaml`: that scenario, with this file's keys on top (maps merged key by key).
     if (!b.IsScalar()) {
@@ -398,7 +414,10 @@ ScenarioLoad parse_scenario(const std::string& text, const std::string& source,
     YAML::Node base_root;
     const bool ok = load_base_scenario(bp.string(), base_root, r.errors);
     --depth;
-    if (!ok) return r;
+    if (!ok) {
+      r.errors.insert(r.errors.begin(), c.errors.begin(), c.errors.end());
+      return r;
+    }
     const bool own_name = static_cast<bool>(root["name"]);
     root = merge_yaml(base_root, root);
     root.remove("base");
@@ -508,18 +527,28 @@ ScenarioLoad parse_scenario(const std::string& text, const std::string& source,
                 } catch (const std::exception&) {
                   c.error(f, "'field_m' must hold two numbers");
                 }
-                if (!(fx > 0) || !(fy > 0)) c.error(f, "'field_m' sizes must be > 0");
+                // Bounded like length_m and side_m: a huge field made the pass loop below run
+                // (and allocate) for ever (found by fuzz_scenario).
+                if (!(fx > 0 && fx <= 1e4) || !(fy > 0 && fy <= 1e4)) {
+                  c.error(f, "'field_m' sizes must be > 0 and <= 10000 m");
+                  fx = fy = 10;
+                }
               }
             }
             const double margin = c.number(m, "margin_m", 1.0, 0.0, 1e3);
             const double spacing = c.number(m, "pass_spacing_m", 1.0, 0.0, 1e3, true);
             if (2 * margin >= std::min(fx, fy))
               c.error(m, "'margin_m' leaves no room inside the field");
+            const bool too_many = (fy - 2 * margin) / spacing > 10000;
+            if (too_many) {
+              c.error(m["pass_spacing_m"] ? m["pass_spacing_m"] : m,
+                      "'pass_spacing_m' gives more than 10000 passes across the field");
+            }
             // Passes along world x inside [0, fx] x [0, fy] (the field's corner is the world
             // origin, where the station stands), headland turns at both ends.
             std::vector<Eigen::Vector2d> path;
             bool forward = true;
-            for (double y = margin; y <= fy - margin + 1e-9; y += spacing) {
+            for (double y = margin; !too_many && y <= fy - margin + 1e-9; y += spacing) {
               const double xa = forward ? margin : fx - margin, xb = forward ? fx - margin : margin;
               path.push_back({xa, y});
               path.push_back({xb, y});

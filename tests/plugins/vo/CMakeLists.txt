@@ -5,6 +5,7 @@ furrow_add_test(test_vo_core
     test_icr_rigid_motion.cpp
     test_ground_fusion_odometry.cpp
     test_bad_input.cpp
+    test_plane_motion.cpp
   LIBS furrow_vo_core)
 
 # Node wrappers driven through furrow::testing::NodeHarness (no dlopen).
@@ -19,8 +20,24 @@ furrow_add_test(test_vo_nodes_integration
   SOURCES
     test_vo_nodes_integration.cpp
   LIBS furrow_vo_nodes)
-foreach(_dep furrow furrow_vo furrow_io furrow_undistort)
+foreach(_dep furrow furrow_vo furrow_io furrow_undistort furrow_capture)
   if(TARGET ${_dep})
     add_dependencies(test_vo_nodes_integration ${_dep})
   endif()
 endforeach()
+
+# The real recording ../shared/data/real/opticflow_direct_dev imported with `furrow import` and run
+# through every downward VO graph and the OpenCV baseline (skips without ../shared/data). About
+# 100 s on two loaded cores (an import and four graphs over 1366 frames): labelled slow.
+if(TARGET furrow_eval)
+  furrow_add_test(test_vo_real_recording
+    SOURCES
+      test_vo_real_recording.cpp
+    LIBS furrow_eval Furrow::furrow
+    LABELS slow)
+  foreach(_dep furrow furrow_vo furrow_io furrow_undistort)
+    if(TARGET ${_dep})
+      add_dependencies(test_vo_real_recording ${_dep})
+    endif()
+  endforeach()
+endif()
