@@ -4,7 +4,7 @@
 # ground (eq. 4.7-4.9), heading from the median ICR as chord / distance (4.2.2, no scale
 # compensation) with the per-frame spread as variance, fused by inverse variance (eq. 4.10), eq. 4.6.
 # For the loop-closing replication on scenarios/thesis_loop_*.yaml (the rover: downward camera 0.50 m
-# high, 0.15 m behind the axle; experiments/thesis_replication.yaml). Same skeleton as
+# high, 0.15 m behind the axle; experiments/thesis_loops.yaml). Same skeleton as
 # graphs/vo_two_camera.yaml:
 #   diff graphs/vo_two_camera.yaml graphs/thesis_method_vo_two_camera.yaml
 name: thesis_method_vo_two_camera
