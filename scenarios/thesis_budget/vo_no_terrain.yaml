@@ -1,0 +1,3 @@
+# VO error budget (experiments/thesis_budget_vo.yaml): vo_all.yaml with the source `terrain` off.
+base: vo_all.yaml
+realism: {terrain: false}
