@@ -160,6 +160,13 @@ const std::map<std::string, std::string> kNotCopies = {
     {"vo_phase_correlation.yaml", "VO method variant (phase correlation) of vo_klt_icr.yaml"},
     {"vo_two_camera.yaml", "two-camera VO (down + front), its own per-camera tuning"},
     {"vo_opencv_baseline.yaml", "the plain OpenCV VO baseline (docs/vo.md), not the thesis chain"},
+    {"vo_klt_homography.yaml", "VO method variant (homography) of vo_klt_icr.yaml"},
+    {"thesis_method_field_test.yaml",
+     "the thesis's own method, none of Furrow's improvements (issue 16 replication)"},
+    {"thesis_method_vo_two_camera.yaml",
+     "the thesis's own two-camera VO, none of Furrow's improvements (issue 16 replication)"},
+    {"thesis_rig_field_test.yaml",
+     "field_test.yaml with stereo.rectify in front of the station for raw (unrectified) pairs"},
 };
 // clang-format on
 
