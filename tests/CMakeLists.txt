@@ -28,6 +28,9 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/ab/CMakeLists.txt)
   add_subdirectory(ab)
 endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/packaging/CMakeLists.txt)
+  add_subdirectory(packaging)
+endif()
 
 # ---- libFuzzer target for the actuator frame decoder (clang only; tests/framework/CMakeLists.txt
 # stops with a clear message for another compiler). frame.cpp is compiled into the fuzzer itself
