@@ -1,8 +1,8 @@
 # Actuation (thesis 3.1-3.2): actuator frames to the power tiller's XBee serial link with a
-# fail-safe. furrow_actuation_core (frame encoder/decoder, fail-safe state machine; no framework
-# types) is shared by the node, the tests, the decode tool and the fuzzer
-# (tests/CMakeLists.txt, FURROW_FUZZ); the serial port is furrow_serial (plugins/common).
-add_library(furrow_actuation_core STATIC frame.cpp supervisor.cpp)
+# fail-safe. furrow_actuation_core (frame encoder/decoders, the sender's fail-safe state machine,
+# the receiver's rules; no framework types) is shared by the node, the tests, the tools and the
+# fuzzer (tests/CMakeLists.txt, FURROW_FUZZ); the serial port is furrow_serial (plugins/common).
+add_library(furrow_actuation_core STATIC frame.cpp supervisor.cpp receiver.cpp)
 set_target_properties(furrow_actuation_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(furrow_actuation_core PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
 target_link_libraries(furrow_actuation_core PRIVATE furrow_warnings)
@@ -17,3 +17,11 @@ add_executable(furrow_actuation_decode tools/decode_frames.cpp)
 set_target_properties(furrow_actuation_decode PROPERTIES OUTPUT_NAME furrow-actuation-decode)
 target_link_libraries(furrow_actuation_decode PRIVATE furrow_actuation_core furrow_warnings)
 install(TARGETS furrow_actuation_decode RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# The reference receiver: the vehicle's rules (receiver.hpp) on a serial port or a pseudo-terminal,
+# acknowledging every frame; logs what the vehicle would apply (docs/actuation.md).
+add_executable(furrow_actuation_receiver tools/receiver.cpp)
+set_target_properties(furrow_actuation_receiver PROPERTIES OUTPUT_NAME furrow-actuation-receiver)
+target_link_libraries(furrow_actuation_receiver PRIVATE furrow_actuation_core furrow_serial
+  furrow_warnings util)
+install(TARGETS furrow_actuation_receiver RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

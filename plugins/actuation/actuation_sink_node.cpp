@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <random>
 
 #include "furrow/clock.hpp"
 #include "furrow/plugin.hpp"
@@ -20,6 +21,9 @@ constexpr std::int64_t kMs = 1'000'000;
 // Replay: at most this many frames for one gap between packets; beyond, the (identical, latched)
 // frames in the middle of the gap are skipped and counted.
 constexpr std::int64_t kMaxGapFrames = 10000;
+// Frames written and not acknowledged kept for the stall rule (in auto mode before any ack the
+// list only grows; the oldest go).
+constexpr std::size_t kMaxUnacked = 4096;
 }  // namespace
 
 void ActuationSinkNode::declare(Contract<Params>& c) {
@@ -27,19 +31,25 @@ void ActuationSinkNode::declare(Contract<Params>& c) {
        "Sends actuator commands as CRC-checked frames every period; fail-safe on timeout, "
        "degraded pose, link loss and stop")
       .description(
-          "Frames (docs/actuation.md): 0xA5, version/type, length, seq, five engagements x 10000, "
-          "gear, flags (SAFE, LATCHED, CLOSING), reason, CRC-16/CCITT-FALSE; 22 bytes. Written to "
-          "`device` (termios raw 8N1) and/or the `dry_run` file every `period_ms`, independently "
-          "of the input rate. The safe state (main clutch out, brake on, idle, steering clutches "
-          "out) is sent and latched on watchdog timeout, degraded pose, invalid command, write "
-          "failure (reopened every reopen_ms) and graph stop; close() sends it for close_ms. A "
-          "latch clears after clear_commands consecutive fresh valid commands. Live mode ticks "
-          "on steady_clock in its own thread; replay ticks on packet stamps (deterministic).")
+          "Frames (docs/actuation.md, version 2, 28 bytes): 0xA5, version/type, length, seq, "
+          "session, transmit time (ms), validity (ms), five engagements x 10000, gear, flags "
+          "(SAFE, LATCHED, CLOSING), reason, CRC-16/CCITT-FALSE. Written to `device` (termios raw "
+          "8N1) and/or the `dry_run` file every `period_ms`, independently of the input rate. The "
+          "receiver applies a command only within its validity and never one that arrived late, "
+          "so it stops the vehicle by itself when frames stop (kill -9, crash). The receiver "
+          "acknowledges every frame; a line that does not drain (no acknowledgement for "
+          "ack_timeout_ms, or a full output queue) is counted (line_stalls) and its frames held, "
+          "not queued. The safe state (main clutch out, brake on, idle, steering clutches out) is "
+          "sent and latched on watchdog timeout, degraded pose, invalid command, write failure "
+          "(reopened every reopen_ms), a stalled line and graph stop; close() sends it for "
+          "close_ms. A latch clears after clear_commands consecutive fresh valid commands. Live "
+          "mode ticks on steady_clock in its own thread; replay ticks on packet stamps "
+          "(deterministic).")
       .thesis("3.1, 3.2")
       .example(
           "- id: actuators\n  type: actuation.sink\n  params: {device: /dev/ttyUSB0, baud: 9600, "
-          "period_ms: 50, watchdog_ms: 250}\n  inputs: {command: controller.command, pose: "
-          "ekf.pose}");
+          "period_ms: 50, watchdog_ms: 250, validity_ms: 200}\n  inputs: {command: "
+          "controller.command, pose: ekf.pose}");
   c.input(kCommand);
   c.input(kPose);
   c.output(kSent);
@@ -84,6 +94,26 @@ void ActuationSinkNode::declare(Contract<Params>& c) {
           "capture.dataset restamp: monotonic); monotonic measures stamp-to-wire latency "
           "(counters latency_p50_us, latency_p99_us, latency_max_us)")
       .choices({"none", "monotonic"});
+  c.param(&Params::validity_ms, "validity_ms",
+          "every frame tells the receiver to apply its command at most this long after it was "
+          "sent; frames that arrive older are not applied, and the vehicle stops by itself this "
+          "long after the last frame; must exceed period_ms plus one frame time")
+      .unit("ms")
+      .range(10, 60000);
+  c.param(&Params::ack, "ack",
+          "acknowledgements from the receiver (live, with a device): required = driving frames "
+          "only while every frame is acknowledged within ack_timeout_ms; auto = the same once the "
+          "first acknowledgement came; off = not read (receive-only receiver)")
+      .choices({"required", "auto", "off"});
+  c.param(&Params::ack_timeout_ms, "ack_timeout_ms",
+          "a frame not acknowledged this long after it was written means the line does not "
+          "drain: frames are held and the safe state latched (line_stalled); must exceed period_ms")
+      .unit("ms")
+      .range(10, 60000);
+  c.param(&Params::max_queued_frames, "max_queued_frames",
+          "the port's output queue (TIOCOUTQ) holding this many frames means the line does not "
+          "drain: they are discarded and later frames held")
+      .range(1, 1000);
 }
 
 ActuationSinkNode::ActuationSinkNode(const Params& p)
@@ -150,6 +180,19 @@ Status ActuationSinkNode::open(Context& ctx) {
                          " ms is shorter than one frame takes at baud " + std::to_string(p_.baud) +
                          " (" + std::to_string(frame_ms) + " ms); raise period_ms or baud");
   }
+  const double frame_ms_at_baud = frame_ms;
+  if (p_.validity_ms <= p_.period_ms + frame_ms_at_baud) {
+    return Status::error("parameter validity_ms (" + std::to_string(p_.validity_ms) +
+                         " ms) must be longer than period_ms (" + std::to_string(p_.period_ms) +
+                         " ms) plus one frame time (" + std::to_string(frame_ms_at_baud) +
+                         " ms at baud " + std::to_string(p_.baud) +
+                         "): the receiver must get the next frame while the last one is valid");
+  }
+  if (p_.ack_timeout_ms <= p_.period_ms) {
+    return Status::error("parameter ack_timeout_ms (" + std::to_string(p_.ack_timeout_ms) +
+                         " ms) must be longer than period_ms (" + std::to_string(p_.period_ms) +
+                         " ms): acknowledgements are read once per frame");
+  }
   wall_clock_ = p_.clock == "wall" || (p_.clock == "auto" && ctx.mode() == RunMode::kLive);
   if (!p_.dry_run.empty()) {
     const std::filesystem::path path = ctx.resolve_path(p_.dry_run);
@@ -175,6 +218,17 @@ Status ActuationSinkNode::open(Context& ctx) {
     ctx.warning("stamp_clock: monotonic measures latency only with the wall clock (live mode)");
   }
   t0_ = std::chrono::steady_clock::now();
+  monotonic_t0_ms_ = std::chrono::duration_cast<std::chrono::milliseconds>(t0_.time_since_epoch())
+                         .count();
+  if (wall_clock_) {
+    // A new session number at every start: the receiver then judges frame ages afresh.
+    std::random_device rd;
+    session_ = static_cast<std::uint16_t>(1 + rd() % 65535);
+  } else {
+    session_ = 1;  // replay: the same bytes on every run
+  }
+  unacked_.clear();
+  acks_seen_ = stalled_ = would_block_ = false;
   if (wall_clock_) {
     // The first frame, the safe state (no_command), goes out before open() returns, so the
     // receiver hears from the node at once however late its thread gets a core.
@@ -191,6 +245,10 @@ void ActuationSinkNode::try_reopen(std::int64_t t) {
   std::string error;
   port_ = serial::open_serial_port(p_.device, p_.baud, &error);
   if (port_) {
+    // Possibly another receiver behind it: it must acknowledge before anything drives.
+    acks_seen_ = stalled_ = would_block_ = false;
+    unacked_.clear();
+    ack_decoder_ = AckDecoder();
     count("reopens");
     info("serial port " + p_.device + " is back; sending the safe state until fresh commands");
     // Commands taken while the port was down do not count towards clearing the latch.
@@ -203,8 +261,10 @@ bool ActuationSinkNode::deliver(const std::vector<std::uint8_t>& bytes, std::int
   bool port_ok = false;
   if (!p_.device.empty()) {
     if (port_) {
-      port_ok = port_->write(bytes);
-      if (!port_ok) {
+      const serial::WriteStatus st = port_->try_write(bytes);
+      port_ok = st == serial::WriteStatus::kOk;
+      would_block_ = st == serial::WriteStatus::kWouldBlock;
+      if (st == serial::WriteStatus::kFailed) {
         ++write_errors_;
         count("write_errors");
         if (write_errors_ == 1 || write_errors_ % 100 == 0) {
@@ -212,6 +272,7 @@ bool ActuationSinkNode::deliver(const std::vector<std::uint8_t>& bytes, std::int
                " ms, the safe state is latched");
         }
         port_.reset();
+        unacked_.clear();
         next_reopen_ = t + static_cast<std::int64_t>(p_.reopen_ms) * kMs;
         std::lock_guard<std::mutex> lock(mu_);
         supervisor_.link_lost();
@@ -230,9 +291,94 @@ bool ActuationSinkNode::deliver(const std::vector<std::uint8_t>& bytes, std::int
   return p_.device.empty() ? file_ok : port_ok;
 }
 
+std::uint32_t ActuationSinkNode::tx_ms(std::int64_t t) const {
+  // Live: CLOCK_MONOTONIC in ms (what the receiver relates to its own clock); replay: the stamp.
+  const std::int64_t ms = wall_clock_ ? monotonic_t0_ms_ + t / kMs : t / kMs;
+  return static_cast<std::uint32_t>(static_cast<std::uint64_t>(ms));
+}
+
+void ActuationSinkNode::read_acks(std::int64_t t) {
+  if (!wall_clock_ || !port_ || p_.ack == "off") return;
+  std::uint8_t buf[512];
+  for (int i = 0; i < 64; ++i) {  // bounded: a peer flooding the return line cannot hold us here
+    const long n = port_->read(buf, sizeof buf);
+    if (n <= 0) break;
+    for (const Ack& a : ack_decoder_.push(buf, static_cast<std::size_t>(n))) {
+      if (a.session != session_) {
+        count("foreign_acks");  // an earlier sender's frame, or another sender on the line
+        continue;
+      }
+      count("acks");
+      if (!acks_seen_) info("receiver on " + p_.device + " acknowledges frames");
+      acks_seen_ = true;
+      while (!unacked_.empty() &&
+             static_cast<std::int16_t>(static_cast<std::uint16_t>(a.seq - unacked_.front().seq)) >=
+                 0) {
+        unacked_.pop_front();
+      }
+      if (a.reason == ReceiverReason::kStale) count("receiver_stale");
+    }
+  }
+  (void)t;
+}
+
+bool ActuationSinkNode::line_stalled(std::int64_t t) {
+  if (!wall_clock_ || !port_) return false;
+  std::string why;
+  const std::int64_t ack_timeout = static_cast<std::int64_t>(p_.ack_timeout_ms) * kMs;
+  const bool use_acks = p_.ack == "required" || (p_.ack == "auto" && acks_seen_);
+  if (would_block_) {
+    why = "writes would block (the port's output buffer is full)";
+  } else if (use_acks && !unacked_.empty() && t - unacked_.front().t > ack_timeout) {
+    why = acks_seen_ ? "no acknowledgement from the receiver for " +
+                           std::to_string((t - unacked_.front().t) / kMs) + " ms"
+                     : "no acknowledgement from the receiver yet (ack: required; a receive-only "
+                       "receiver needs ack: off)";
+  } else {
+    const long queued = port_->queued_bytes();
+    if (queued >= static_cast<long>(p_.max_queued_frames * kFrameSize)) {
+      why = std::to_string(queued) + " bytes wait in the port's output queue";
+      port_->discard_output();  // they would reach the vehicle late: drop them here
+    }
+  }
+  if (!why.empty()) {
+    if (!stalled_) {
+      stalled_ = true;
+      stall_since_ = t;
+      stall_why_ = why;
+      held_ = 0;
+      next_probe_ = t + ack_timeout;
+      ++line_stalls_;
+      count("line_stalls");
+      if (line_stalls_ == 1 || line_stalls_ % 100 == 0) {
+        warn("line to " + p_.device + " stalled: " + why +
+             "; frames are held, not queued, and the safe state is latched");
+      }
+    }
+    std::lock_guard<std::mutex> lock(mu_);
+    supervisor_.line_stalled();  // commands taken while the line is stalled do not clear it
+    return true;
+  }
+  if (stalled_) {
+    stalled_ = false;
+    info("line to " + p_.device + " drains again after " +
+         std::to_string((t - stall_since_) / kMs) + " ms (" + stall_why_ + "); " +
+         std::to_string(held_) + " frames held; the safe state until fresh commands");
+  }
+  if (p_.ack == "required" && !acks_seen_) {
+    // Not known to drain yet: nothing but the safe state until the receiver acknowledges (a
+    // latch already in force, e.g. no_command at start, keeps its reason).
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!supervisor_.latched()) supervisor_.line_stalled();
+  }
+  return false;
+}
+
 void ActuationSinkNode::send_tick(std::int64_t t, std::uint8_t extra_flags,
                                   std::vector<Sent>* sent) {
   try_reopen(t);  // before deciding: a port that is back gets the safe state first
+  read_acks(t);
+  const bool stalled = line_stalled(t);
   Decision d;
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -248,23 +394,49 @@ void ActuationSinkNode::send_tick(std::int64_t t, std::uint8_t extra_flags,
   const bool latched = (d.flags & flag::kLatched) != 0;
   if (was_latched_ && !latched) count("latch_clears");
   was_latched_ = latched;
+  if (stalled && !(extra_flags & flag::kClosing)) {
+    // A frame written now would only wait in the line and reach the vehicle late. One probe
+    // (the safe state: the stall latched it) per ack_timeout_ms lets a receiver that is back
+    // acknowledge, and tells whether the port takes bytes again.
+    if (t < next_probe_) {
+      ++held_;
+      count("frames_held");
+      return;
+    }
+    next_probe_ = t + static_cast<std::int64_t>(p_.ack_timeout_ms) * kMs;
+  }
   Frame f;
-  f.seq = seq_++;
+  f.seq = seq_;
+  f.session = session_;
+  f.tx_ms = tx_ms(t);
+  f.validity_ms = static_cast<std::uint16_t>(p_.validity_ms);
   f.command = d.command;
   f.flags = static_cast<std::uint8_t>(d.flags | extra_flags);
   f.reason = d.reason;
-  if (deliver(encode_frame(f), t)) {
-    count("frames_sent");
-    if (f.flags & flag::kSafe) count("safe_frames");
-    if (sent) sent->push_back(Sent{t, f.command});
-    if (wall_clock_ && p_.stamp_clock == "monotonic" && !(f.flags & flag::kSafe)) {
-      const std::int64_t wire = monotonic_ns();
-      std::lock_guard<std::mutex> lock(mu_);
-      if (unsent_stamp_ >= 0) {
-        constexpr std::size_t kMaxSamples = 1u << 20;
-        if (latency_ns_.size() < kMaxSamples) latency_ns_.push_back(wire - unsent_stamp_);
-        unsent_stamp_ = -1;
-      }
+  if (!deliver(encode_frame(f), t)) {
+    if (would_block_) {  // not written at all: held, like a frame of a stalled line
+      ++held_;
+      count("frames_held");
+      return;
+    }
+    ++seq_;  // lost with the port: the receiver sees the gap
+    return;
+  }
+  ++seq_;
+  if (port_ && wall_clock_ && p_.ack != "off") {
+    if (unacked_.size() >= kMaxUnacked) unacked_.pop_front();
+    unacked_.push_back(Unacked{f.seq, t});
+  }
+  count("frames_sent");
+  if (f.flags & flag::kSafe) count("safe_frames");
+  if (sent) sent->push_back(Sent{t, f.command});
+  if (wall_clock_ && p_.stamp_clock == "monotonic" && !(f.flags & flag::kSafe)) {
+    const std::int64_t wire = monotonic_ns();
+    std::lock_guard<std::mutex> lock(mu_);
+    if (unsent_stamp_ >= 0) {
+      constexpr std::size_t kMaxSamples = 1u << 20;
+      if (latency_ns_.size() < kMaxSamples) latency_ns_.push_back(wire - unsent_stamp_);
+      unsent_stamp_ = -1;
     }
   }
 }

@@ -10,10 +10,18 @@
 //   - after a pose flagged degraded on the optional `pose` input (degraded_pose),
 //   - after a command with NaN / out-of-range values or an unknown gear (invalid_command),
 //   - after a failed write, once the port is reopened (every `reopen_ms`) (link_lost),
+//   - while the line does not drain: no acknowledgement from the receiver for `ack_timeout_ms`
+//     (`ack`: required by default), or the port's output queue holding `max_queued_frames`
+//     frames (line_stalled); frames that would only queue are held, not written,
 //   - once the graph stops for any reason, and `close_ms` of frames flagged CLOSING in close()
 //     before the port is closed (shutdown).
 // A latched safe state clears only after `clear_commands` consecutive fresh valid commands
 // (actuation/supervisor.hpp). It never leaves the vehicle with the last driving command.
+//
+// Stale commands: every frame carries its transmit time and `validity_ms`; the receiver applies a
+// command only within that validity and never one that reached it late (actuation/receiver.hpp),
+// so whatever stops this process (kill -9, a crash, a power loss), the vehicle applies the safe
+// state by itself at most validity_ms after the last frame.
 //
 // Timing (`clock`): in live mode a sender thread ticks on steady_clock and commands count by their
 // arrival time; in replay mode there is no wall clock: frames are due at packet stamps t0 + k
@@ -32,15 +40,18 @@
 // Output `sent`: the command of every frame delivered (replay: stamped with the frame's due time;
 // live: emitted at the next input, stamped with the input stamp minus the wall time since the
 // frame was sent). Counters: frames_sent, safe_frames, watchdog_trips, write_errors, reopens,
-// invalid_commands, degraded_poses, latch_clears, overruns (live ticks more than a period late).
+// invalid_commands, degraded_poses, latch_clears, overruns (live ticks more than a period late),
+// acks, line_stalls (episodes of a line that does not drain), frames_held (not written because of
+// one), receiver_stale (acknowledgements saying a frame arrived too old), foreign_acks.
 //
 //   - id: actuators
 //     type: actuation.sink
-//     params: {device: /dev/ttyUSB0, baud: 9600, period_ms: 50, watchdog_ms: 250}
+//     params: {device: /dev/ttyUSB0, baud: 9600, period_ms: 50, watchdog_ms: 250, validity_ms: 200}
 //     inputs: {command: controller.command, pose: ekf.pose}
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -76,6 +87,10 @@ class ActuationSinkNode : public Node {
     int max_gear = 6;
     bool send_on_command = true;
     std::string stamp_clock = "none";
+    int validity_ms = 200;
+    std::string ack = "required";
+    int ack_timeout_ms = 200;
+    int max_queued_frames = 2;
   };
   static constexpr Input<msg::ActuatorCommand> kCommand{"command", "actuator command to send"};
   static constexpr Input<msg::Pose2D> kPose{
@@ -104,6 +119,10 @@ class ActuationSinkNode : public Node {
   void send_tick(std::int64_t t, std::uint8_t extra_flags, std::vector<Sent>* sent);
   bool deliver(const std::vector<std::uint8_t>& bytes, std::int64_t t);
   void try_reopen(std::int64_t t);
+  // Live, with a device: reads the receiver's acknowledgements; then whether the line drains.
+  void read_acks(std::int64_t t);
+  bool line_stalled(std::int64_t t);
+  std::uint32_t tx_ms(std::int64_t t) const;
   void sender_loop();
   void flush_ticks_before(std::int64_t stamp, OutputSet& out);
   void count(const char* counter, std::int64_t delta = 1);
@@ -123,9 +142,27 @@ class ActuationSinkNode : public Node {
   std::unique_ptr<serial::SerialLink> dry_;
   std::int64_t next_reopen_ = 0;
   std::uint16_t seq_ = 0;
+  std::uint16_t session_ = 1;
   std::int64_t write_errors_ = 0;
   std::int64_t watchdog_trips_ = 0;
   bool was_latched_ = true;
+  // The line (live, with a device): frames written and not acknowledged yet (seq, time written),
+  // the acknowledgements, and the stall episode in progress.
+  struct Unacked {
+    std::uint16_t seq;
+    std::int64_t t;
+  };
+  std::deque<Unacked> unacked_;
+  AckDecoder ack_decoder_;
+  bool acks_seen_ = false;
+  bool would_block_ = false;  // the last write found the output buffer full
+  bool stalled_ = false;
+  std::string stall_why_;
+  std::int64_t stall_since_ = 0;
+  std::int64_t next_probe_ = 0;
+  std::int64_t held_ = 0;  // frames held in the current stall
+  std::int64_t line_stalls_ = 0;
+  std::int64_t monotonic_t0_ms_ = 0;  // CLOCK_MONOTONIC at t0_, ms (transmit times, live)
   bool opened_ = false;
   bool closed_ = false;
 

@@ -47,6 +47,8 @@ void Supervisor::on_pose(std::int64_t, bool degraded) {
 
 void Supervisor::link_lost() { latch(Reason::kLinkLost); }
 
+void Supervisor::line_stalled() { latch(Reason::kLineStalled); }
+
 void Supervisor::shutdown() {
   latch(Reason::kShutdown);
   shutdown_ = true;

@@ -7,8 +7,9 @@
 // - A frame tick at t with no valid command within watchdog (t - last command > watchdog_ns)
 //   latches safe, reason watchdog.
 // - A degraded pose, an invalid command, a lost link (the node calls link_lost() when a write
-//   fails and again when the port is back) latch safe with that reason; a later cause replaces
-//   the reason and restarts the count below.
+//   fails and again when the port is back), a stalled line (line_stalled(), at every frame while
+//   the line does not drain) latch safe with that reason; a later cause replaces the reason and
+//   restarts the count below.
 // - Latched safe clears once `clear_commands` consecutive valid commands have arrived after the
 //   latch, each within watchdog of the previous one, none while the newest pose is degraded; with
 //   `require_neutral` the first of them must have main clutch and throttle at 0. The frame of the
@@ -46,6 +47,7 @@ class Supervisor {
   bool on_command(std::int64_t t, const Command& c);
   void on_pose(std::int64_t t, bool degraded);
   void link_lost();
+  void line_stalled();
   void shutdown();
   Decision tick(std::int64_t t);
 

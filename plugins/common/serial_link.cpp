@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include <fcntl.h>
+#include <sys/ioctl.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -34,7 +35,34 @@ class PosixSerial : public SerialLink {
   ~PosixSerial() override {
     if (fd_ >= 0) ::close(fd_);
   }
-  bool write(const std::vector<std::uint8_t>& bytes) override {
+  bool write(const std::vector<std::uint8_t>& bytes) override { return put(bytes, true); }
+  WriteStatus try_write(const std::vector<std::uint8_t>& bytes) override {
+    if (!put(bytes, false)) return would_block_ ? WriteStatus::kWouldBlock : WriteStatus::kFailed;
+    return WriteStatus::kOk;
+  }
+  long queued_bytes() const override {
+    int n = 0;
+    if (::ioctl(fd_, TIOCOUTQ, &n) != 0) return -1;
+    return n;
+  }
+  bool discard_output() override { return ::tcflush(fd_, TCOFLUSH) == 0; }
+  long read(std::uint8_t* buffer, std::size_t size) override {
+    for (;;) {
+      const ssize_t n = ::read(fd_, buffer, size);
+      if (n >= 0) return static_cast<long>(n);
+      if (errno == EINTR) continue;
+      if (errno == EAGAIN || errno == EWOULDBLOCK) return 0;
+      error_ = "read from '" + device_ + "' failed: " + std::strerror(errno);
+      return -1;
+    }
+  }
+  const std::string& last_error() const override { return error_; }
+
+ private:
+  // `wait_first`: wait (up to ~50 ms) for room for the first byte too; otherwise a full buffer
+  // before the first byte is would_block_ and nothing is written.
+  bool put(const std::vector<std::uint8_t>& bytes, bool wait_first) {
+    would_block_ = false;
     std::size_t done = 0;
     int stalls = 0;
     while (done < bytes.size()) {
@@ -43,6 +71,10 @@ class PosixSerial : public SerialLink {
         done += static_cast<std::size_t>(n);
       } else if (n < 0 && errno == EINTR) {
         continue;
+      } else if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK) && done == 0 && !wait_first) {
+        would_block_ = true;
+        error_ = "write to '" + device_ + "' would block: the output buffer is full";
+        return false;
       } else if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK) && ++stalls < 50) {
         ::usleep(1000);  // non-blocking port with a full buffer: wait at most ~50 ms per frame
       } else {
@@ -52,12 +84,11 @@ class PosixSerial : public SerialLink {
     }
     return true;
   }
-  const std::string& last_error() const override { return error_; }
 
- private:
   int fd_;
   std::string device_;
   std::string error_;
+  bool would_block_ = false;
 };
 
 class FileSink : public SerialLink {
@@ -118,6 +149,9 @@ std::unique_ptr<SerialLink> open_serial_port(const std::string& device, int baud
     ::close(fd);
     return nullptr;
   }
+  // Frames an earlier (killed) user of the port left unsent must never reach the vehicle late,
+  // and replies addressed to it are not ours.
+  ::tcflush(fd, TCIOFLUSH);
   return std::make_unique<PosixSerial>(fd, device);
 }
 

@@ -4,8 +4,8 @@
 //   furrow-actuation-decode out/actuation/frames.bin > frames.csv
 //   furrow-actuation-decode - < /dev/ttyUSB1        (reads stdin until end of file)
 //
-// Columns: seq,left_clutch,right_clutch,main_clutch,brake,throttle,gear,safe,latched,closing,
-// reason. Exit status 0 when every byte belonged to a valid frame, 1 when something was skipped or
+// Columns: seq,session,tx_ms,validity_ms,left_clutch,right_clutch,main_clutch,brake,throttle,gear,
+// safe,latched,closing,reason. Exit status 0 when every byte belonged to a valid frame, 1 when something was skipped or
 // rejected, 2 when the file cannot be read.
 #include <cstdio>
 #include <cstring>
@@ -33,7 +33,8 @@ int main(int argc, char** argv) {
   }
   FrameDecoder decoder;
   std::printf(
-      "seq,left_clutch,right_clutch,main_clutch,brake,throttle,gear,safe,latched,closing,reason\n");
+      "seq,session,tx_ms,validity_ms,left_clutch,right_clutch,main_clutch,brake,throttle,gear,safe,"
+      "latched,closing,reason\n");
   std::vector<char> chunk(4096);
   while (*in) {
     in->read(chunk.data(), static_cast<std::streamsize>(chunk.size()));
@@ -41,7 +42,9 @@ int main(int argc, char** argv) {
     if (n == 0) break;
     for (const Frame& f : decoder.push(reinterpret_cast<const std::uint8_t*>(chunk.data()), n)) {
       const Command& c = f.command;
-      std::printf("%u,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%d,%d,%d,%s\n", static_cast<unsigned>(f.seq),
+      std::printf("%u,%u,%u,%u,%.4f,%.4f,%.4f,%.4f,%.4f,%d,%d,%d,%d,%s\n",
+                  static_cast<unsigned>(f.seq), static_cast<unsigned>(f.session),
+                  static_cast<unsigned>(f.tx_ms), static_cast<unsigned>(f.validity_ms),
                   c.left_clutch, c.right_clutch, c.main_clutch, c.brake, c.throttle, c.gear,
                   (f.flags & flag::kSafe) ? 1 : 0, (f.flags & flag::kLatched) ? 1 : 0,
                   (f.flags & flag::kClosing) ? 1 : 0, to_string(f.reason));

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <thread>
 
 #include "actuation/actuation_sink_node.hpp"
@@ -59,6 +60,10 @@ TEST(ActuationSink, ParameterErrorsNameTheParameter) {
   const std::string wd = open_error(dry + "period_ms: 50\nwatchdog_ms: 50");
   EXPECT_NE(wd.find("watchdog_ms"), std::string::npos);
   EXPECT_NE(wd.find("period_ms"), std::string::npos);
+  const std::string va = open_error(dry + "period_ms: 50\nvalidity_ms: 60");
+  EXPECT_NE(va.find("parameter validity_ms"), std::string::npos) << va;
+  const std::string at = open_error(dry + "period_ms: 50\nack_timeout_ms: 50");
+  EXPECT_NE(at.find("parameter ack_timeout_ms"), std::string::npos) << at;
   PtyPeer pty;
   const std::string slow =
       open_error("device: " + pty.slave_name() + "\nbaud: 1200\nperiod_ms: 50");
@@ -296,7 +301,11 @@ TEST(ActuationSinkLive, DegradedPoseEndsInTheSafeStateUntilGoodPoseAndFreshComma
   // Order: driving, then degraded_pose safe frames (from at most a period + slack after the
   // degraded pose, and for as long as it lasted), then driving again, then shutdown.
   std::size_t i = 0;
-  while (i < got.size() && got[i].frame.reason == Reason::kNoCommand) ++i;
+  // Start-up: no_command, then line_stalled until the receiver's first acknowledgement is read.
+  while (i < got.size() && (got[i].frame.reason == Reason::kNoCommand ||
+                            got[i].frame.reason == Reason::kLineStalled)) {
+    ++i;
+  }
   std::size_t drove = 0;
   while (i < got.size() && got[i].frame.reason == Reason::kNone) ++i, ++drove;
   EXPECT_GT(drove, 3u);
@@ -383,7 +392,8 @@ TEST(ActuationSinkLive, FreshCommandsGoOutAtOnceAndTheirLatencyIsMeasured) {
   PtyPeer pty;
   Harness h("device: " + pty.slave_name() +
             "\nbaud: 115200\nclock: wall\nperiod_ms: 500\nwatchdog_ms: 2000\n"
-            "clear_commands: 1\nclose_ms: 0\nstamp_clock: monotonic");
+            "clear_commands: 1\nclose_ms: 0\nstamp_clock: monotonic\nvalidity_ms: 1200\n"
+            "ack_timeout_ms: 1000");
   ASSERT_TRUE(h.open());
   ASSERT_TRUE(pty.wait_for(1, 5.0));  // the no_command frame of open()
   std::vector<Clock::time_point> pushed;
@@ -416,6 +426,128 @@ TEST(ActuationSinkLive, FreshCommandsGoOutAtOnceAndTheirLatencyIsMeasured) {
   EXPECT_LT(c.at("latency_p50_us"), 100000 + kSlack * 1e6);
   EXPECT_LE(c.at("latency_p50_us"), c.at("latency_p99_us"));
   EXPECT_LE(c.at("latency_p99_us"), c.at("latency_max_us"));
+}
+
+}  // namespace
+}  // namespace furrow::actuation
+
+namespace furrow::actuation {
+namespace {
+
+// Issue 17: the receiver stops reading for 2 s (a stalled serial line) while the controller keeps
+// commanding. The sink notices (line_stalls, a warning naming the device), holds its frames
+// instead of queueing them, and the receiver never applies a command that reached it late. The
+// transmit time in every frame is this machine's CLOCK_MONOTONIC (ms), the clock the test reads
+// arrival times on, so each frame's true age is known here.
+TEST(ActuationSinkLive, StalledLineIsNoticedAndNoStaleCommandReachesTheVehicle) {
+  PtyPeer pty;
+  const int period_ms = 20, validity_ms = 200, ack_timeout_ms = 200;
+  Harness h("device: " + pty.slave_name() +
+            "\nbaud: 115200\nclock: wall\nperiod_ms: 20\nwatchdog_ms: 300\n"
+            "clear_commands: 2\nclose_ms: 0\nvalidity_ms: 200\nack_timeout_ms: 200\n");
+  ASSERT_TRUE(h.open());
+  std::int64_t stamp = 0;
+  // Drive until the receiver applies the commands (it settles for 0.5 s first; bounded).
+  for (int i = 0; i < 2000 && pty.output_now().safe; ++i) drive_for(h, stamp, 0.01);
+  ASSERT_FALSE(pty.output_now().safe) << "the receiver never drove";
+  pty.pause();
+  const auto paused_at = Clock::now();
+  drive_for(h, stamp, 2.0);  // the controller keeps commanding while nothing is read
+  pty.resume();
+  const auto resumed_at = Clock::now();
+  // Driving again once the line drains: bounded, not timed.
+  bool drove_again = false;
+  for (int i = 0; i < 2000 && !drove_again; ++i) {
+    drive_for(h, stamp, 0.01);
+    for (const auto& a : pty.applied()) {
+      drove_again |= !a.output.safe && a.at_ns > testing::clock_ns(resumed_at);
+    }
+  }
+  ASSERT_TRUE(h.close());
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_TRUE(drove_again) << "no driving after the line drained again";
+
+  const auto got = pty.frames();
+  auto age_ms = [](const Received& r) {
+    return testing::clock_ns(r.at) / 1'000'000 - static_cast<std::int64_t>(r.frame.tx_ms);
+  };
+  // What waited in the line: at most the frames written before the stall was noticed (one
+  // ack_timeout of them) and one safe probe per ack_timeout of the stall; not 2 s of frames.
+  std::size_t late = 0, late_driving = 0;
+  for (const auto& r : got) {
+    if (age_ms(r) > validity_ms) {
+      ++late;
+      if (r.frame.reason == Reason::kNone) ++late_driving;
+    }
+  }
+  // Frames go out at every fresh command (send_on_command; drive_for pushes one every 10 ms).
+  const std::size_t before_noticed = ack_timeout_ms / std::min(period_ms, 10) + 2;
+  EXPECT_LE(late_driving, before_noticed) << "driving frames of the stall were queued";
+  EXPECT_LE(late, before_noticed + 2000 / ack_timeout_ms + 2);
+  // The vehicle never applied a frame older than its validity.
+  std::map<std::uint16_t, std::int64_t> age_of;
+  for (const auto& r : got) age_of[r.frame.seq] = age_ms(r);
+  std::size_t driving = 0;
+  for (const auto& a : pty.applied()) {
+    if (a.output.safe) continue;
+    ++driving;
+    ASSERT_TRUE(age_of.count(a.output.seq));
+    EXPECT_LE(age_of[a.output.seq], validity_ms + 2) << "seq " << a.output.seq;
+  }
+  EXPECT_GE(driving, 2u);
+  EXPECT_GE(pty.receiver_stats().stale_frames, 1) << "the stale frames reached the receiver";
+  const auto& c = h.counters();
+  EXPECT_GE(c.count("line_stalls") ? c.at("line_stalls") : 0, 1) << "the stall went unnoticed";
+  EXPECT_GE(c.count("frames_held") ? c.at("frames_held") : 0, 20);
+  EXPECT_GE(c.count("acks") ? c.at("acks") : 0, 20);
+  bool warned = false;
+  for (const auto& w : h.warnings()) {
+    warned |= w.find(pty.slave_name()) != std::string::npos && w.find("stalled") != std::string::npos;
+  }
+  EXPECT_TRUE(warned);
+  (void)paused_at;
+}
+
+// A receiver that never acknowledges (receive-only wiring) gets only the safe state from a sink
+// with the default `ack: required`, and the sink says why; with `ack: off` it drives.
+TEST(ActuationSinkLive, ReceiverWithoutAcksGetsOnlyTheSafeStateUnlessAckIsOff) {
+  {
+    PtyPeer pty(/*ack=*/false);
+    Harness h("device: " + pty.slave_name() +
+              "\nbaud: 115200\nclock: wall\nperiod_ms: 20\nwatchdog_ms: 300\n"
+              "clear_commands: 2\nclose_ms: 0\nack_timeout_ms: 100\n");
+    ASSERT_TRUE(h.open());
+    std::int64_t stamp = 0;
+    drive_for(h, stamp, 1.0);
+    ASSERT_TRUE(h.close());
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    const auto got = pty.frames();
+    ASSERT_GE(got.size(), 2u);
+    for (const auto& r : got) {
+      EXPECT_EQ(r.frame.command, Command::safe()) << "seq " << r.frame.seq;
+      EXPECT_TRUE(r.frame.flags & flag::kSafe);
+    }
+    EXPECT_EQ(h.counters().at("line_stalls"), 1);
+    EXPECT_GT(h.counters().at("frames_held"), 10);
+    bool said = false;
+    for (const auto& w : h.warnings()) said |= w.find("ack: off") != std::string::npos;
+    EXPECT_TRUE(said) << "the warning does not say how to run a receive-only receiver";
+  }
+  {
+    PtyPeer pty(/*ack=*/false);
+    Harness h("device: " + pty.slave_name() +
+              "\nbaud: 115200\nclock: wall\nperiod_ms: 20\nwatchdog_ms: 300\n"
+              "clear_commands: 2\nclose_ms: 0\nack: off\n");
+    ASSERT_TRUE(h.open());
+    std::int64_t stamp = 0;
+    drive_for(h, stamp, 0.5);
+    ASSERT_TRUE(h.close());
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    std::size_t driving = 0;
+    for (const auto& r : pty.frames()) driving += r.frame.reason == Reason::kNone ? 1 : 0;
+    EXPECT_GT(driving, 5u);
+    EXPECT_EQ(h.counters().count("line_stalls"), 0u);
+  }
 }
 
 }  // namespace
