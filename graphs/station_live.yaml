@@ -6,7 +6,11 @@
 #   furrow run graphs/station_live.yaml --mode live --var calibration=calib/stereo.yaml \
 #       --var servo=/dev/ttyACM0 --var out=out/station_live
 #
-# The fixes go to the tractor over the network (io.publish on ${fix_endpoint}, docs/network.md).
+# The fixes go to the tractor over the network (io.publish on ${fix_endpoint}, docs/network.md),
+# on the radio's interface only (never every interface), encrypted and authenticated with CURVE:
+# the station proves itself with ${keys}/station.key and serves only the holder of
+# ${keys}/tractor.key (keys from `furrow-keygen station|tractor --dir /etc/furrow/keys`,
+# docs/deploy.md).
 # Edges from the cameras are `latest`: a slow frame never queues up stale pairs (drops are
 # counted in --stats). Ctrl-C stops the cameras, flushes the CSV and closes the servo port.
 name: station_live
@@ -16,9 +20,12 @@ vars:
   left: "0"
   right: "1"
   servo: /dev/ttyACM0
-  # The tractor's io.subscribe connects here (graphs/tractor_live.yaml, docs/network.md).
-  fix_endpoint: tcp://*:5560
-  fix_time_endpoint: tcp://*:5561
+  # The tractor's io.subscribe connects here (graphs/tractor_live.yaml, docs/network.md): the
+  # interface of the radio link (or its address); the sockets bind nothing else.
+  radio_interface: wlan0
+  fix_endpoint: tcp://${radio_interface}:5560
+  fix_time_endpoint: tcp://${radio_interface}:5561
+  keys: /etc/furrow/keys
   out: out/station_live
 nodes:
   - id: cameras
@@ -59,6 +66,11 @@ nodes:
   - id: publish
     type: io.publish
     doc: the fixes for the tractor's EKF (graphs/tractor_live.yaml); live mode drops, never blocks
-    params: {endpoint: "${fix_endpoint}", time_endpoint: "${fix_time_endpoint}"}
+    params:
+      endpoint: "${fix_endpoint}"
+      time_endpoint: "${fix_time_endpoint}"
+      security: curve
+      curve_key: ${keys}/station.key
+      curve_clients: ${keys}/tractor.pub
     inputs:
       in: range.range

@@ -11,13 +11,20 @@
 # Safety (docs/actuation.md): actuation.sink sends the safe state (main clutch out, brake on) until
 # fresh commands arrive, on a 250 ms command timeout, whenever the EKF flags its pose degraded
 # (no fix for max_time_without_fix, position sigma too large, a run of gated fixes), on a serial
-# error and when the graph stops for any reason. While the station link is lost the EKF runs on
+# error, while the receiver does not acknowledge (a stalled line) and when the graph stops for any
+# reason. Every frame is valid for 200 ms: whatever kills this process, the tractor's receiver
+# applies the safe state by itself at most 200 ms after the last frame, and never applies one
+# that arrived late. While the station link is lost the EKF runs on
 # odometry alone with growing covariance, and the path follower stops the vehicle once that
 # covariance makes the pose degraded. The station's graph is graphs/station_live.yaml plus an
 # io.publish of its range (see graphs/station.yaml).
 #
 # The start pose: the tractor is placed at the start of the first pass (start_pose), facing along
 # it; the EKF starts there with initial_sigma and the first fixes correct it.
+#
+# The station link is encrypted and authenticated (CURVE): fixes are taken only from the holder
+# of the station's secret key; ${keys}/tractor.key identifies this tractor to the station (keys
+# from `furrow-keygen`, docs/deploy.md).
 # Set `radio` to a file path and `dry_run` to it to rehearse without the vehicle:
 #   --set actuators.device= --set actuators.dry_run=/tmp/frames.bin
 name: tractor_live
@@ -31,6 +38,7 @@ vars:
   station_time: tcp://station:5561
   radio: /dev/ttyUSB0
   baud: "9600"
+  keys: /etc/furrow/keys
   out: out/tractor_live
 nodes:
   - id: camera
@@ -64,7 +72,15 @@ nodes:
   - id: fixes
     type: io.subscribe
     # end_on_eos false: a station restart is a lost link to wait out, not the end of the fixes.
-    params: {endpoint: "${station}", time_endpoint: "${station_time}", type: RangeBearing, link_timeout: 1.0, end_on_eos: false}
+    params:
+      endpoint: "${station}"
+      time_endpoint: "${station_time}"
+      type: RangeBearing
+      link_timeout: 1.0
+      end_on_eos: false
+      security: curve
+      curve_key: ${keys}/tractor.key
+      curve_server_key: ${keys}/station.pub
 
   # --- Fusion (thesis chapter 6) ---
   - id: ekf
@@ -86,7 +102,9 @@ nodes:
     inputs: {pose: ekf.pose}
   - id: actuators
     type: actuation.sink
-    params: {device: "${radio}", baud: "${baud}", period_ms: 50, watchdog_ms: 250}
+    # validity_ms: the receiver stops the tractor by itself this long after the last frame;
+    # ack: required: driving frames only while the receiver acknowledges every frame.
+    params: {device: "${radio}", baud: "${baud}", period_ms: 50, watchdog_ms: 250, validity_ms: 200, ack: required, ack_timeout_ms: 200}
     inputs:
       command: controller.command
       pose: ekf.pose

@@ -27,6 +27,15 @@ set_target_properties(furrow_wire PROPERTIES
 target_include_directories(furrow_wire PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
 target_link_libraries(furrow_wire PUBLIC Furrow::furrow opencv_core PRIVATE furrow_warnings)
 
+# Peer trust of the network nodes: CURVE key files, the ZAP handler, handshake monitoring.
+add_library(furrow_curve STATIC curve.cpp)
+set_target_properties(furrow_curve PROPERTIES
+  POSITION_INDEPENDENT_CODE ON
+  CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON)
+target_include_directories(furrow_curve PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
+target_link_libraries(furrow_curve PUBLIC PkgConfig::ZMQ PRIVATE furrow_warnings)
+
 furrow_add_plugin(io SOURCES
   capture_dataset.cpp
   tum_sink.cpp
@@ -34,4 +43,10 @@ furrow_add_plugin(io SOURCES
   publish.cpp
   subscribe.cpp
   plugin.cpp
-  LIBS furrow_dataset furrow_wire PkgConfig::ZMQ)
+  LIBS furrow_dataset furrow_wire furrow_curve PkgConfig::ZMQ)
+
+# `furrow-keygen NAME`: a CURVE key pair for a station or a tractor (docs/deploy.md).
+add_executable(furrow_keygen tools/keygen.cpp)
+set_target_properties(furrow_keygen PROPERTIES OUTPUT_NAME furrow-keygen)
+target_link_libraries(furrow_keygen PRIVATE furrow_curve furrow_warnings)
+install(TARGETS furrow_keygen RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

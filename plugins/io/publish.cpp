@@ -21,15 +21,31 @@ void Publish::declare(Contract<Params>& c) {
           "let subscribers detect a lost link; close() sends end-of-stream. A second socket "
           "answers NTP-style clock-sync requests with CLOCK_MONOTONIC. Replay mode is lossless "
           "(a full queue makes process() wait); live mode drops and counts instead of waiting. "
-          "A packet type without a wire codec fails at its first packet.")
+          "A packet type without a wire codec fails at its first packet. Binds loopback unless "
+          "given an interface or address (every interface only with bind_all_interfaces); an "
+          "endpoint reaching other machines is encrypted and authenticated with ZeroMQ CURVE "
+          "(curve_key, curve_clients; keys from furrow-keygen).")
       .example(
-          "- id: publish\n  type: io.publish\n  params: {endpoint: \"tcp://*:5560\", time_endpoint: "
-          "\"tcp://*:5561\"}\n  inputs: {in: range.range}");
+          "- id: publish\n  type: io.publish\n  params: {endpoint: \"tcp://wlan0:5560\", "
+          "time_endpoint: \"tcp://wlan0:5561\", curve_key: /etc/furrow/keys/station.key, "
+          "curve_clients: /etc/furrow/keys/tractor.pub}\n  inputs: {in: range.range}");
   c.input(kIn);
   c.param(&Params::endpoint, "endpoint",
-          "ZeroMQ address to bind, e.g. tcp://*:5560 (a port of * picks a free one), ipc:///tmp/x");
+          "ZeroMQ address to bind: tcp://127.0.0.1:5560 (loopback), tcp://wlan0:5560 (one "
+          "interface), tcp://192.168.1.20:5560, ipc:///tmp/x; a port of * picks a free one");
   c.param(&Params::time_endpoint, "time_endpoint",
           "address to bind the clock-sync server to; empty = no clock sync");
+  c.param(&Params::bind_all_interfaces, "bind_all_interfaces",
+          "allow an endpoint that binds every network interface (tcp://*:5560, 0.0.0.0)");
+  c.param(&Params::security, "security",
+          "auto: CURVE when an endpoint reaches other machines (not ipc://, not loopback), none "
+          "otherwise; curve: always; none: never (traffic in the clear, any subscriber)")
+      .choices({"auto", "curve", "none"});
+  c.param(&Params::curve_key, "curve_key",
+          "CURVE: this publisher's key pair (NAME.key from furrow-keygen, mode 0600)");
+  c.param(&Params::curve_clients, "curve_clients",
+          "CURVE: the public keys of the subscribers admitted (a NAME.pub file, or a folder of "
+          "them); `any` admits every subscriber that knows our public key");
   c.param(&Params::heartbeat_period, "heartbeat_period",
           "heartbeat interval (subscribers' link_timeout should be several of these)")
       .unit("s")
@@ -62,13 +78,62 @@ Status Publish::open(Context& ctx) {
   subscribers_ = 0;
   waited_ = false;
   quit_ = false;
+  for (const auto& [name, ep] : {std::pair<const char*, const std::string&>{"endpoint", p_.endpoint},
+                                 {"time_endpoint", p_.time_endpoint}}) {
+    if (!p_.bind_all_interfaces && net::binds_every_interface(ep)) {
+      return Status::error("parameter " + std::string(name) + ": '" + ep +
+                           "' binds every network interface; name one (tcp://wlan0:5560, "
+                           "tcp://192.168.1.20:5560), use loopback (tcp://127.0.0.1:5560), or set "
+                           "bind_all_interfaces: true");
+    }
+  }
+  curve_ = p_.security == "curve" ||
+           (p_.security == "auto" && (!net::is_local_endpoint(p_.endpoint) ||
+                                      (!p_.time_endpoint.empty() &&
+                                       !net::is_local_endpoint(p_.time_endpoint))));
+  net::CurveKeys keys;
+  std::vector<std::string> clients;
+  if (curve_) {
+    if (!net::curve_available()) {
+      return Status::error("security: this libzmq has no CURVE support (zmq_has(\"curve\"))");
+    }
+    if (p_.curve_key.empty()) {
+      return Status::error(
+          "parameter curve_key: endpoint '" + p_.endpoint +
+          "' reaches other machines, so the link is encrypted and authenticated (security: " +
+          p_.security + "): give this publisher's key file (furrow-keygen NAME writes NAME.key, "
+          "docs/deploy.md), or security: none to send in the clear to anyone");
+    }
+    std::string error;
+    if (!net::read_key_file(ctx.resolve_path(p_.curve_key).string(), true, &keys, &error)) {
+      return Status::error("parameter curve_key: " + error);
+    }
+    if (p_.curve_clients.empty()) {
+      return Status::error(
+          "parameter curve_clients: name the public keys of the subscribers to admit (the "
+          "tractor's NAME.pub from furrow-keygen, or a folder of them), or `any`");
+    }
+    if (p_.curve_clients != "any" &&
+        !net::read_authorized_keys(ctx.resolve_path(p_.curve_clients).string(), &clients, &error)) {
+      return Status::error("parameter curve_clients: " + error);
+    }
+  }
   try {
     zmq_.emplace(1);
+    // Before any socket accepts a connection: ZeroMQ asks this handler about every CURVE client.
+    if (curve_ && p_.curve_clients != "any") zap_ = std::make_unique<net::ZapHandler>(*zmq_, clients);
     data_.emplace(*zmq_, zmq::socket_type::xpub);
     data_->set(zmq::sockopt::sndhwm, static_cast<int>(p_.high_water_mark));
     data_->set(zmq::sockopt::xpub_nodrop, 1);   // a full queue is EAGAIN, never a silent drop
     data_->set(zmq::sockopt::xpub_verbose, 1);  // every subscriber's subscription is seen
     data_->set(zmq::sockopt::linger, to_ms(p_.linger));
+    // Subscribers only send subscriptions (one byte and a topic; ours is empty).
+    data_->set(zmq::sockopt::maxmsgsize, static_cast<std::int64_t>(net::kMinMessageBound));
+    if (curve_) {
+      data_->set(zmq::sockopt::curve_server, 1);
+      data_->set(zmq::sockopt::curve_secretkey, keys.secret_key);
+      data_->set(zmq::sockopt::zap_domain, std::string("furrow"));
+    }
     data_->bind(p_.endpoint);
     bound_ = data_->get(zmq::sockopt::last_endpoint);
   } catch (const zmq::error_t& e) {
@@ -78,6 +143,12 @@ Status Publish::open(Context& ctx) {
     try {
       time_.emplace(*zmq_, zmq::socket_type::router);
       time_->set(zmq::sockopt::linger, 0);
+      time_->set(zmq::sockopt::maxmsgsize, static_cast<std::int64_t>(net::kMinMessageBound));
+      if (curve_) {
+        time_->set(zmq::sockopt::curve_server, 1);
+        time_->set(zmq::sockopt::curve_secretkey, keys.secret_key);
+        time_->set(zmq::sockopt::zap_domain, std::string("furrow"));
+      }
       time_->bind(p_.time_endpoint);
       bound_time_ = time_->get(zmq::sockopt::last_endpoint);
     } catch (const zmq::error_t& e) {
@@ -85,8 +156,20 @@ Status Publish::open(Context& ctx) {
     }
     time_server_ = std::thread([this] { time_server_loop(); });
   }
+  if (curve_) {
+    ctx.info("CURVE on " + bound_ + ": " +
+             (zap_ ? std::to_string(clients.size()) + " subscriber key(s) admitted"
+                   : std::string("any subscriber with our public key")));
+  }
   heartbeat_ = std::thread([this] { heartbeat_loop(); });
   return Status::ok();
+}
+
+void Publish::report_clients() {
+  if (!zap_) return;
+  for (const std::string& r : zap_->take_rejections()) {
+    ctx_->warning("refused a subscriber from " + r + ": its key is not in curve_clients");
+  }
 }
 
 // Waits (once) until `wait_subscribers` subscribers have connected: at the first packet, or at
@@ -169,6 +252,7 @@ void Publish::time_server_loop() {
 }
 
 Status Publish::process(const InputSet& in, OutputSet&) {
+  report_clients();
   const Packet* p = in.packet(kIn);
   if (!p) return Status::ok();
   if (Status st = wait_for_subscribers(); !st.is_ok()) return st;
@@ -240,8 +324,14 @@ Status Publish::close(Context& ctx) {
     read_subscriptions();
     ctx.count("subscribers_seen", subscribers_);
   }
+  report_clients();
+  if (zap_) {
+    ctx.count("clients_accepted", zap_->accepted());
+    ctx.count("clients_rejected", zap_->rejected());
+  }
   time_.reset();
   data_.reset();
+  zap_.reset();
   zmq_.reset();  // waits up to `linger` for queued frames to leave
   return waited;
 }

@@ -14,13 +14,24 @@
 // `wait_subscribers` makes the first packet (or close()) wait for that many subscribers, so that
 // in replay mode none of the packets is sent before the tractor listens.
 //
+// Peer trust: the sockets bind loopback by default; a named interface (tcp://wlan0:5560) or an
+// address must be given to reach another machine, and every interface (`*`) only with
+// `bind_all_interfaces`. An endpoint that leaves this machine uses ZeroMQ CURVE (`security: auto`):
+// the traffic is encrypted, subscribers know this is the station (only the holder of `curve_key`
+// can complete the handshake), and only the subscribers whose public keys are in `curve_clients`
+// are admitted (a ZAP handler; others are refused and counted, `clients_rejected`).
+// ZMQ_MAXMSGSIZE bounds what a peer may send to these sockets (subscriptions, clock-sync
+// requests: a few bytes).
+//
 //   - id: publish
 //     type: io.publish
-//     params: {endpoint: "tcp://*:5560", time_endpoint: "tcp://*:5561"}
+//     params: {endpoint: "tcp://wlan0:5560", time_endpoint: "tcp://wlan0:5561",
+//              curve_key: /etc/furrow/keys/station.key, curve_clients: /etc/furrow/keys/tractor.pub}
 //     inputs: {in: range.range}
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -29,6 +40,7 @@
 #include <zmq.hpp>
 
 #include "furrow/node.hpp"
+#include "io/curve.hpp"
 #include "io/wire.hpp"
 
 namespace furrow::io {
@@ -36,8 +48,12 @@ namespace furrow::io {
 class Publish : public Node {
  public:
   struct Params {
-    std::string endpoint = "tcp://*:5560";
-    std::string time_endpoint = "tcp://*:5561";
+    std::string endpoint = "tcp://127.0.0.1:5560";
+    std::string time_endpoint = "tcp://127.0.0.1:5561";
+    bool bind_all_interfaces = false;
+    std::string security = "auto";
+    std::string curve_key;
+    std::string curve_clients;
     double heartbeat_period = 0.2;
     std::int64_t wait_subscribers = 0;
     double wait_timeout = 60.0;
@@ -65,10 +81,13 @@ class Publish : public Node {
   void read_subscriptions();  // precondition: mu_ held
   void stop_threads();
   std::string control_frame(wire::FrameKind kind) const;  // heartbeat or end, with the last seq
+  void report_clients();  // ZAP rejections, from the node's own thread
 
   Params p_;
   Context* ctx_ = nullptr;
   std::optional<zmq::context_t> zmq_;
+  std::unique_ptr<net::ZapHandler> zap_;  // CURVE with curve_clients: admits listed keys only
+  bool curve_ = false;
   std::optional<zmq::socket_t> data_;  // XPUB, guarded by mu_
   std::optional<zmq::socket_t> time_;  // ROUTER, used by the time-server thread only
   std::string bound_, bound_time_;

@@ -25,7 +25,11 @@ void Subscribe::declare(Contract<Params>& c) {
           "offset (fixed, one-way bound from heartbeats, or NTP-style exchange on "
           "time_endpoint). A link with no frame (data or heartbeat) for link_timeout is lost: "
           "counted, warned, and reported on `diagnostics`; recovery too. Sequence gaps, "
-          "undecodable frames and publisher restarts are counted, never fatal.")
+          "undecodable frames and publisher restarts are counted, never fatal; implausible "
+          "sequence jumps are dropped and resynchronised. An endpoint on another machine is "
+          "encrypted and authenticated with ZeroMQ CURVE (curve_key, curve_server_key; keys from "
+          "furrow-keygen); messages larger than the largest frame of any message type are "
+          "refused by ZeroMQ (ZMQ_MAXMSGSIZE).")
       .example(
           "- id: fixes\n  type: io.subscribe\n  params: {endpoint: \"tcp://station:5560\", "
           "time_endpoint: \"tcp://station:5561\", type: RangeBearing}");
@@ -66,6 +70,26 @@ void Subscribe::declare(Contract<Params>& c) {
           "live mode: a diagnostics packet this often; 0 = only at link changes")
       .unit("s")
       .range(0, 3600);
+  c.param(&Params::security, "security",
+          "auto: CURVE when the endpoint is on another machine (not ipc://, not loopback), none "
+          "otherwise; curve: always; none: never (accepts any publisher, in the clear)")
+      .choices({"auto", "curve", "none"});
+  c.param(&Params::curve_key, "curve_key",
+          "CURVE: this subscriber's key pair (NAME.key from furrow-keygen, mode 0600); the "
+          "publisher must list its NAME.pub in curve_clients");
+  c.param(&Params::curve_server_key, "curve_server_key",
+          "CURVE: the publisher's public key (its NAME.pub): only the holder of the matching "
+          "secret key is taken for the station");
+  c.param(&Params::max_seq_jump, "max_seq_jump",
+          "a sequence number further than this from the expected one is dropped until a second "
+          "frame confirms the new numbering (counters implausible_seq, seq_resyncs)")
+      .range(1, 1000000000);
+  c.param(&Params::max_image_bytes, "max_image_bytes",
+          "largest image (rows x cols x element size) an ImageFrame / ImagePair may carry; it "
+          "sets the largest message ZeroMQ accepts (ZMQ_MAXMSGSIZE: the largest frame of any "
+          "type, an ImagePair)")
+      .unit("B")
+      .range(1, 1LL << 32);
 }
 
 void Subscribe::count(const std::string& what, std::int64_t n) {
@@ -76,12 +100,61 @@ void Subscribe::count(const std::string& what, std::int64_t n) {
 Status Subscribe::open(Context& ctx) {
   ctx_ = &ctx;
   live_ = ctx.mode() == RunMode::kLive;
+  limits_ = wire::WireLimits{};
+  limits_.max_image_bytes = static_cast<std::uint64_t>(p_.max_image_bytes);
+  curve_ = p_.security == "curve" ||
+           (p_.security == "auto" && (!net::is_local_endpoint(p_.endpoint) ||
+                                      (!p_.time_endpoint.empty() &&
+                                       !net::is_local_endpoint(p_.time_endpoint))));
+  net::CurveKeys own, server;
+  if (curve_) {
+    if (!net::curve_available()) {
+      return Status::error("security: this libzmq has no CURVE support (zmq_has(\"curve\"))");
+    }
+    const std::string why = "endpoint '" + p_.endpoint +
+                            "' is on another machine, so the link is encrypted and the publisher "
+                            "authenticated (security: " + p_.security + ")";
+    if (p_.curve_server_key.empty()) {
+      return Status::error("parameter curve_server_key: " + why +
+                           ": give the publisher's public key file (its NAME.pub from "
+                           "furrow-keygen, docs/deploy.md), or security: none to accept any "
+                           "publisher in the clear");
+    }
+    if (p_.curve_key.empty()) {
+      return Status::error("parameter curve_key: " + why +
+                           ": give this subscriber's key file (NAME.key from furrow-keygen)");
+    }
+    std::string error;
+    if (!net::read_key_file(ctx.resolve_path(p_.curve_server_key).string(), false, &server,
+                            &error)) {
+      return Status::error("parameter curve_server_key: " + error);
+    }
+    if (!net::read_key_file(ctx.resolve_path(p_.curve_key).string(), true, &own, &error)) {
+      return Status::error("parameter curve_key: " + error);
+    }
+  }
+  auto secure = [&](zmq::socket_t& s) {
+    if (!curve_) return;
+    s.set(zmq::sockopt::curve_serverkey, server.public_key);
+    s.set(zmq::sockopt::curve_publickey, own.public_key);
+    s.set(zmq::sockopt::curve_secretkey, own.secret_key);
+  };
+  // Nothing larger than the largest frame of any message type (an image pair, for the image
+  // bound max_image_bytes) is received at all: ZeroMQ drops the connection of a peer that sends
+  // more before buffering it. Any type, not only `type`: a publisher of another type is then
+  // reported as a type mismatch, not cut off without a word.
+  const std::uint64_t max_message =
+      std::max<std::uint64_t>(wire::max_frame_size_any(limits_), net::kMinMessageBound);
   try {
     zmq_.emplace(1);
     data_.emplace(*zmq_, zmq::socket_type::sub);
     data_->set(zmq::sockopt::rcvhwm, static_cast<int>(p_.high_water_mark));
     data_->set(zmq::sockopt::linger, 0);
+    data_->set(zmq::sockopt::maxmsgsize, static_cast<std::int64_t>(max_message));
     data_->set(zmq::sockopt::subscribe, "");
+    secure(*data_);
+    const std::string id = std::to_string(reinterpret_cast<std::uintptr_t>(this));
+    data_monitor_ = std::make_unique<net::HandshakeMonitor>(*zmq_, *data_, id + "-data");
     data_->connect(p_.endpoint);
   } catch (const zmq::error_t& e) {
     return Status::error("endpoint '" + p_.endpoint + "': cannot connect: " + e.what());
@@ -91,16 +164,79 @@ Status Subscribe::open(Context& ctx) {
       time_.emplace(*zmq_, zmq::socket_type::dealer);
       time_->set(zmq::sockopt::linger, 0);
       time_->set(zmq::sockopt::sndhwm, 4);
+      time_->set(zmq::sockopt::maxmsgsize, static_cast<std::int64_t>(net::kMinMessageBound));
+      secure(*time_);
+      const std::string id = std::to_string(reinterpret_cast<std::uintptr_t>(this));
+      time_monitor_ = std::make_unique<net::HandshakeMonitor>(*zmq_, *time_, id + "-time");
       time_->connect(p_.time_endpoint);
     } catch (const zmq::error_t& e) {
       return Status::error("time_endpoint '" + p_.time_endpoint + "': cannot connect: " + e.what());
     }
   }
+  if (curve_) ctx.info("CURVE to " + p_.endpoint + ": only the holder of " + p_.curve_server_key + "'s secret is accepted");
   const std::int64_t opened_at = monotonic_ns();
   last_rx_ = opened_at;
   next_sync_ = opened_at;
   next_diag_ = opened_at + static_cast<std::int64_t>(p_.diagnostics_period * 1e9);
   return Status::ok();
+}
+
+void Subscribe::poll_monitors() {
+  const std::int64_t disconnects = data_monitor_ ? data_monitor_->disconnects() : 0;
+  for (auto* m : {data_monitor_.get(), time_monitor_.get()}) {
+    if (!m) continue;
+    for (const std::string& ep : m->poll()) {
+      const std::int64_t n = ++totals_["handshake_failures"];
+      ctx_->count("handshake_failures");
+      if (n <= 5 || n % 100 == 0) {
+        ctx_->warning("handshake with " + (ep.empty() ? p_.endpoint : ep) +
+                      " failed: the peer is not the publisher of curve_server_key, or does not "
+                      "admit our key (or speaks no CURVE); nothing is taken from it");
+      }
+    }
+  }
+  // libzmq ends a connection for good after a protocol error (a message over ZMQ_MAXMSGSIZE, a
+  // malformed command): connect again, so one bad message cannot cut the link for the rest of
+  // the run. A connection that just dropped is reconnected by libzmq anyway; this does no harm.
+  if (data_monitor_ && data_monitor_->disconnects() > disconnects) {
+    try {
+      data_->disconnect(p_.endpoint);
+    } catch (const zmq::error_t&) {
+      // Already gone (the protocol-error case).
+    }
+    try {
+      data_->connect(p_.endpoint);
+      count("reconnects");
+    } catch (const zmq::error_t& e) {
+      ctx_->warning("cannot reconnect to " + p_.endpoint + ": " + e.what());
+    }
+  }
+}
+
+bool Subscribe::plausible(std::uint64_t next_expected, bool data_frame, std::uint64_t seq) {
+  const std::uint64_t jump = std::max(seq, next_expected) - std::min(seq, next_expected);
+  if (jump <= static_cast<std::uint64_t>(p_.max_seq_jump)) {
+    if (data_frame) have_candidate_ = false;
+    return true;
+  }
+  if (data_frame && have_candidate_ && seq == candidate_) {
+    // Two frames in a row agree on the new numbering: follow it.
+    have_candidate_ = false;
+    count("seq_resyncs");
+    ctx_->info("sequence numbers of " + p_.endpoint + " resynchronised at " + std::to_string(seq));
+    return true;
+  }
+  if (data_frame) {
+    have_candidate_ = true;
+    candidate_ = seq + 1;
+  }
+  const std::int64_t n = ++totals_["implausible_seq"];
+  ctx_->count("implausible_seq");
+  if (n <= 5) {
+    ctx_->warning("frame with sequence number " + std::to_string(seq) + " from " + p_.endpoint +
+                  ", " + std::to_string(next_expected) + " expected: dropped");
+  }
+  return false;
 }
 
 std::int64_t Subscribe::applied_offset_ns() const {
@@ -147,14 +283,12 @@ Subscribe::Event Subscribe::on_frame(const zmq::message_t& m, std::int64_t now, 
   wire::FrameHeader h;
   Packet packet;
   std::string error;
-  if (!wire::decode_frame(m.data(), m.size(), h, packet, error)) {
+  if (!wire::decode_frame(m.data(), m.size(), h, packet, error, limits_)) {
     if (totals_["decode_errors"] < 5) ctx_->warning("undecodable frame dropped: " + error);
     count("decode_errors");
     return Event::kNone;
   }
   last_rx_ = now;
-  one_way_.push_back(now - h.send_ns);
-  if (one_way_.size() > kOneWayWindow) one_way_.pop_front();
   if (h.session != session_) {
     if (session_ != 0) {
       count("publisher_restarts");
@@ -162,15 +296,28 @@ Subscribe::Event Subscribe::on_frame(const zmq::message_t& m, std::int64_t now, 
     }
     session_ = h.session;
     next_seq_ = h.kind == wire::FrameKind::kData ? h.seq : h.seq + 1;
+    have_candidate_ = false;
+    one_way_.clear();  // another process, possibly another machine: another clock
   }
+  one_way_.push_back(now - h.send_ns);
+  if (one_way_.size() > kOneWayWindow) one_way_.pop_front();
   // Data frames are numbered 1, 2, ...; heartbeats and the end carry the last number sent.
-  const std::uint64_t last = h.kind == wire::FrameKind::kData ? h.seq : h.seq + 1;
-  if (last > next_seq_) count("gaps", static_cast<std::int64_t>(last - next_seq_));
-  if (h.kind == wire::FrameKind::kData && h.seq < next_seq_) {
-    count("out_of_order");
-    return Event::kNone;
+  const bool data = h.kind == wire::FrameKind::kData;
+  const std::uint64_t last = data ? h.seq : h.seq + 1;
+  if (plausible(next_seq_, data, last)) {
+    const std::uint64_t distance = last > next_seq_ ? last - next_seq_ : next_seq_ - last;
+    const bool resynced = distance > static_cast<std::uint64_t>(p_.max_seq_jump);
+    if (!resynced && data && h.seq < next_seq_) {
+      count("out_of_order");
+      return Event::kNone;
+    }
+    // A resynchronised jump is a new numbering, not frames lost.
+    if (!resynced && last > next_seq_) count("gaps", static_cast<std::int64_t>(last - next_seq_));
+    next_seq_ = data || resynced ? last : std::max(next_seq_, last);
+    if (data) next_seq_ = h.seq + 1;
+  } else if (data) {
+    return Event::kNone;  // dropped; a control frame still shows that the link is alive
   }
-  next_seq_ = std::max(next_seq_, h.kind == wire::FrameKind::kData ? h.seq + 1 : last);
   if (!link_up_) {
     link_up_ = true;
     if (ever_up_) {
@@ -206,8 +353,12 @@ Subscribe::Event Subscribe::on_frame(const zmq::message_t& m, std::int64_t now, 
     mismatched_type_ = h.type;
     return Event::kTypeMismatch;
   }
+  Timestamp stamp = h.stamp;
+  if (live_ && __builtin_sub_overflow(h.stamp, applied_offset_ns(), &stamp)) {
+    count("bad_stamps");  // no clock can be that far off: a bogus frame
+    return Event::kNone;
+  }
   count("messages");
-  const Timestamp stamp = live_ ? h.stamp - applied_offset_ns() : h.stamp;
   last_stamp_ = stamp;
   // Never in one batch with a diagnostics packet: the replay scheduler orders a batch by its
   // oldest stamp, which would move this packet ahead of others.
@@ -244,6 +395,7 @@ Status Subscribe::produce(OutputSet& out) {
       if (out.emitted() > 0) return Status::ok();
     }
     const std::int64_t now = monotonic_ns();
+    poll_monitors();
     if (live_) poll_time_socket(now);
     if (link_up_ && now - last_rx_ > static_cast<std::int64_t>(p_.link_timeout * 1e9)) {
       link_up_ = false;
@@ -273,6 +425,9 @@ Status Subscribe::produce(OutputSet& out) {
 }
 
 Status Subscribe::close(Context&) {
+  if (data_) poll_monitors();
+  data_monitor_.reset();
+  time_monitor_.reset();
   time_.reset();
   data_.reset();
   zmq_.reset();

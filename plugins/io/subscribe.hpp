@@ -18,12 +18,23 @@
 // next packet, so the replay scheduler merges it by stamp exactly as if the station ran in this
 // process; nothing at all for `replay_timeout` is an error.
 //
+// Peer trust: an endpoint on another machine uses ZeroMQ CURVE (`security: auto`): only a
+// publisher holding the secret key of `curve_server_key` completes the handshake (a stand-in
+// station is refused and counted, `handshake_failures`), and the publisher admits us by our key
+// (`curve_key`). ZeroMQ refuses any message larger than the largest frame of any message type (an
+// image pair within max_image_bytes; ZMQ_MAXMSGSIZE from wire::max_frame_size_any) before
+// receiving it. Sequence numbers that jump
+// implausibly far (more than max_seq_jump either way: a bogus frame, a publisher renumbering under
+// the same session) are dropped and counted (`implausible_seq`); two consecutive frames agreeing
+// on the new numbering resynchronise (`seq_resyncs`), so no single frame can silence the link.
+//
 //   - id: fixes
 //     type: io.subscribe
 //     params: {endpoint: "tcp://station:5560", time_endpoint: "tcp://station:5561", type: RangeBearing}
 #include <cstdint>
 #include <deque>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -31,6 +42,7 @@
 
 #include "furrow/messages.hpp"
 #include "furrow/node.hpp"
+#include "io/curve.hpp"
 #include "io/wire.hpp"
 
 namespace furrow::io {
@@ -49,6 +61,11 @@ class Subscribe : public Node {
     bool end_on_eos = true;
     std::int64_t high_water_mark = 100;
     double diagnostics_period = 1.0;
+    std::string security = "auto";
+    std::string curve_key;
+    std::string curve_server_key;
+    std::int64_t max_seq_jump = 1000;
+    std::int64_t max_image_bytes = 1920 * 1080 * 4;
   };
   static constexpr Output<AnyMessage> kOut{"out", "the received packets, of the message type `type`"};
   static constexpr Output<msg::Diagnostics> kDiagnostics{
@@ -72,6 +89,10 @@ class Subscribe : public Node {
   void poll_time_socket(std::int64_t now);
   void emit_diagnostics(OutputSet& out, std::int64_t now, const std::string& message);
   void count(const std::string& what, std::int64_t n = 1);
+  void poll_monitors();
+  // Sequence plausibility of a data frame (seq) or a control frame (last data seq sent): true when
+  // the frame belongs to the current numbering.
+  bool plausible(std::uint64_t next_expected, bool data_frame, std::uint64_t seq);
 
   Params p_;
   Context* ctx_ = nullptr;
@@ -79,6 +100,11 @@ class Subscribe : public Node {
   std::optional<zmq::context_t> zmq_;
   std::optional<zmq::socket_t> data_;  // SUB
   std::optional<zmq::socket_t> time_;  // DEALER
+  std::unique_ptr<net::HandshakeMonitor> data_monitor_, time_monitor_;
+  wire::WireLimits limits_;
+  bool curve_ = false;
+  bool have_candidate_ = false;
+  std::uint64_t candidate_ = 0;  // seq that would confirm an implausible jump
   wire::ClockSync sync_;
   std::deque<std::int64_t> one_way_;  // recent receive - send times (ns)
   std::int64_t next_sync_ = 0, next_diag_ = 0;

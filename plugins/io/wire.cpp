@@ -11,8 +11,6 @@ namespace {
 
 constexpr char kFrameMagic[4] = {'F', 'R', 'W', 'F'};
 constexpr char kSyncMagic[4] = {'F', 'R', 'W', 'T'};
-constexpr std::uint32_t kMaxString = 1u << 20;  // camera ids, diagnostics text
-constexpr std::int32_t kMaxImageSide = 1 << 15;
 
 // Appends little-endian fields to a byte string, whatever the host's byte order.
 class Writer {
@@ -54,8 +52,9 @@ class Writer {
 // and every further read returns zeros.
 class Reader {
  public:
-  Reader(const void* data, std::size_t size)
-      : p_(static_cast<const unsigned char*>(data)), n_(size) {}
+  Reader(const void* data, std::size_t size, const WireLimits& limits = {})
+      : p_(static_cast<const unsigned char*>(data)), n_(size), limits_(limits) {}
+  const WireLimits& limits() const { return limits_; }
   bool ok() const { return error_.empty(); }
   const std::string& error() const { return error_; }
   std::size_t left() const { return ok() ? n_ - pos_ : 0; }
@@ -85,9 +84,9 @@ class Reader {
     if (v > 1) fail("boolean byte " + std::to_string(v));
     return v == 1;
   }
-  std::string str(std::uint32_t max = kMaxString) {
+  std::string str() {
     const std::uint32_t len = u32();
-    if (len > max) fail("string of " + std::to_string(len) + " bytes");
+    if (len > limits_.max_string) fail("string of " + std::to_string(len) + " bytes");
     if (!take(len)) return {};
     return std::string(reinterpret_cast<const char*>(p_ + pos_ - len), len);
   }
@@ -112,8 +111,16 @@ class Reader {
   }
   const unsigned char* p_;
   std::size_t n_;
+  WireLimits limits_;
   std::size_t pos_ = 0;
   std::string error_;
+};
+
+// The largest encoding of each field within the limits: the same field lists as Writer and
+// Reader (below), so max_frame_size() can never drift from the codec.
+struct Sizer {
+  const WireLimits& limits;
+  std::uint64_t bytes = 0;
 };
 
 // ---- field codecs -----------------------------------------------------------------------------
@@ -154,7 +161,10 @@ void get(Reader& r, cv::Mat& m) {
     r.fail("image type " + std::to_string(type));
     return;
   }
-  if (rows < 0 || cols < 0 || rows > kMaxImageSide || cols > kMaxImageSide) {
+  const WireLimits& l = r.limits();
+  if (rows < 0 || cols < 0 || rows > l.max_image_side || cols > l.max_image_side ||
+      static_cast<std::uint64_t>(rows) * static_cast<std::uint64_t>(cols) * CV_ELEM_SIZE(type) >
+          l.max_image_bytes) {
     r.fail("image size " + std::to_string(cols) + "x" + std::to_string(rows));
     return;
   }
@@ -199,6 +209,17 @@ inline void io(Reader& r, cv::Point2d& v) {
   v.x = r.f64();
   v.y = r.f64();
 }
+inline void io(Sizer& s, double) { s.bytes += 8; }
+inline void io(Sizer& s, std::int32_t) { s.bytes += 4; }
+inline void io(Sizer& s, std::int64_t) { s.bytes += 8; }
+inline void io(Sizer& s, bool) { s.bytes += 1; }
+inline void io(Sizer& s, const std::string&) { s.bytes += 4 + s.limits.max_string; }
+inline void io(Sizer& s, const cv::Point2d&) { s.bytes += 16; }
+template <int N>
+void io(Sizer& s, const Eigen::Matrix<double, N, N>&) {
+  s.bytes += 8 * N * N;
+}
+inline void io(Sizer& s, const cv::Mat&) { s.bytes += 12 + s.limits.max_image_bytes; }
 template <class V>
 void io(Writer& w, const V& v) {  // matrices, images, nested messages
   put(w, v);
@@ -260,6 +281,8 @@ void fields(S& s, M& v, Tag<msg::Scalar>) {
   io_all(s, v.value);
 }
 
+template <class V>
+void io(Sizer& s, const V& v);  // nested messages (ImagePair's frames)
 template <class T>
 void put(Writer& w, const T& m) {
   fields(w, m, Tag<T>{});
@@ -267,6 +290,14 @@ void put(Writer& w, const T& m) {
 template <class T>
 void get(Reader& r, T& m) {
   fields(r, m, Tag<T>{});
+}
+template <class T>
+void size_of(Sizer& s, const T& m) {
+  fields(s, m, Tag<T>{});
+}
+template <class V>
+void io(Sizer& s, const V& v) {
+  size_of(s, v);
 }
 
 // Types whose decoder checks counts or ranges as it reads: written out by hand.
@@ -294,7 +325,7 @@ void get(Reader& r, msg::FlowField& f) {
   f.image_size.height = r.i32();
   f.dt = r.f64();
   const std::uint32_t n = r.u32();
-  if (static_cast<std::uint64_t>(n) * kTrackBytes > r.left()) {
+  if (n > r.limits().max_tracks || static_cast<std::uint64_t>(n) * kTrackBytes > r.left()) {
     r.fail(std::to_string(n) + " tracks do not fit");
     return;
   }
@@ -309,6 +340,10 @@ void get(Reader& r, msg::FlowField& f) {
     t.age = r.i32();
   }
   f.confidence = r.f64();
+}
+void size_of(Sizer& s, const msg::FlowField&) {
+  s.bytes += 4 + s.limits.max_string + 4 + 4 + 8 + 4 +
+             static_cast<std::uint64_t>(s.limits.max_tracks) * kTrackBytes + 8;
 }
 
 void put(Writer& w, const msg::Diagnostics& d) {
@@ -328,11 +363,17 @@ void get(Reader& r, msg::Diagnostics& d) {
   d.level = static_cast<msg::Diagnostics::Level>(level);
   d.message = r.str();
   const std::uint32_t n = r.u32();
-  if (static_cast<std::uint64_t>(n) * 12 > r.left()) r.fail(std::to_string(n) + " values do not fit");
+  if (n > r.limits().max_values || static_cast<std::uint64_t>(n) * 12 > r.left()) {
+    r.fail(std::to_string(n) + " values do not fit");
+  }
   for (std::uint32_t i = 0; i < n && r.ok(); ++i) {
     std::string k = r.str();
     d.values[std::move(k)] = r.f64();
   }
+}
+void size_of(Sizer& s, const msg::Diagnostics&) {
+  const std::uint64_t str = 4 + s.limits.max_string;
+  s.bytes += str + 1 + str + 4 + static_cast<std::uint64_t>(s.limits.max_values) * (str + 8);
 }
 
 // ---- the codec table --------------------------------------------------------------------------
@@ -341,6 +382,7 @@ struct Codec {
   std::string name;
   std::function<void(const Packet&, Writer&)> encode;
   std::function<bool(Reader&, Timestamp, Packet&)> decode;
+  std::function<std::uint64_t(const WireLimits&)> max_payload;
 };
 
 template <class T>
@@ -358,6 +400,11 @@ Codec codec() {
     }
     out = Packet::make<T>(stamp, std::move(value));
     return true;
+  };
+  c.max_payload = [](const WireLimits& limits) {
+    Sizer s{limits};
+    size_of(s, T{});
+    return s.bytes;
   };
   return c;
 }
@@ -414,6 +461,18 @@ bool check_magic(Reader& r, const char* magic, std::string& error) {
 
 bool has_codec(std::string_view type) { return find(type) != nullptr; }
 
+std::uint64_t max_frame_size(std::string_view type, const WireLimits& limits) {
+  const Codec* c = find(type);
+  if (!c) return 0;
+  return kHeaderSize + 2 + c->name.size() + 4 + c->max_payload(limits);
+}
+
+std::uint64_t max_frame_size_any(const WireLimits& limits) {
+  std::uint64_t largest = kControlFrameSize;
+  for (const auto& c : codecs()) largest = std::max(largest, max_frame_size(c.name, limits));
+  return largest;
+}
+
 const std::vector<std::string>& codec_types() {
   static const std::vector<std::string> names = [] {
     std::vector<std::string> n;
@@ -461,9 +520,9 @@ std::string encode_control(const FrameHeader& header) {
 }
 
 bool decode_frame(const void* data, std::size_t size, FrameHeader& header, Packet& packet,
-                  std::string& error) {
+                  std::string& error, const WireLimits& limits) {
   packet = Packet();
-  Reader r(data, size);
+  Reader r(data, size, limits);
   if (!check_magic(r, kFrameMagic, error)) return false;
   const std::uint8_t kind = r.u8();
   r.u16();

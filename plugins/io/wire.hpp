@@ -17,7 +17,10 @@
 // Images travel as raw cv::Mat bytes (type, rows, cols, then rows*cols*elemSize bytes): lossless
 // for every depth and no encoding cost on the station (docs/network.md).
 // Decoding never throws or crashes: every length is checked against what is left, sizes are
-// bounded, and anything wrong returns false with a reason (the subscriber counts decode_errors).
+// bounded (WireLimits), and anything wrong returns false with a reason (the subscriber counts
+// decode_errors). max_frame_size() is the largest frame of a type within those bounds: what
+// io.subscribe allows ZeroMQ to receive (ZMQ_MAXMSGSIZE), so a larger message is refused before
+// it is read, never buffered whole.
 //
 // The clock-sync request/reply (second socket) is "FRWT", version, then i64 t1 (request) or
 // i64 t1, t2, t3 (reply): NTP's four timestamps, see ClockSync.
@@ -38,6 +41,17 @@ constexpr std::size_t kMaxTypeName = 256;
 
 enum class FrameKind : std::uint8_t { kData = 1, kHeartbeat = 2, kEnd = 3 };
 
+// What a frame may carry; decode_frame() rejects anything beyond, max_frame_size() is computed
+// from the same numbers.
+struct WireLimits {
+  std::uint32_t max_string = 4096;  // bytes of one string: camera ids, diagnostics text and keys
+  std::int32_t max_image_side = 1 << 15;  // rows or cols
+  // rows x cols x element size of one image: a 1920x1080 frame of 4 channels of 8 bits.
+  std::uint64_t max_image_bytes = 1920ull * 1080ull * 4ull;
+  std::uint32_t max_tracks = 1u << 16;  // FlowField tracks
+  std::uint32_t max_values = 256;   // Diagnostics values
+};
+
 struct FrameHeader {
   FrameKind kind = FrameKind::kData;
   std::uint64_t session = 0;
@@ -49,6 +63,16 @@ struct FrameHeader {
 
 // True if `type` has a codec.
 bool has_codec(std::string_view type);
+// The largest data frame of `type` within `limits` (header, type name and payload); 0 for a type
+// without a codec. Fixed-size types (RangeBearing: 147 bytes) have exactly one size.
+std::uint64_t max_frame_size(std::string_view type, const WireLimits& limits = {});
+// The largest of max_frame_size over every type with a codec (an ImagePair).
+std::uint64_t max_frame_size_any(const WireLimits& limits = {});
+// Heartbeat and end-of-stream frames.
+constexpr std::size_t kControlFrameSize = kHeaderSize + 2 + 4;
+// Clock-sync request and reply.
+constexpr std::size_t kSyncRequestSize = 4 + 1 + 8;
+constexpr std::size_t kSyncReplySize = kSyncRequestSize + 16;
 // The message types with a codec (every type of furrow/messages.hpp), sorted.
 const std::vector<std::string>& codec_types();
 
@@ -60,7 +84,7 @@ std::string encode_control(const FrameHeader& header);
 // Parses a frame. Data frames also decode the payload into `packet` (stamped header.stamp).
 // Never throws; returns false with a reason on any malformed input.
 bool decode_frame(const void* data, std::size_t size, FrameHeader& header, Packet& packet,
-                  std::string& error);
+                  std::string& error, const WireLimits& limits = {});
 
 // Clock-sync messages.
 std::string encode_sync_request(std::int64_t t1);

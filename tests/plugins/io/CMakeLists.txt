@@ -17,7 +17,8 @@ if(TARGET furrow_io_nodes)
   # Loopback publish/subscribe, link loss, and a live graph with fusion.ekf (skips without it).
   furrow_add_test(test_io_network
     SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_network.cpp
-    LIBS furrow_io_nodes furrow_wire)
+    LIBS furrow_io_nodes furrow_wire furrow_curve)
+  add_dependencies(test_io_network furrow_keygen)
   if(TARGET furrow_fusion)
     add_dependencies(test_io_network furrow_fusion)
   endif()

@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -27,6 +28,7 @@
 #include "furrow/messages.hpp"
 #include "furrow/registry.hpp"
 #include "furrow/testing.hpp"
+#include "io/curve.hpp"
 #include "io/publish.hpp"
 #include "io/subscribe.hpp"
 #include "test_data.hpp"
@@ -526,6 +528,358 @@ TEST(Network, LiveEkfRunsOnOdometryWhileTheLinkIsLost) {
   ASSERT_NE(last, nullptr) << "no diagnostics packet with a clock-sync estimate";
   std::printf("clock offset estimate (true 0) %.1f us, round trip of the best sample %.1f us\n",
               last->values.at("clock_offset_s") * 1e6, last->values.at("clock_sync_delay_s") * 1e6);
+}
+
+}  // namespace
+}  // namespace furrow::io
+
+// ---- peer trust (issue 17) ----------------------------------------------------------------------
+
+namespace furrow::io {
+namespace {
+
+// A raw XPUB standing in for a publisher (or a hostile peer) on `ep`; returns after the
+// subscriber's subscription arrived.
+struct RawPublisher {
+  zmq::context_t ctx{1};
+  zmq::socket_t s{ctx, zmq::socket_type::xpub};
+  explicit RawPublisher(const std::string& ep) {
+    s.set(zmq::sockopt::xpub_verbose, 1);
+    s.bind(ep);
+    wait_subscription();
+  }
+  // Waits (bounded) for a subscription; false after `timeout_s`.
+  bool wait_subscription(double timeout_s = 30.0) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    zmq::message_t m;
+    while (std::chrono::steady_clock::now() < until) {
+      zmq::pollitem_t item{static_cast<void*>(s), 0, ZMQ_POLLIN, 0};
+      if (zmq::poll(&item, 1, std::chrono::milliseconds(50)) <= 0) continue;
+      if (!s.recv(m, zmq::recv_flags::dontwait)) continue;
+      if (m.size() >= 1 && static_cast<const unsigned char*>(m.data())[0] == 1) return true;
+    }
+    return false;
+  }
+  static std::string data(std::uint64_t session, std::uint64_t seq, double v) {
+    wire::FrameHeader h;
+    h.session = session;
+    h.seq = seq;
+    std::string f, e;
+    wire::encode_data(Packet::make(static_cast<Timestamp>(seq % 1000000), msg::Scalar{v}), h, f, e);
+    return f;
+  }
+  void send(const std::string& frame) { s.send(zmq::buffer(frame)); }
+  void end(std::uint64_t session, std::uint64_t seq) {
+    wire::FrameHeader h;
+    h.kind = wire::FrameKind::kEnd;
+    h.session = session;
+    h.seq = seq;
+    send(wire::encode_control(h));
+  }
+};
+
+// One frame numbered 2^63 (a bogus peer, a corrupted counter) must not make every later frame
+// `out_of_order`: the link resynchronises and counts it.
+TEST(Network, BogusSequenceNumberDoesNotSilenceTheLink) {
+  const std::string ep = ipc("bogus_seq");
+  NodeHarness<Subscribe> sub("endpoint: \"" + ep +
+                             "\"\ntime_endpoint: \"\"\ntype: Scalar\nreplay_timeout: 60\n");
+  ASSERT_TRUE(sub.open());
+  std::thread sender([&] {
+    RawPublisher pub(ep);
+    for (std::uint64_t i = 1; i <= 5; ++i) pub.send(RawPublisher::data(7, i, double(i)));
+    pub.send(RawPublisher::data(7, std::uint64_t{1} << 63, -1.0));  // bogus
+    for (std::uint64_t i = 6; i <= 10; ++i) pub.send(RawPublisher::data(7, i, double(i)));
+    pub.end(7, 10);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  });
+  const Status st = sub.produce();
+  sender.join();
+  ASSERT_TRUE(st.is_ok()) << st.message();
+  const auto got = sub.outputs(Subscribe::kOut);
+  std::vector<double> values;
+  for (const auto& p : got) values.push_back(p.get<msg::Scalar>().value);
+  std::vector<double> want;
+  for (int i = 1; i <= 10; ++i) want.push_back(i);
+  EXPECT_EQ(values, want) << "the frames after the bogus one were dropped";
+  const auto& c = sub.counters();
+  EXPECT_EQ(c.count("out_of_order"), 0u);
+  EXPECT_GE(c.count("implausible_seq") ? c.at("implausible_seq") : 0, 1);
+  EXPECT_LT(c.count("gaps") ? c.at("gaps") : 0, 1000) << "a bogus jump counted as lost frames";
+}
+
+// A publisher that restarts with the same session id (a bug, or a clone) and numbers from 1
+// again: after a short resynchronisation the link carries its frames, counted.
+TEST(Network, PublisherRenumberingFromOneResynchronises) {
+  const std::string ep = ipc("renumber");
+  NodeHarness<Subscribe> sub("endpoint: \"" + ep +
+                             "\"\ntime_endpoint: \"\"\ntype: Scalar\nreplay_timeout: 60\n");
+  ASSERT_TRUE(sub.open());
+  std::thread sender([&] {
+    RawPublisher pub(ep);
+    for (std::uint64_t i = 5000; i < 5010; ++i) pub.send(RawPublisher::data(9, i, 1.0));
+    for (std::uint64_t i = 1; i <= 20; ++i) pub.send(RawPublisher::data(9, i, 2.0));
+    pub.end(9, 20);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  });
+  const Status st = sub.produce();
+  sender.join();
+  ASSERT_TRUE(st.is_ok()) << st.message();
+  int second = 0;
+  for (const auto& p : sub.outputs(Subscribe::kOut)) second += p.get<msg::Scalar>().value == 2.0;
+  EXPECT_GE(second, 18) << "the renumbered stream stayed silenced";
+  EXPECT_GE(sub.counters().count("seq_resyncs") ? sub.counters().at("seq_resyncs") : 0, 1);
+}
+
+// A message far larger than any frame (the largest: an image pair within max_image_bytes) is
+// refused by ZeroMQ before it is received whole (ZMQ_MAXMSGSIZE), never decoded.
+TEST(Network, OversizedMessageIsRefusedBeforeItIsReceived) {
+  const std::string ep = ipc("oversized");
+  NodeHarness<Subscribe> sub("endpoint: \"" + ep +
+                             "\"\ntime_endpoint: \"\"\ntype: Scalar\nreplay_timeout: 60\n");
+  ASSERT_TRUE(sub.open());
+  std::thread sender([&] {
+    RawPublisher pub(ep);
+    std::string huge = RawPublisher::data(3, 1, 1.0);
+    huge.resize(64u << 20, 'x');  // 64 MiB
+    pub.send(huge);
+    // libzmq drops the connection of a peer that exceeds the bound; the subscriber reconnects.
+    // (Without the bound nothing reconnects: go on after the timeout.)
+    const bool again = pub.wait_subscription(5.0);
+    std::printf("resubscribed: %d\n", again ? 1 : 0);
+    pub.send(RawPublisher::data(3, 2, 2.0));
+    pub.end(3, 2);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  });
+  const Status st = sub.produce();
+  sender.join();
+  ASSERT_TRUE(st.is_ok()) << st.message();
+  EXPECT_EQ(sub.counters().count("decode_errors"), 0u) << "the 64 MiB message was received whole";
+  ASSERT_EQ(sub.outputs(Subscribe::kOut).size(), 1u);
+  EXPECT_EQ(sub.outputs(Subscribe::kOut)[0].get<msg::Scalar>().value, 2.0);
+}
+
+// The publisher binds loopback unless told otherwise; every interface (`*`) only when asked.
+TEST(Network, PublisherBindsLoopbackByDefaultAndAnyInterfaceOnlyWhenAsked) {
+  // The defaults (fixed ports: checked without binding them, tests run in parallel).
+  EXPECT_EQ(Publish::Params{}.endpoint.rfind("tcp://127.0.0.1:", 0), 0u) << Publish::Params{}.endpoint;
+  EXPECT_EQ(Publish::Params{}.time_endpoint.rfind("tcp://127.0.0.1:", 0), 0u);
+  NodeHarness<Publish> any("endpoint: \"tcp://*:*\"\ntime_endpoint: \"\"\n");
+  const Status st = any.open();
+  ASSERT_FALSE(st.is_ok()) << "bound every interface without being asked";
+  EXPECT_NE(st.message().find("endpoint"), std::string::npos) << st.message();
+}
+
+}  // namespace
+}  // namespace furrow::io
+
+namespace furrow::io {
+namespace {
+
+// Key pairs as furrow-keygen writes them, in a folder of this process.
+struct Keys {
+  fs::path dir = ipc_dir() / "keys";
+  Keys() {
+    for (const char* name : {"station", "tractor", "rogue"}) {
+      net::CurveKeys k;
+      std::string error;
+      EXPECT_TRUE(net::generate_keys(&k, &error)) << error;
+      EXPECT_TRUE(net::write_key_files(dir.string(), name, k, true, &error)) << error;
+    }
+  }
+  std::string key(const char* name) const { return (dir / (std::string(name) + ".key")).string(); }
+  std::string pub(const char* name) const { return (dir / (std::string(name) + ".pub")).string(); }
+};
+
+std::string curve_pub_params(const Keys& k, const char* server, const char* clients) {
+  return "endpoint: \"tcp://127.0.0.1:*\"\ntime_endpoint: \"\"\nsecurity: curve\ncurve_key: " +
+         k.key(server) + "\ncurve_clients: " + clients + "\n";
+}
+std::string curve_sub_params(const std::string& ep, const Keys& k, const char* own,
+                             const char* server, double timeout) {
+  return "endpoint: \"" + ep + "\"\ntime_endpoint: \"\"\ntype: Scalar\nsecurity: curve\n"
+         "curve_key: " + k.key(own) + "\ncurve_server_key: " + k.pub(server) +
+         "\nreplay_timeout: " + std::to_string(timeout) + "\n";
+}
+
+// Issue 17: "a peer 0.5 m off was accepted as the station". With CURVE the tractor takes fixes only
+// from the holder of the station's secret key, and the station serves only the tractor's key.
+TEST(Network, CurveTakesFixesOnlyFromTheStationAndServesOnlyTheTractor) {
+  if (!net::curve_available()) GTEST_SKIP() << "libzmq without CURVE";
+  const Keys k;
+  // The real pair: station publishes, tractor receives.
+  {
+    NodeHarness<Publish> pub(curve_pub_params(k, "station", k.pub("tractor").c_str()) +
+                             "wait_subscribers: 1\nwait_timeout: 60\n");
+    ASSERT_TRUE(pub.open());
+    NodeHarness<Subscribe> sub(curve_sub_params(pub.get().bound_endpoint(), k, "tractor",
+                                                "station", 60));
+    ASSERT_TRUE(sub.open());
+    std::thread sender([&] {
+      for (int i = 0; i < 5; ++i) pub.push(Publish::kIn, Packet::make(i, msg::Scalar{1.0 * i}));
+      EXPECT_TRUE(pub.run());
+      EXPECT_TRUE(pub.close());
+    });
+    const Status st = sub.produce();
+    sender.join();
+    ASSERT_TRUE(st.is_ok()) << st.message();
+    EXPECT_EQ(sub.outputs(Subscribe::kOut).size(), 5u);
+    EXPECT_EQ(pub.counters().at("clients_rejected"), 0);
+    EXPECT_GE(pub.counters().at("clients_accepted"), 1);
+  }
+  // A stand-in station (another key pair) answering on the address the tractor connects to:
+  // nothing is taken from it, and the failed handshakes are counted.
+  {
+    NodeHarness<Publish> rogue(curve_pub_params(k, "rogue", "any"));
+    ASSERT_TRUE(rogue.open());
+    NodeHarness<Subscribe> sub(curve_sub_params(rogue.get().bound_endpoint(), k, "tractor",
+                                                "station", 5));
+    ASSERT_TRUE(sub.open());
+    std::atomic<bool> done{false};
+    std::thread sender([&] {
+      for (int i = 0; !done && i < 500; ++i) {
+        rogue.push(Publish::kIn, Packet::make(i, msg::Scalar{-1.0}));
+        EXPECT_TRUE(rogue.run());
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    });
+    const Status st = sub.produce();  // replay_timeout: nothing received
+    done = true;
+    sender.join();
+    EXPECT_FALSE(st.is_ok());
+    EXPECT_TRUE(sub.outputs(Subscribe::kOut).empty()) << "took a fix from a stand-in station";
+    EXPECT_GE(sub.counters().count("handshake_failures") ? sub.counters().at("handshake_failures") : 0, 1);
+    EXPECT_TRUE(rogue.close());
+  }
+  // A subscriber the station does not know (its key is not in curve_clients), and one without
+  // CURVE at all: refused, counted at the station, nothing delivered.
+  for (const char* who : {"rogue", "plain"}) {
+    NodeHarness<Publish> pub(curve_pub_params(k, "station", k.pub("tractor").c_str()));
+    ASSERT_TRUE(pub.open());
+    const std::string ep = pub.get().bound_endpoint();
+    NodeHarness<Subscribe> sub(std::string(who) == "plain"
+                                   ? "endpoint: \"" + ep + "\"\ntime_endpoint: \"\"\ntype: Scalar\n"
+                                     "security: none\nreplay_timeout: 3\n"
+                                   : curve_sub_params(ep, k, "rogue", "station", 3));
+    ASSERT_TRUE(sub.open());
+    std::atomic<bool> done{false};
+    std::thread sender([&] {
+      for (int i = 0; !done && i < 500; ++i) {
+        pub.push(Publish::kIn, Packet::make(i, msg::Scalar{1.0}));
+        EXPECT_TRUE(pub.run());
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    });
+    const Status st = sub.produce();
+    done = true;
+    sender.join();
+    EXPECT_FALSE(st.is_ok()) << who;
+    EXPECT_TRUE(sub.outputs(Subscribe::kOut).empty()) << who << " was served";
+    EXPECT_TRUE(pub.close());
+    if (std::string(who) == "rogue") {
+      EXPECT_GE(pub.counters().at("clients_rejected"), 1);
+      bool warned = false;
+      for (const auto& w : pub.warnings()) warned |= w.find("curve_clients") != std::string::npos;
+      EXPECT_TRUE(warned);
+    }
+  }
+}
+
+// An endpoint that reaches another machine needs keys unless `security: none` is given; key files
+// are checked (a secret readable by others, a malformed line) with the file and line named.
+TEST(Network, NetworkEndpointsNeedKeysAndKeyFilesAreChecked) {
+  if (!net::curve_available()) GTEST_SKIP() << "libzmq without CURVE";
+  const Keys k;
+  // 192.0.2.1 (TEST-NET-1) is not on this machine; the checks come before any bind or connect.
+  NodeHarness<Publish> pub("endpoint: \"tcp://192.0.2.1:5560\"\ntime_endpoint: \"\"\n");
+  Status st = pub.open();
+  ASSERT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("parameter curve_key"), std::string::npos) << st.message();
+  EXPECT_NE(st.message().find("security: none"), std::string::npos) << st.message();
+  NodeHarness<Subscribe> sub("endpoint: \"tcp://192.0.2.1:5560\"\ntime_endpoint: \"\"\ntype: Scalar\n");
+  st = sub.open();
+  ASSERT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("parameter curve_server_key"), std::string::npos) << st.message();
+  NodeHarness<Subscribe> plain("endpoint: \"tcp://192.0.2.1:5560\"\ntime_endpoint: \"\"\n"
+                               "type: Scalar\nsecurity: none\n");
+  EXPECT_TRUE(plain.open());
+  EXPECT_TRUE(plain.close());
+  // A secret key readable by others is refused.
+  fs::permissions(k.key("station"), fs::perms::group_read | fs::perms::others_read,
+                  fs::perm_options::add);
+  NodeHarness<Publish> open_key(curve_pub_params(k, "station", "any"));
+  st = open_key.open();
+  ASSERT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("chmod 600"), std::string::npos) << st.message();
+  // A public key where a key pair is needed, and a malformed line: file and line named.
+  NodeHarness<Publish> pub_only("endpoint: \"tcp://127.0.0.1:*\"\ntime_endpoint: \"\"\n"
+                                "security: curve\ncurve_key: " + k.pub("station") +
+                                "\ncurve_clients: any\n");
+  st = pub_only.open();
+  ASSERT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("no secret key"), std::string::npos) << st.message();
+  const fs::path bad = k.dir / "bad.pub";
+  {
+    std::ofstream f(bad);
+    f << "# comment\npublic = \"not a key\"\n";
+  }
+  NodeHarness<Publish> bad_clients(curve_pub_params(k, "tractor", bad.c_str()));
+  fs::permissions(k.key("tractor"), fs::perms::owner_read | fs::perms::owner_write,
+                  fs::perm_options::replace);
+  st = bad_clients.open();
+  ASSERT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find(bad.string() + ":2"), std::string::npos) << st.message();
+  // Binding every interface needs to be asked for.
+  NodeHarness<Publish> any("endpoint: \"tcp://0.0.0.0:*\"\ntime_endpoint: \"\"\nsecurity: none\n");
+  st = any.open();
+  ASSERT_FALSE(st.is_ok());
+  EXPECT_NE(st.message().find("bind_all_interfaces"), std::string::npos) << st.message();
+  NodeHarness<Publish> asked("endpoint: \"tcp://0.0.0.0:*\"\ntime_endpoint: \"\"\nsecurity: none\n"
+                             "bind_all_interfaces: true\n");
+  EXPECT_TRUE(asked.open());
+  EXPECT_TRUE(asked.close());
+}
+
+TEST(Network, KeygenWritesAPrivateKeyPairAndNeverOverwrites) {
+  const fs::path tool = fs::path(::furrow::test::binary_dir()) / "bin" / "furrow-keygen";
+  if (!fs::exists(tool)) GTEST_SKIP() << "furrow-keygen not built";
+  const fs::path dir = ipc_dir() / "keygen";
+  fs::remove_all(dir);
+  const std::string cmd = "'" + tool.string() + "' station --dir '" + dir.string() + "' > /dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const auto key_perms = fs::status(dir / "station.key").permissions();
+  EXPECT_EQ(key_perms & (fs::perms::group_all | fs::perms::others_all), fs::perms::none);
+  net::CurveKeys pair, pub;
+  std::string error;
+  ASSERT_TRUE(net::read_key_file((dir / "station.key").string(), true, &pair, &error)) << error;
+  ASSERT_TRUE(net::read_key_file((dir / "station.pub").string(), false, &pub, &error)) << error;
+  EXPECT_EQ(pair.public_key, pub.public_key);
+  EXPECT_TRUE(pub.secret_key.empty());
+  EXPECT_NE(std::system((cmd + " 2>/dev/null").c_str()), 0) << "overwrote an existing key";
+  ASSERT_EQ(std::system(("'" + tool.string() + "' station --force --dir '" + dir.string() +
+                         "' > /dev/null").c_str()),
+            0);
+  net::CurveKeys again;
+  ASSERT_TRUE(net::read_key_file((dir / "station.key").string(), true, &again, &error)) << error;
+  EXPECT_NE(again.public_key, pair.public_key);
+}
+
+// Which endpoints stay on this machine (no CURVE needed) and which bind every interface.
+TEST(Network, EndpointClassification) {
+  for (const char* local : {"ipc:///tmp/x", "inproc://x", "tcp://127.0.0.1:5560", "tcp://127.0.0.1:*",
+                            "tcp://localhost:5560", "tcp://[::1]:5560", "tcp://lo:5560"}) {
+    EXPECT_TRUE(net::is_local_endpoint(local)) << local;
+  }
+  for (const char* remote : {"tcp://station:5560", "tcp://192.168.1.20:5560", "tcp://wlan0:5560",
+                             "tcp://*:5560", "tcp://0.0.0.0:5560", "tcp://10.0.0.1;192.168.1.2:5560"}) {
+    EXPECT_FALSE(net::is_local_endpoint(remote)) << remote;
+  }
+  for (const char* any : {"tcp://*:5560", "tcp://0.0.0.0:*", "tcp://[::]:5560", "tcp://:5560"}) {
+    EXPECT_TRUE(net::binds_every_interface(any)) << any;
+  }
+  for (const char* one : {"tcp://127.0.0.1:5560", "tcp://wlan0:5560", "ipc:///tmp/x"}) {
+    EXPECT_FALSE(net::binds_every_interface(one)) << one;
+  }
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <string>
@@ -474,6 +475,69 @@ TEST(Wire, ClockSyncRecoversAKnownOffsetFromJitteredAsymmetricLegs) {
     EXPECT_EQ(s.offset_ns(), before);
     EXPECT_EQ(s.delay_ns(), delay);
   }
+}
+
+}  // namespace
+}  // namespace furrow::io::wire
+
+namespace furrow::io::wire {
+namespace {
+
+// ZMQ_MAXMSGSIZE of io.subscribe comes from here: every frame a type can have within the limits
+// fits its bound, fixed-size types have exactly one size, an image frame is the largest, and the
+// decoder refuses what exceeds the limits the bound was computed from.
+TEST(Wire, MaxFrameSizeBoundsEveryFrameOfItsType) {
+  std::string f, error;
+  msg::RangeBearing rb;
+  ASSERT_TRUE(encode_data(Packet::make(1, rb), FrameHeader{}, f, error));
+  EXPECT_EQ(max_frame_size("RangeBearing"), f.size());
+  EXPECT_EQ(f.size(), 147u);
+  msg::Pose2D pose;
+  ASSERT_TRUE(encode_data(Packet::make(1, pose), FrameHeader{}, f, error));
+  EXPECT_EQ(max_frame_size("Pose2D"), f.size());
+  EXPECT_EQ(max_frame_size("NoSuchType"), 0u);
+  WireLimits l;
+  l.max_string = 16;
+  l.max_image_bytes = 640 * 480 * 3;
+  msg::ImageFrame img;
+  img.camera = "left";
+  img.image = cv::Mat(480, 640, CV_8UC3, cv::Scalar(1, 2, 3));
+  ASSERT_TRUE(encode_data(Packet::make(1, img), FrameHeader{}, f, error));
+  EXPECT_LE(f.size(), max_frame_size("ImageFrame", l));
+  EXPECT_EQ(max_frame_size("ImageFrame", l),
+            kHeaderSize + 2 + 10 + 4 + (4 + 16) + 8 + 12 + 640u * 480u * 3u);
+  FrameHeader h;
+  Packet p;
+  EXPECT_TRUE(decode_frame(f.data(), f.size(), h, p, error, l)) << error;
+  l.max_image_bytes = 640 * 480 * 3 - 1;
+  EXPECT_FALSE(decode_frame(f.data(), f.size(), h, p, error, l));
+  EXPECT_NE(error.find("image size"), std::string::npos) << error;
+  // The image types are the largest of all with the default limits.
+  std::uint64_t largest = 0;
+  std::string which;
+  for (const auto& t : codec_types()) {
+    if (max_frame_size(t) > largest) {
+      largest = max_frame_size(t);
+      which = t;
+    }
+  }
+  EXPECT_EQ(which, "ImagePair");
+  EXPECT_EQ(max_frame_size_any(), largest);
+  std::printf("max frame size with the default limits: RangeBearing %llu, ImageFrame %llu, "
+              "ImagePair %llu, FlowField %llu, Diagnostics %llu bytes\n",
+              static_cast<unsigned long long>(max_frame_size("RangeBearing")),
+              static_cast<unsigned long long>(max_frame_size("ImageFrame")),
+              static_cast<unsigned long long>(max_frame_size("ImagePair")),
+              static_cast<unsigned long long>(max_frame_size("FlowField")),
+              static_cast<unsigned long long>(max_frame_size("Diagnostics")));
+  EXPECT_GT(max_frame_size("ImageFrame"), max_frame_size("Diagnostics"));
+  EXPECT_GT(max_frame_size("ImageFrame"), max_frame_size("FlowField"));
+  // Control and clock-sync frames.
+  FrameHeader hb;
+  hb.kind = FrameKind::kHeartbeat;
+  EXPECT_EQ(encode_control(hb).size(), kControlFrameSize);
+  EXPECT_EQ(encode_sync_request(1).size(), kSyncRequestSize);
+  EXPECT_EQ(encode_sync_reply(1, 2, 3).size(), kSyncReplySize);
 }
 
 }  // namespace
