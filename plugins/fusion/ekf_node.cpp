@@ -337,6 +337,12 @@ furrow::Status EkfNode::on_increment(Timestamp stamp, const msg::MotionIncrement
     ctx_->count("blind_increments");
   }
   const StepResult r = filter_->add_increment(stamp, u);
+  // Fixes that were ahead of the odometry are final now: report what the state used, at their
+  // stamps (older than this increment's, so before its pose).
+  for (int i = 0; i < r.settled_count; ++i) {
+    const SettledMeasurement& m = r.settled[i];
+    report_fix(m.stamp_ns, m.status, m.nis, r.diagnostics, out);
+  }
   if (r.status != Status::kRejectedOutOfOrder) {
     has_increment_ = true;
     last_increment_ = std::max(last_increment_, stamp);
@@ -372,20 +378,31 @@ furrow::Status EkfNode::on_fix(Timestamp stamp, const msg::RangeBearing& fix, Ou
   const bool delayed = stamp < filter_->time_ns();
   const StepResult r =
       filter_->add_measurement(stamp, to_measurement(fix, station_, station_from_message_));
-  ctx_->count(fix_counter_name(r.status));
   if (delayed && r.status != Status::kRejectedTooOld) ctx_->count("delayed_fixes");
   if (r.replayed > 1) replayed_ += r.replayed - 1;
-  if (r.status == Status::kOk || r.status == Status::kInitialized ||
-      r.status == Status::kReinitialized) {
+  // Ahead of the odometry the filter applied it to the latest state for now; its outcome is
+  // reported when the covering increment settles it (on_increment), so that the NIS, the
+  // counters and the monitor are those of the update the state uses.
+  if (!r.provisional) report_fix(stamp, r.status, r.nis, r.diagnostics, out);
+  return furrow::Status::ok();
+}
+
+void EkfNode::count_fix(Status status) {
+  ctx_->count(fix_counter_name(status));
+  if (status == Status::kOk || status == Status::kInitialized || status == Status::kReinitialized) {
     ++accepted_;
-  } else if (r.status == Status::kRejectedGate) {
+  } else if (status == Status::kRejectedGate) {
     ++gate_rejected_;
   } else {
     ++other_rejected_;
   }
-  if (std::isfinite(r.nis)) out.emit(kNis, stamp, msg::Scalar{r.nis});
-  emit_diagnostics(stamp, r.diagnostics, out);
-  return furrow::Status::ok();
+}
+
+void EkfNode::report_fix(Timestamp stamp, Status status, double nis, const FusionDiagnostics& d,
+                         OutputSet& out) {
+  count_fix(status);
+  if (std::isfinite(nis)) out.emit(kNis, stamp, msg::Scalar{nis});
+  emit_diagnostics(stamp, d, out);
 }
 
 void EkfNode::emit_diagnostics(Timestamp stamp, const FusionDiagnostics& d, OutputSet& out) {
@@ -423,6 +440,11 @@ void EkfNode::emit_diagnostics(Timestamp stamp, const FusionDiagnostics& d, Outp
 }
 
 furrow::Status EkfNode::close(Context& ctx) {
+  // Fixes after the last increment: their provisional outcome is what the state kept. Counted
+  // (no output can go out of close()).
+  if (filter_) {
+    for (const SettledMeasurement& m : filter_->pending_measurements()) count_fix(m.status);
+  }
   if (filter_ && fixes_ > 0) {
     std::ostringstream s;
     s << fixes_ << " fixes: " << accepted_ << " accepted, " << gate_rejected_ << " gated ("

@@ -160,6 +160,10 @@ class EkfNode : public Node {
   furrow::Status on_fix(Timestamp stamp, const msg::RangeBearing& fix, OutputSet& out);
   void on_start(const msg::Pose2D& start);
   void emit_diagnostics(Timestamp stamp, const FusionDiagnostics& d, OutputSet& out);
+  // Counts a fix's final outcome and emits its NIS (finite) and a diagnostics packet.
+  void report_fix(Timestamp stamp, Status status, double nis, const FusionDiagnostics& d,
+                  OutputSet& out);
+  void count_fix(Status status);
 
   Params p_;
   Context* ctx_ = nullptr;

@@ -197,8 +197,36 @@ StepResult LaggedEkf::add_increment(std::int64_t stamp_ns, const OdometryIncreme
   status = history_[last_part].status;
   history_[last_part].processed = true;
   increment_counters_.add(status);
+  // Measurements this increment covers were applied provisionally: their exact-time outcome (the
+  // one the state now uses) is final and reported here, and only it reaches the NIS monitor.
+  std::array<SettledMeasurement, kMaxPendingFutureMeasurements> settled{};
+  int settled_count = 0;
+  for (int k = j; k < history_.size(); ++k) {  // at or before stamp_ns: covered (ties included)
+    Entry& e = history_[k];
+    if (e.stamp_ns > stamp_ns) break;
+    if (!e.is_measurement || !e.pending) continue;
+    e.pending = false;
+    if (e.status == Status::kOk) nis_monitor_.add(e.nis);
+    if (settled_count < kMaxPendingFutureMeasurements) {
+      settled[settled_count++] = SettledMeasurement{e.stamp_ns, e.status, e.nis, e.innovation};
+    }
+  }
   drop_expired();
-  return make_result(status, replayed);
+  StepResult result = make_result(status, replayed);
+  result.settled = settled;
+  result.settled_count = settled_count;
+  return result;
+}
+
+std::vector<SettledMeasurement> LaggedEkf::pending_measurements() const {
+  std::vector<SettledMeasurement> out;
+  for (int k = 0; k < history_.size(); ++k) {
+    const Entry& e = history_[k];
+    if (e.is_measurement && e.pending) {
+      out.push_back(SettledMeasurement{e.stamp_ns, e.status, e.nis, e.innovation});
+    }
+  }
+  return out;
 }
 
 StepResult LaggedEkf::add_measurement(std::int64_t stamp_ns,
@@ -235,6 +263,7 @@ StepResult LaggedEkf::add_measurement(std::int64_t stamp_ns,
 
   Entry entry;
   entry.is_measurement = true;
+  entry.pending = stamp_ns > odom_stamp_;
   entry.start_ns = stamp_ns;
   entry.stamp_ns = stamp_ns;
   entry.measurement = measurement;
@@ -252,11 +281,12 @@ StepResult LaggedEkf::add_measurement(std::int64_t stamp_ns,
   Entry& inserted = history_[position];
   inserted.processed = true;
   measurement_counters_.add(inserted.status);
-  if (inserted.status == Status::kOk) nis_monitor_.add(inserted.nis);
+  if (inserted.status == Status::kOk && !inserted.pending) nis_monitor_.add(inserted.nis);
 
   StepResult result = make_result(inserted.status, replayed);
   result.nis = inserted.nis;
   result.innovation = inserted.innovation;
+  result.provisional = inserted.pending;
   return result;
 }
 

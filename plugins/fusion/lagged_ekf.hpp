@@ -19,15 +19,19 @@
 //    order between two odometry frames) is applied at once to the latest state (zero motion
 //    assumed) and re-applied at its exact time when the increment covering it arrives, so
 //    in-order and delayed delivery give the same estimate. At most kMaxPendingFuture of these,
-//    none more than max_future_ns ahead (else kRejectedFuture).
+//    none more than max_future_ns ahead (else kRejectedFuture). Its result is `provisional`:
+//    the status and NIS the state ends up using are those of the exact-time update, reported in
+//    the `settled` list of the add_increment() call whose increment covers it.
 //  - Entries at or before (latest increment - history_window_ns) are dropped, as are the oldest
 //    when the ring is full; so any measurement not older than the window is accepted provided the
 //    window's inputs fit in history_capacity.
 // Measurement statuses may change when a replay re-evaluates the gate; the measurement counters
 // follow the latest outcome of each measurement. The NIS monitor sees each accepted
-// measurement once, when it is first processed.
+// measurement once, with the NIS of the update the state used: at once for a measurement at or
+// behind the odometry, when it is settled for one ahead of it.
 //
 // Not synchronized (one instance per node, serial); no allocation after construction.
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -125,6 +129,18 @@ struct FusionDiagnostics {
   std::uint32_t degraded_reasons = kDegradedNotInitialized;
 };
 
+// Measurements ahead of the odometry that may wait for their covering increment.
+inline constexpr int kMaxPendingFutureMeasurements = 16;
+
+// The final outcome of a measurement that was ahead of the odometry when it arrived: what its
+// exact-time update (the state's) gave once the covering increment arrived.
+struct SettledMeasurement {
+  std::int64_t stamp_ns = 0;
+  Status status = Status::kOk;
+  double nis = 0.0;  // NaN if not computed
+  Eigen::Vector2d innovation = Eigen::Vector2d::Zero();
+};
+
 // What every add_* call returns.
 struct StepResult {
   Status status = Status::kOk;  // outcome of this input
@@ -134,11 +150,17 @@ struct StepResult {
   Eigen::Vector2d innovation = Eigen::Vector2d::Zero();
   int replayed = 0;  // history entries re-processed by this call
   FusionDiagnostics diagnostics;
+  // add_measurement: the measurement is ahead of the odometry; status and nis above are those of
+  // the zero-motion update applied for now, its final outcome comes with the covering increment.
+  bool provisional = false;
+  // add_increment: the measurements this increment covered that were provisional, oldest first.
+  std::array<SettledMeasurement, kMaxPendingFutureMeasurements> settled{};
+  int settled_count = 0;
 };
 
 class LaggedEkf {
  public:
-  static constexpr int kMaxPendingFuture = 16;
+  static constexpr int kMaxPendingFuture = kMaxPendingFutureMeasurements;
   static constexpr int kMinHistoryCapacity = 64;
 
   // A null gate means ChiSquareGate(0.95). Precondition: options.validate().empty().
@@ -164,11 +186,15 @@ class LaggedEkf {
   // Per input: increments by the status of their processing; measurements by their latest outcome.
   const StatusCounters& increment_counters() const { return increment_counters_; }
   const StatusCounters& measurement_counters() const { return measurement_counters_; }
+  // Measurements still provisional (ahead of the latest increment): their current outcomes,
+  // oldest first. At the end of a run these are final (no increment will come).
+  std::vector<SettledMeasurement> pending_measurements() const;
 
  private:
   struct Entry {
     bool is_measurement = false;
     bool processed = false;
+    bool pending = false;  // measurement ahead of the odometry, not settled yet
     Status status = Status::kOk;
     std::int64_t start_ns = 0;           // increments: start of this (possibly split) part
     std::int64_t stamp_ns = 0;           // increments: end of this part; measurements: their time

@@ -466,3 +466,86 @@ TEST(EkfNode, IncrementsWithoutInformationWidenTheCovariance) {
 
 }  // namespace
 }  // namespace furrow::fusion
+
+namespace furrow::fusion {
+namespace {
+
+// Issue 17: a fix stamped after the latest increment is applied first to the latest state (zero
+// motion) and then again at its exact time once the covering increment arrives; the state uses
+// the exact-time update, so the NIS, the counters and the consistency monitor must report that
+// one, not the provisional zero-motion one. The vehicle drives at 1 m/s: the provisional
+// prediction is 9.5 cm behind the truth (NIS ~45, gated) while the exact one sees the truth.
+constexpr const char* kAheadParams =
+    "initial_pose: [5.0, 0.0, 0.0]\ninitial_sigma: [0.01, 0.01, 0.001]\n"
+    "k_ss: 1e-6\nk_stheta: 1e-6\nk_thetatheta: 1e-6\n";
+
+// 1 m/s along +x from (5, 0): increments at 100 and 200 ms, and between them a fix at 195 ms of
+// range `range` (bearing 0), pushed in stamp order (the fix ahead of the odometry).
+std::pair<msg::MotionIncrement, msg::RangeBearing> push_fix_ahead(NodeHarness<EkfNode>& h,
+                                                                  double range) {
+  msg::MotionIncrement inc;
+  inc.d_distance = 0.1;
+  inc.covariance = Eigen::Vector2d(1e-8, 1e-8).asDiagonal();
+  inc.dt = 0.1;
+  inc.confidence = 1.0;
+  msg::RangeBearing fix;
+  fix.valid = true;
+  fix.range = range;
+  fix.bearing = 0.0;
+  fix.covariance = Eigen::Vector2d(0.01 * 0.01, 1e-3 * 1e-3).asDiagonal();
+  h.push(EkfNode::kIncrement, 100 * kMs, inc);
+  h.push(EkfNode::kFix, 195 * kMs, fix);
+  h.push(EkfNode::kIncrement, 200 * kMs, inc);
+  return {inc, fix};
+}
+
+TEST(EkfNode, FixAheadOfTheOdometryReportsTheUpdateTheStateUsed) {
+  NodeHarness<EkfNode> h(kAheadParams);
+  ASSERT_TRUE(h.open());
+  const auto [inc, fix] = push_fix_ahead(h, 5.195);  // the truth at 195 ms
+  ASSERT_TRUE(h.run());
+
+  // The exact-time update: the increment 100..200 ms split at 195 ms.
+  Ekf ekf(h.get().filter().options().ekf);
+  ekf.reset(Eigen::Vector3d(5.0, 0.0, 0.0), Eigen::Vector3d(1e-4, 1e-4, 1e-6).asDiagonal());
+  ASSERT_EQ(ekf.predict(to_increment(inc)), Status::kOk);
+  ASSERT_EQ(ekf.predict(scale_increment(to_increment(inc), 0.95)), Status::kOk);
+  const UpdateResult exact = ekf.update(to_measurement(fix, StationPose{}, false));
+  ASSERT_EQ(exact.status, Status::kOk);
+  ASSERT_EQ(ekf.predict(scale_increment(to_increment(inc), 0.05)), Status::kOk);
+
+  const msg::Pose2D pose = last_pose(h);
+  EXPECT_NEAR(pose.x, ekf.state().mean(0), 1e-9) << "the state uses the exact-time update";
+  EXPECT_EQ(counter(h, "accepted_fixes"), 1);
+  EXPECT_EQ(counter(h, "gate_rejected"), 0) << "the provisional decision was reported";
+  const std::vector<Packet> nis = h.outputs(EkfNode::kNis);
+  ASSERT_EQ(nis.size(), 1u);
+  EXPECT_EQ(nis[0].stamp(), 195 * kMs);
+  EXPECT_NEAR(nis[0].get<msg::Scalar>().value, exact.nis, 1e-9)
+      << "reported the provisional zero-motion NIS";
+  // The consistency monitor saw the accepted fix.
+  const std::vector<msg::Diagnostics> diag = h.values(EkfNode::kDiagnostics);
+  ASSERT_FALSE(diag.empty());
+  EXPECT_EQ(diag.back().values.at("nis_count"), 1.0);
+  EXPECT_NEAR(diag.back().values.at("nis_mean"), exact.nis, 1e-9);
+  EXPECT_EQ(diag.back().values.at("accepted_fixes"), 1.0);
+  EXPECT_EQ(diag.back().values.at("gate_rejected"), 0.0);
+}
+
+// The mirror case: the provisional (zero-motion) prediction accepts a fix that the exact-time
+// update gates. The state is not moved by it, so it must be reported gated.
+TEST(EkfNode, FixAheadOfTheOdometryGatedAtItsOwnTimeIsReportedGated) {
+  NodeHarness<EkfNode> h(kAheadParams);
+  ASSERT_TRUE(h.open());
+  push_fix_ahead(h, 5.1);  // where the vehicle was at 100 ms, not at 195 ms
+  ASSERT_TRUE(h.run());
+  EXPECT_NEAR(last_pose(h).x, 5.2, 1e-3) << "a gated fix does not move the state";
+  EXPECT_EQ(counter(h, "gate_rejected"), 1);
+  EXPECT_EQ(counter(h, "accepted_fixes"), 0);
+  const std::vector<msg::Scalar> nis = h.values(EkfNode::kNis);
+  ASSERT_EQ(nis.size(), 1u);
+  EXPECT_GT(nis[0].value, 5.991);
+}
+
+}  // namespace
+}  // namespace furrow::fusion

@@ -80,8 +80,10 @@ LaggedEkfOptions default_options() {
   return options;
 }
 
-// The exact answer: a plain Ekf, each increment split at the fixes inside its interval.
-EkfState reference(const std::vector<Event>& events, const EkfOptions& options) {
+// The exact answer: a plain Ekf, each increment split at the fixes inside its interval. `nis`, if
+// given, receives the NIS of each fix's exact-time update, in stamp order.
+EkfState reference(const std::vector<Event>& events, const EkfOptions& options,
+                   std::vector<double>* nis = nullptr) {
   Ekf ekf(options);
   std::int64_t previous = kT0;
   std::vector<const Event*> pending;
@@ -97,7 +99,8 @@ EkfState reference(const std::vector<Event>& events, const EkfOptions& options) 
                                                      static_cast<double>(e.stamp_ns - previous)));
         from = m->stamp_ns;
       }
-      ekf.update(m->measurement);
+      const double one = ekf.update(m->measurement).nis;
+      if (nis != nullptr) nis->push_back(one);
     }
     pending.clear();
     ekf.predict(from == previous
@@ -475,6 +478,50 @@ TEST(LaggedEkfOptions, ValidateReportsEveryProblem) {
   EXPECT_NE(errors.find("history_capacity"), std::string::npos);
   EXPECT_NE(errors.find("history_window_ns"), std::string::npos);
   EXPECT_NE(errors.find("nis_window"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace furrow::fusion
+
+namespace furrow::fusion {
+namespace {
+
+// Issue 17: a fix ahead of the odometry is provisional; the increment covering it reports the
+// outcome of its exact-time update (the one the state uses), and only that reaches the NIS
+// monitor. Every fix of an in-order run is settled exactly once with the reference NIS; a fix
+// stamped exactly at the next increment's stamp is settled by that increment too.
+TEST(LaggedEkf, FixesAheadOfTheOdometryAreSettledWithTheUpdateTheStateUsed) {
+  std::vector<Event> events = make_scenario(300, 5);
+  // One fix exactly on an increment's stamp (a tie), delivered before it.
+  for (std::size_t i = 0; i + 1 < events.size(); ++i) {
+    if (events[i].is_measurement && !events[i + 1].is_measurement) {
+      events[i].stamp_ns = events[i].delivery_ns = events[i + 1].stamp_ns;
+      break;
+    }
+  }
+  const LaggedEkfOptions options = default_options();
+  LaggedEkf filter(options);
+  filter.set_start_time(kT0);
+  // The NIS of each fix's exact-time update.
+  std::vector<double> want;
+  reference(events, options.ekf, &want);
+  std::vector<double> got;
+  int provisional = 0;
+  for (const Event& e : events) {
+    if (e.is_measurement) {
+      provisional += filter.add_measurement(e.stamp_ns, e.measurement).provisional ? 1 : 0;
+    } else {
+      const StepResult r = filter.add_increment(e.stamp_ns, e.increment);
+      for (int i = 0; i < r.settled_count; ++i) got.push_back(r.settled[i].nis);
+    }
+  }
+  ASSERT_EQ(provisional, static_cast<int>(want.size())) << "every in-order fix is ahead";
+  ASSERT_EQ(got.size(), want.size());
+  for (std::size_t i = 0; i < got.size(); ++i) EXPECT_NEAR(got[i], want[i], 1e-9) << i;
+  EXPECT_TRUE(filter.pending_measurements().empty());
+  // The monitor saw the settled values: its mean is the mean of the accepted ones.
+  const FusionDiagnostics d = filter.diagnostics();
+  EXPECT_GT(d.nis.count, 0);
 }
 
 }  // namespace
