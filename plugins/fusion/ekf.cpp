@@ -239,6 +239,14 @@ UpdateResult Ekf::update(const RangeBearingMeasurement& m) {
     counters_.add(result.status);
     return result;
   }
+  // The bearing of a point at the station is undefined and 1/r of eq. 6.6 unbounded: a fix that
+  // puts the vehicle there is skipped, whatever the prediction says (and so is a prediction that
+  // does, below).
+  if (!(m.range >= options_.min_range)) {
+    result.status = Status::kSkippedSmallRange;
+    counters_.add(result.status);
+    return result;
+  }
   if (!state_.initialized) {
     if (options_.init_mode == InitMode::kFromFirstFix) {
       result.status = initialize_from_fix(m);  // counts itself

@@ -83,8 +83,10 @@ struct EkfOptions {
   // kFromFirstFix: the heading cannot be observed from one fix.
   double initial_heading = 0.0;        // rad
   double initial_heading_sigma = 0.5;  // rad
-  // Below this predicted range the bearing Jacobian (1/r, eq. 6.6) is ill-defined: skip.
-  double min_range = 1e-3;  // m
+  // A fix with a measured or a predicted range below this is skipped: at the station the
+  // bearing is undefined and the Jacobian's 1/r (eq. 6.6) unbounded, and the linearization needs
+  // r well above the position sigma (a few cm when fixes come). No station fix is that close.
+  double min_range = 0.1;  // m
   // Added to the fix-derived position covariance so it is never singular.
   double min_position_variance = 1e-8;  // m^2
   // Gate lock-out recovery: after this many fixes in a row rejected by the gate the filter is
@@ -112,7 +114,7 @@ enum class Status : std::uint8_t {
   kRejectedNonFinite,      // NaN or inf in the values, covariance or station pose
   kRejectedBadCovariance,  // covariance not symmetric, negative, or (R) not positive definite
   kRejectedNegativeRange,  // range < 0
-  kSkippedSmallRange,      // predicted range below min_range (vehicle at the station)
+  kSkippedSmallRange,      // measured or predicted range below min_range (at the station)
   kRejectedNumerical,      // S or P+ not positive definite or not finite
   kRejectedTooOld,         // LaggedEkf: older than the history
   kRejectedOutOfOrder,     // LaggedEkf: increment not newer than the previous one

@@ -200,7 +200,8 @@ void EkfNode::declare(Contract<Params>& c) {
       .unit("rad")
       .range(1e-6, 10.0);
   c.param(&Params::min_range, "min_range",
-          "fixes predicted closer to the station than this are skipped (1/r of eq. 6.6)")
+          "fixes whose measured or predicted range is below this are skipped (at the station "
+          "the bearing is undefined, 1/r of eq. 6.6); counter small_range")
       .unit("m")
       .range(1e-6, 100.0);
 

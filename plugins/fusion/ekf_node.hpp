@@ -104,7 +104,7 @@ class EkfNode : public Node {
     std::vector<double> initial_pose{0.0, 0.0, 0.0};
     std::vector<double> initial_sigma{0.1, 0.1, 0.1};
     double initial_heading_sigma = 0.5;
-    double min_range = 1e-3;
+    double min_range = 0.1;
     // Lagged fixes.
     double history_window = 2.0;
     int history_capacity = 512;

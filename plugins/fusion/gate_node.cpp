@@ -21,7 +21,7 @@ GateDecision judge_fix(const RangeBearingMeasurement& z, const Eigen::Vector3d& 
   }
   const double dx = pose(0) - z.station.x;
   const double dy = pose(1) - z.station.y;
-  if (std::hypot(dx, dy) < min_range) {
+  if (!(z.range >= min_range) || std::hypot(dx, dy) < min_range) {  // measured or predicted
     d.reason = "small_range";
     return d;
   }
@@ -90,7 +90,7 @@ void GateNode::declare(Contract<Params>& c) {
           "(bearing taken as world-frame)")
       .choices({"params", "message"});
   c.param(&Params::min_range, "min_range",
-          "fixes whose predicted range is below this are dropped (bearing undefined)")
+          "fixes whose measured or predicted range is below this are dropped (bearing undefined)")
       .unit("m")
       .range(1e-6, 100.0);
   c.param(&Params::max_prediction_age, "max_prediction_age",

@@ -57,7 +57,7 @@ class GateNode : public Node {
     double station_y = 0.0;
     double station_theta = 0.0;
     std::string station_source = "params";
-    double min_range = 1e-3;
+    double min_range = 0.1;
     double max_prediction_age = 1.0;
     bool pass_without_prediction = true;
   };

@@ -368,13 +368,18 @@ TEST(Ekf, RangeNearZeroSkipsWithoutNaN) {
   EXPECT_TRUE(same_bits(before, ekf.state()));
   EXPECT_EQ(ekf.counters().count(Status::kSkippedSmallRange), 1u);
 
-  // Just outside min_range: a real update, everything finite.
-  ekf.reset(Eigen::Vector3d(0.002, -0.001, 0.0), Eigen::Matrix3d::Identity() * 1e-4);
-  const UpdateResult near = ekf.update(fix(0.0, 3.0));
+  // Just outside a min_range of 1 mm (predicted 2.2 mm, measured 3 mm): a real update,
+  // everything finite.
+  EkfOptions tight = options;
+  tight.min_range = 1e-3;
+  Ekf close_to(tight);
+  close_to.reset(Eigen::Vector3d(0.002, -0.001, 0.0), Eigen::Matrix3d::Identity() * 1e-4);
+  Ekf& ekf_near = close_to;
+  const UpdateResult near = ekf_near.update(fix(0.003, 3.0));
   EXPECT_TRUE(near.status == Status::kOk || near.status == Status::kRejectedGate);
   EXPECT_TRUE(std::isfinite(near.nis));
-  EXPECT_TRUE(ekf.state().mean.allFinite());
-  EXPECT_TRUE(test::is_spd(ekf.state().covariance));
+  EXPECT_TRUE(ekf_near.state().mean.allFinite());
+  EXPECT_TRUE(test::is_spd(ekf_near.state().covariance));
 
   // Initialization from a zero-range fix is skipped too.
   EkfOptions first;
@@ -426,11 +431,6 @@ TEST(EkfOptions, ValidateReportsEveryProblem) {
   EXPECT_NE(errors.find("min_range"), std::string::npos);
 }
 
-}  // namespace
-}  // namespace furrow::fusion
-
-namespace furrow::fusion {
-namespace {
 
 // Gate lock-out: a filter whose prediction is 3 m off with a small covariance rejects every
 // (correct) fix forever without recovery; with reinit_after_gated = 4 the 4th rejected fix
@@ -467,6 +467,36 @@ TEST(Ekf, GateLockOutRecoversByReinitializingFromTheFix) {
   EXPECT_EQ(ekf.update(fix(9.0, 0.0, 0.05, 0.01)).status, Status::kRejectedGate);
   EXPECT_EQ(ekf.update(m).status, Status::kOk);
   EXPECT_EQ(ekf.state().gated_in_a_row, 0);
+}
+
+
+// Issue 17: min_range in every update. A measured range of 0 m (the bearing is undefined there)
+// is skipped whatever the estimate: 3 cm from the station (where the predicted range is below
+// min_range too) or 0.5 m from it (where only the measurement is); a reinitialization from such a
+// fix is refused as well.
+TEST(Ekf, MeasuredRangeBelowMinRangeIsSkipped) {
+  for (const double x : {0.03, 0.5}) {
+    SCOPED_TRACE(x);
+    EkfOptions options;
+    options.initial_pose = Eigen::Vector3d(x, 0.0, 0.0);
+    options.initial_covariance = Eigen::Vector3d(0.0025, 0.0025, 4e-4).asDiagonal();
+    Ekf ekf(options, std::make_shared<NoGate>());
+    const EkfState before = ekf.state();
+    RangeBearingMeasurement z;
+    z.range = 0.0;
+    z.bearing = 0.0;
+    z.covariance = Eigen::Vector2d(0.05 * 0.05, 0.01 * 0.01).asDiagonal();
+    const UpdateResult r = ekf.update(z);
+    EXPECT_EQ(r.status, Status::kSkippedSmallRange);
+    EXPECT_EQ(before.mean, ekf.state().mean);
+    EXPECT_EQ(before.covariance, ekf.state().covariance);
+    EXPECT_EQ(ekf.reinitialize_from_fix(z), Status::kSkippedSmallRange);
+    EXPECT_EQ(before.mean, ekf.state().mean);
+    // Just above min_range, with the estimate far enough too, the fix is used.
+    z.range = options.min_range * 1.5;
+    EXPECT_EQ(ekf.update(z).status, x > options.min_range ? Status::kOk
+                                                          : Status::kSkippedSmallRange);
+  }
 }
 
 }  // namespace

@@ -464,11 +464,6 @@ TEST(EkfNode, IncrementsWithoutInformationWidenTheCovariance) {
   EXPECT_GT(lost.covariance(2, 2), still.covariance(2, 2) + 0.005);
 }
 
-}  // namespace
-}  // namespace furrow::fusion
-
-namespace furrow::fusion {
-namespace {
 
 // Issue 17: a fix stamped after the latest increment is applied first to the latest state (zero
 // motion) and then again at its exact time once the covering increment arrives; the state uses
@@ -546,6 +541,53 @@ TEST(EkfNode, FixAheadOfTheOdometryGatedAtItsOwnTimeIsReportedGated) {
   ASSERT_EQ(nis.size(), 1u);
   EXPECT_GT(nis[0].value, 5.991);
 }
+
+// Issue 17: min_range applies to the measured range as well: a 0 m range (where the bearing is
+// undefined) with the estimate 3 cm from the station (the issue's probe) or 0.5 m from it (where
+// the predicted range alone would pass) is skipped, not applied nor gated.
+class EkfNodeZeroRange : public ::testing::TestWithParam<double> {};
+
+TEST_P(EkfNodeZeroRange, IsSkipped) {
+  const double x = GetParam();
+  NodeHarness<EkfNode> h("initial_pose: [" + std::to_string(x) +
+                         ", 0.0, 0.0]\ninitial_sigma: [0.05, 0.05, 0.02]\n");
+  ASSERT_TRUE(h.open());
+  msg::MotionIncrement inc;
+  inc.dt = 0.033;
+  inc.confidence = 1.0;
+  inc.d_distance = 1e-4;
+  inc.covariance = Eigen::Vector2d(1e-8, 1e-8).asDiagonal();
+  msg::RangeBearing fix;
+  fix.valid = true;
+  fix.range = 0.0;
+  fix.bearing = 0.0;
+  fix.covariance = Eigen::Vector2d(0.05 * 0.05, 0.01 * 0.01).asDiagonal();
+  h.push(EkfNode::kIncrement, 10 * kMs, inc);
+  h.push(EkfNode::kFix, 20 * kMs, fix);
+  h.push(EkfNode::kIncrement, 30 * kMs, inc);
+  ASSERT_TRUE(h.run());
+  EXPECT_EQ(counter(h, "small_range"), 1);
+  EXPECT_EQ(counter(h, "accepted_fixes"), 0);
+  EXPECT_TRUE(h.values(EkfNode::kNis).empty());
+  EXPECT_EQ(counter(h, "gate_rejected"), 0);
+  EXPECT_NEAR(last_pose(h).x, x + 2e-4, 1e-6);
+}
+
+INSTANTIATE_TEST_SUITE_P(EstimateNearTheStation, EkfNodeZeroRange, ::testing::Values(0.03, 0.5));
+
+TEST(GateNode, ZeroRangeNearTheStationIsSkipped) {
+  RangeBearingMeasurement z;
+  z.range = 0.0;
+  z.covariance = Eigen::Vector2d(0.05 * 0.05, 0.01 * 0.01).asDiagonal();
+  for (const double x : {0.03, 0.5}) {
+    const GateDecision d = judge_fix(z, Eigen::Vector3d(x, 0.0, 0.0),
+                                     Eigen::Vector3d(0.0025, 0.0025, 4e-4).asDiagonal(), NoGate(),
+                                     EkfNode::Params{}.min_range);
+    EXPECT_FALSE(d.judged) << x;
+    EXPECT_EQ(d.reason, "small_range") << x;
+  }
+}
+
 
 }  // namespace
 }  // namespace furrow::fusion
