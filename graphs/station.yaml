@@ -60,7 +60,7 @@ nodes:
       focal_px: 700
       cx_px: 319.5
       baseline_m: 0.40
-      sigma_disparity: 0.25
+      sigma_disparity: 0.15
       max_range: 40
     inputs:
       tag: match.tag

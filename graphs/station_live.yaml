@@ -54,7 +54,11 @@ nodes:
       tag: match.tag
   - id: range
     type: stereo.range_bearing
-    params: {calibration: "${out}/rectified.yaml", sigma_disparity: 0.25, max_range: 40}
+    # Real cameras and the tracker's estimate of the applied pan angle, not the simulator's exact
+    # one: the conservative noise (0.25 px disparity, 0.5 px column, 0.005 rad = 0.3 deg of hobby
+    # servo positioning error) until this rig is characterized (docs/fusion.md "Noise model";
+    # the EKF's NIS monitor says when it is off).
+    params: {calibration: "${out}/rectified.yaml", sigma_disparity: 0.25, sigma_u: 0.5, sigma_pan: 0.005, max_range: 40}
     inputs:
       tag: match.tag
       servo: tracker.servo

@@ -88,6 +88,11 @@ nodes:
     params:
       init: params
       initial_pose: [1.0, 1.0, 0.0]
+      # Real ground, not the simulator's: the conservative drift (5 cm after 1 m) until this
+      # camera's odometry is characterized on its own recordings (docs/fusion.md "Noise model").
+      k_ss: 2.5e-3
+      k_stheta: 1e-3
+      k_thetatheta: 2.5e-3
       initial_sigma: [0.05, 0.05, 0.02]
       gate: chi_square
       gate_probability: 0.95

@@ -62,12 +62,16 @@ struct RangeBearingMeasurement {
 // Coefficients of the process error model eq. 6.8 (Chenavier and Crowley):
 //   Q11 = k_ss |dD cos(theta)|, Q22 = k_ss |dD sin(theta)|, Q33 = k_stheta |dD| + k_thetatheta
 //   |dth|
-// The thesis estimates them experimentally but does not print them; the defaults are a starting
-// point for a downward camera drifting a few percent of the distance (docs/fusion.md).
+// The thesis estimates them experimentally but does not print them. The defaults are the
+// downward-camera KLT + ICR odometry's drift measured against ground truth on the simulator
+// (docs/vo.md: 0.3 % of the distance and 0.2 deg after 10 m straight, 0.94 deg after a square
+// loop's 2 pi turned), as the random walk that reaches those errors (docs/fusion.md "Noise
+// model"). Characterize a real camera on its own recordings; graphs/tractor_live.yaml keeps the
+// conservative real-ground values until then.
 struct ProcessNoise {
-  double k_ss = 2.5e-3;          // m^2 of position variance per m travelled
-  double k_stheta = 1e-3;        // rad^2 of heading variance per m travelled
-  double k_thetatheta = 2.5e-3;  // rad^2 of heading variance per rad turned
+  double k_ss = 1e-4;          // m^2 of position variance per m travelled (3.2 cm after 10 m)
+  double k_stheta = 1.2e-6;    // rad^2 of heading variance per m travelled (0.2 deg after 10 m)
+  double k_thetatheta = 4e-5;  // rad^2 of heading variance per rad turned (0.36 deg per rad)
 };
 
 enum class InitMode {

@@ -91,9 +91,9 @@ class EkfNode : public Node {
  public:
   struct Params {
     // Process noise, eq. 6.8.
-    double k_ss = 2.5e-3;
-    double k_stheta = 1e-3;
-    double k_thetatheta = 2.5e-3;
+    double k_ss = 1e-4;
+    double k_stheta = 1.2e-6;
+    double k_thetatheta = 4e-5;
     // Stereo station (world origin in the thesis).
     double station_x = 0.0;
     double station_y = 0.0;

@@ -33,9 +33,14 @@ void RangeBearingNode::declare(Contract<Params>& c) {
   c.param(&Params::range_curve, "range_curve",
           "fitted depth-vs-disparity curve YAML (thesis 5.5); empty = pinhole model");
   c.param(&Params::sigma_disparity, "sigma_disparity",
-          "disparity standard deviation at NCC score 1 (divided by the score)").unit("px").range(1e-3, 20);
-  c.param(&Params::sigma_u, "sigma_u", "standard deviation of the tag centre column").unit("px").range(0, 50);
-  c.param(&Params::sigma_pan, "sigma_pan", "standard deviation of the pan angle").unit("rad").range(0, 1);
+          "disparity standard deviation at NCC score 1 (divided by the score); default: the "
+          "simulated station's, measured against ground truth").unit("px").range(1e-3, 20);
+  c.param(&Params::sigma_u, "sigma_u",
+          "standard deviation of the tag centre column; default: the simulated station's")
+      .unit("px").range(0, 50);
+  c.param(&Params::sigma_pan, "sigma_pan",
+          "standard deviation of the pan angle: 0 for a recorded (measured) angle, the servo's "
+          "positioning error for the tracker's estimate (live)").unit("rad").range(0, 1);
   c.param(&Params::min_confidence, "min_confidence", "tags below this confidence give no range").range(0, 1);
   c.param(&Params::min_range, "min_range", "nearer results are rejected").unit("m").range(0, 1e3);
   c.param(&Params::max_range, "max_range", "farther results are rejected (thesis: 15 m usable)").unit("m").range(0, 1e4);

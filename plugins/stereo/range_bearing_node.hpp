@@ -12,7 +12,10 @@
 //
 // Covariance over (range, bearing): first-order propagation of sigma_disparity (divided by the
 // NCC score, so weak matches count less) and sigma_u, plus sigma_pan on the bearing; for the
-// pinhole law sigma_z = z^2 / (f B) * sigma_d. Disparity <= 0, non-finite input, a tag not found,
+// pinhole law sigma_z = z^2 / (f B) * sigma_d. The defaults are the simulated station's
+// sub-pixel errors measured against ground truth (0.15 px disparity, 0.18 px column; its recorded
+// pan angle is exact, so sigma_pan 0); a live rig pins its own (graphs/station_live.yaml,
+// docs/fusion.md "Noise model"). Disparity <= 0, non-finite input, a tag not found,
 // confidence below min_confidence or a range outside [min_range, max_range] give valid = false
 // (zero covariance, zero confidence), never a made-up measurement.
 //
@@ -38,9 +41,9 @@ class RangeBearingNode : public Node {
     double baseline_m = 0.40;
     double doffs_px = 0.0;
     std::string range_curve;
-    double sigma_disparity = 0.25;
-    double sigma_u = 0.5;
-    double sigma_pan = 0.005;
+    double sigma_disparity = 0.15;
+    double sigma_u = 0.18;
+    double sigma_pan = 0.0;
     double min_confidence = 0.1;
     double min_range = 0.5;
     double max_range = 40.0;

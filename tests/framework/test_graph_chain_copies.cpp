@@ -107,7 +107,10 @@ const std::vector<Copy> kCopies = {
      {{"undistort", "calibration", "live camera: the ${calibration} file, not a dataset's"},
       {"vo.ground_projection", "calibration", "live camera: the ${calibration} file, not a dataset's"},
       {"vo.odometry", "initial_pose", "no groundtruth on the vehicle: starts at the first pass"},
-      {"fusion.ekf", "initial_pose", "no groundtruth on the vehicle: starts at the first pass"}}},
+      {"fusion.ekf", "initial_pose", "no groundtruth on the vehicle: starts at the first pass"},
+      {"fusion.ekf", "k_ss", "real ground: conservative drift until characterized (docs/fusion.md)"},
+      {"fusion.ekf", "k_stheta", "real ground: conservative drift until characterized"},
+      {"fusion.ekf", "k_thetatheta", "real ground: conservative drift until characterized"}}},
 
     {"station.yaml",
      {{"undistort", "tractor half (graphs/tractor.yaml)"},
@@ -123,7 +126,7 @@ const std::vector<Copy> kCopies = {
       {"stereo.range_bearing", "focal_px", "pinned = node default 700, used without calibration file"},
       {"stereo.range_bearing", "cx_px", "pinned = node default 319.5, used without calibration file"},
       {"stereo.range_bearing", "baseline_m", "pinned = node default 0.40, used without calibration file"},
-      {"stereo.range_bearing", "sigma_disparity", "pinned = node default 0.25"},
+      {"stereo.range_bearing", "sigma_disparity", "pinned = node default 0.15"},
       {"stereo.range_bearing", "max_range", "pinned = node default 40"}}},
 
     {"station_live.yaml",
@@ -134,7 +137,9 @@ const std::vector<Copy> kCopies = {
       {"vo.odometry", "tractor half (graphs/tractor_live.yaml)"},
       {"fusion.ekf", "tractor half (graphs/tractor_live.yaml)"}},
      {{"stereo.range_bearing", "calibration", "live pair: the file stereo.rectify writes, not a dataset's"},
-      {"stereo.range_bearing", "sigma_disparity", "pinned = node default 0.25, as graphs/station.yaml"},
+      {"stereo.range_bearing", "sigma_disparity", "real cameras: conservative 0.25 px (docs/fusion.md)"},
+      {"stereo.range_bearing", "sigma_u", "real cameras: conservative 0.5 px"},
+      {"stereo.range_bearing", "sigma_pan", "the tracker's estimated pan angle: servo error 0.005 rad"},
       {"stereo.range_bearing", "max_range", "pinned = node default 40, as graphs/station.yaml"}}},
 
     // field_test.yaml's own comment: its VO chain is "graphs/vo_klt_icr.yaml's chain".
