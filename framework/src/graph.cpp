@@ -48,6 +48,49 @@ const char* to_string(QueuePolicy q) { return q == QueuePolicy::kFifo ? "fifo" :
 
 namespace {
 
+// YAML itself forbids a key twice in one mapping, but yaml-cpp keeps both entries and a lookup
+// sees only the first: a parameter given twice, a second `nodes:`, silently half-ignored.
+void collect_duplicate_keys(const YAML::Node& n, const std::string& file,
+                            std::vector<Diagnostic>& out, int depth) {
+  if (depth > 512) return;  // aliases may nest deeply; the parser's own checks still run
+  if (n.IsMap()) {
+    std::map<std::string, int> first_line;
+    for (const auto& kv : n) {
+      if (kv.first.IsScalar()) {
+        const YAML::Mark m = kv.first.Mark();
+        const auto [it, inserted] = first_line.emplace(kv.first.Scalar(), m.line + 1);
+        if (!inserted) {
+          Diagnostic d;
+          d.where = {file, m.line + 1, m.column + 1};
+          d.message = "duplicate key '" + kv.first.Scalar() + "' (first at line " +
+                      std::to_string(it->second) +
+                      "): a key may appear only once in a mapping; remove or merge one of them";
+          out.push_back(std::move(d));
+        }
+      }
+      collect_duplicate_keys(kv.second, file, out, depth + 1);
+    }
+  } else if (n.IsSequence()) {
+    for (const auto& e : n) collect_duplicate_keys(e, file, out, depth + 1);
+  }
+}
+
+}  // namespace
+
+std::vector<Diagnostic> duplicate_yaml_keys(const std::string& yaml, const std::string& file) {
+  std::vector<Diagnostic> out;
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception&) {
+    return out;  // the caller's parser reports the syntax error
+  }
+  collect_duplicate_keys(root, file, out, 0);
+  return out;
+}
+
+namespace {
+
 class Parser {
  public:
   Parser(std::string file, const GraphOptions& options) : file_(std::move(file)), options_(options) {}
@@ -62,22 +105,35 @@ class Parser {
   GraphSpec parse(const YAML::Node& root) {
     GraphSpec g;
     g.file = file_;
+    collect_duplicate_keys(root, file_, diags_, 0);
     if (!root.IsMap()) {
       error(at(root), "a graph file must be a mapping with keys 'nodes' (required), 'name', "
                       "'description', 'vars'");
       throw GraphError(diags_);
     }
-    static const std::set<std::string> kTop = {"name", "description", "vars", "nodes"};
+    static const std::set<std::string> kTop = {"name", "description", "vars", "nodes",
+                                               "max_degraded"};
     for (const auto& kv : root) {
       const std::string name = key(kv.first);
       if (!kTop.count(name)) {
         error(at(kv.first), "unknown top-level key '" + name +
-                                "' (expected one of: name, description, vars, nodes)");
+                                "' (expected one of: name, description, vars, nodes, "
+                                "max_degraded)");
       }
     }
     if (root["name"]) g.name = scalar(root["name"], "name");
     if (root["description"]) g.description = scalar(root["description"], "description");
     parse_vars(root["vars"], g);
+    if (const YAML::Node m = root["max_degraded"]) {
+      const std::string text = scalar(m, "max_degraded");
+      char* end = nullptr;
+      const double v = std::strtod(text.c_str(), &end);
+      if (text.empty() || *end != '\0' || !(v >= 0.0 && v <= 1.0)) {
+        error(at(m), "'max_degraded' must be a share from 0 to 1 (e.g. 0.05), got '" + text + "'");
+      } else {
+        g.max_degraded = v;
+      }
+    }
     const YAML::Node nodes = root["nodes"];
     if (!nodes) {
       error(at(root), "missing key 'nodes': a graph needs a list of nodes");
@@ -114,17 +170,122 @@ class Parser {
         error(at(vars), "'vars' must be a mapping of name: default value");
       } else {
         for (const auto& kv : vars) {
+          if (kv.second.IsMap()) {
+            parse_file_var(key(kv.first), kv.second);
+            continue;
+          }
           if (!kv.second.IsScalar()) {
-            error(at(kv.second), "variable '" + key(kv.first) + "' must be a single value");
+            error(at(kv.second), "variable '" + key(kv.first) +
+                                     "' must be a single value or {from: FILE, key: a.b.0}");
             continue;
           }
           vars_[key(kv.first)] = kv.second.Scalar();
         }
       }
     }
+    for (const auto& fv : file_vars_) vars_.erase(fv.name);
     declared_ = vars_;
+    for (const auto& fv : file_vars_) declared_[fv.name] = "";
     for (const auto& [k, v] : options_.vars) vars_[k] = v;
+    // Variables read from a file, once the plain ones (and --var) are known: `from` may name them.
+    for (const auto& fv : file_vars_) {
+      if (!options_.vars.count(fv.name)) resolve_file_var(fv, g);
+    }
     g.vars = vars_;
+  }
+
+  // A variable whose default is a value in a YAML file, e.g. the camera height in a dataset's
+  // dataset.yaml:  down_height: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.2}
+  struct FileVar {
+    std::string name, from, key, fallback;
+    bool has_fallback = false;
+    SourceLocation where;
+  };
+  void parse_file_var(const std::string& name, const YAML::Node& m) {
+    FileVar fv;
+    fv.name = name;
+    fv.where = at(m);
+    for (const auto& kv : m) {
+      const std::string k = key(kv.first);
+      if (k != "from" && k != "key" && k != "default") {
+        error(at(kv.first), "unknown key '" + k + "' in variable '" + name +
+                                "' (expected from, key, default)");
+      } else if (!kv.second.IsScalar()) {
+        error(at(kv.second), "'" + k + "' of variable '" + name + "' must be a single value");
+      }
+    }
+    vars_[name] = "";  // an error below is reported once, not again at every use
+    if (!m["from"] || !m["key"]) {
+      error(fv.where, "variable '" + name + "' read from a file needs 'from' (a YAML file) and " +
+                          "'key' (a dotted path, e.g. cameras.down.position_body.2)");
+      return;
+    }
+    if (!m["from"].IsScalar() || !m["key"].IsScalar()) return;
+    fv.from = m["from"].Scalar();
+    fv.key = m["key"].Scalar();
+    if (m["default"] && m["default"].IsScalar()) {
+      fv.fallback = m["default"].Scalar();
+      fv.has_fallback = true;
+    }
+    file_vars_.push_back(fv);
+  }
+  void resolve_file_var(const FileVar& fv, GraphSpec& g) {
+    vars_[fv.name] = "";  // an error below is reported once, not again at every use
+    const std::filesystem::path given(substitute(fv.from, fv.where));
+    // As Context::resolve_path: from the working directory if it is there, else the graph's folder.
+    std::filesystem::path path = given;
+    std::error_code ec;
+    if (!given.is_absolute() && !std::filesystem::exists(given, ec) && !file_.empty()) {
+      path = std::filesystem::path(file_).parent_path() / given;
+    }
+    const std::string hint = " (or give --var " + fv.name + "=VALUE)";
+    if (!std::filesystem::exists(path, ec)) {
+      if (fv.has_fallback) {
+        vars_[fv.name] = fv.fallback;
+        g.notes.push_back(fv.where.str() + ": note: variable '" + fv.name + "': " +
+                          given.string() + " does not exist, using the default '" + fv.fallback +
+                          "'" + hint);
+        return;
+      }
+      error(fv.where, "variable '" + fv.name + "' is read from " + given.string() +
+                          ", which does not exist" + hint);
+      return;
+    }
+    YAML::Node node;
+    try {
+      node = YAML::LoadFile(path.string());
+    } catch (const YAML::Exception& e) {
+      error(fv.where, "variable '" + fv.name + "': cannot read " + path.string() + ":" +
+                          std::to_string(e.mark.line + 1) + ": " + e.msg + hint);
+      return;
+    }
+    std::string walked;
+    std::stringstream parts(fv.key);
+    for (std::string part; std::getline(parts, part, '.');) {
+      walked += (walked.empty() ? "" : ".") + part;
+      YAML::Node next;
+      if (node.IsSequence()) {
+        char* end = nullptr;
+        const long k = std::strtol(part.c_str(), &end, 10);
+        if (!part.empty() && *end == '\0' && k >= 0 && static_cast<std::size_t>(k) < node.size()) {
+          next = node[static_cast<std::size_t>(k)];
+        }
+      } else if (node.IsMap()) {
+        next = node[part];
+      }
+      if (!next || next.IsNull()) {
+        error(fv.where, "variable '" + fv.name + "': " + path.string() + " has no '" + walked +
+                            "'" + hint);
+        return;
+      }
+      node.reset(next);  // rebinds; `node = next` would overwrite the document's node
+    }
+    if (!node.IsScalar()) {
+      error(fv.where, "variable '" + fv.name + "': '" + fv.key + "' in " + path.string() +
+                          " is not a single value" + hint);
+      return;
+    }
+    vars_[fv.name] = node.Scalar();
   }
 
   void check_unused_vars(const GraphSpec& g) {
@@ -217,11 +378,10 @@ class Parser {
       error(at(n["id"]), "node id '" + spec.id +
                              "' must start with a letter or '_' and hold only letters, digits, '_'");
     }
-    for (const auto& other : g.nodes) {
-      if (other.id == spec.id) {
-        error(at(n["id"]), "duplicate node id '" + spec.id + "' (first defined at " +
-                               other.where.str() + ")");
-      }
+    // A map, not a scan of the nodes so far: validation stays n log n (40 000-node graphs).
+    if (const auto [it, inserted] = ids_.emplace(spec.id, spec.where); !inserted) {
+      error(at(n["id"]), "duplicate node id '" + spec.id + "' (first defined at " +
+                             it->second.str() + ")");
     }
     if (!n["type"]) {
       error(at(n), "node '" + spec.id + "' has no 'type'");
@@ -364,6 +524,8 @@ class Parser {
   std::vector<Diagnostic> diags_;
   std::map<std::string, std::string> vars_, declared_;
   std::set<std::string> used_;
+  std::vector<FileVar> file_vars_;
+  std::map<std::string, SourceLocation> ids_;
 };
 
 GraphSpec parse_root(const std::string& text, const std::string& file, const GraphOptions& options) {
@@ -586,6 +748,44 @@ std::vector<std::string> resolve_output_types(const ContractInfo& c, const NodeS
   return types;
 }
 
+// For a type with NodeTypeInfo::specialize: fills the parameters its own contract declares (the
+// others belong to the specialized type), then asks it for the node's type. nullptr after a
+// diagnostic.
+std::shared_ptr<const RegisteredType> specialize_type(const std::shared_ptr<const RegisteredType>& t,
+                                                      const NodeSpec& n, const GraphSpec& spec,
+                                                      std::vector<Diagnostic>& diags) {
+  const ContractInfo& c = t->info->contract;
+  std::map<std::string, ParamSetting> own;
+  for (const auto& [name, s] : n.params) {
+    if (c.param(name)) own.emplace(name, s);
+  }
+  const std::size_t before = diags.size();
+  std::map<std::string, ParamValue> values;
+  fill_params(*t->info, n.id, own, n.where, diags, values);
+  if (diags.size() != before) return nullptr;
+  std::shared_ptr<const NodeTypeInfo> info;
+  try {
+    const std::filesystem::path dir = spec.file.empty()
+                                          ? std::filesystem::current_path()
+                                          : std::filesystem::absolute(spec.file).parent_path();
+    info = t->info->specialize(values, dir);
+  } catch (const std::exception& e) {
+    diags.push_back({n.type_where, "node '" + n.id + "' (" + c.type_name + "): " + e.what()});
+    return nullptr;
+  }
+  if (!info) {
+    diags.push_back({n.type_where, "node '" + n.id + "' (" + c.type_name + "): no type"});
+    return nullptr;
+  }
+  auto r = std::make_shared<RegisteredType>();
+  r->info = info.get();
+  r->owned = info;
+  r->plugin_path = t->plugin_path;
+  r->plugin_name = t->plugin_name;
+  r->library = t->library;  // the specialized type's code lives in the same library
+  return r;
+}
+
 }  // namespace
 
 GraphSpec parse_graph_file(const std::filesystem::path& file, const GraphOptions& options) {
@@ -668,6 +868,11 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
       for (const auto& p : t->also_found_in) msg += ", " + p;
       diags.push_back({n.type_where, msg + "; remove one from the plugin path"});
     } else {
+      if (t->info->specialize) t = specialize_type(t, n, spec, diags);
+      if (!t) {
+        vg.nodes.push_back(std::move(vn));
+        continue;
+      }
       vn.type = t;
       vn.input_policy = n.input_policy.value_or(t->info->contract.input_policy);
       vn.params = fill_params(*t->info, n.id, n.params, n.where, diags, vn.values);
@@ -676,6 +881,9 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
     vg.nodes.push_back(std::move(vn));
   }
 
+  // How often each input is wired (counted once, not per edge: linear in the edges).
+  std::map<std::pair<std::string, std::string>, int> wirings;
+  for (const EdgeSpec& e : spec.edges) ++wirings[{e.to_node, e.to_port}];
   std::vector<std::vector<bool>> wired(vg.nodes.size());
   for (std::size_t i = 0; i < vg.nodes.size(); ++i) {
     if (vg.nodes[i].type) wired[i].assign(vg.nodes[i].type->info->contract.inputs.size(), false);
@@ -727,9 +935,7 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
                                     in_type});
       continue;
     }
-    if (std::count_if(spec.edges.begin(), spec.edges.end(), [&](const EdgeSpec& o) {
-          return o.to_node == e.to_node && o.to_port == e.to_port;
-        }) > 1) {
+    if (wirings[{e.to_node, e.to_port}] > 1) {
       diags.push_back({e.where, "input '" + e.to_port + "' of node '" + e.to_node +
                                     "' is wired twice"});
       continue;

@@ -9,6 +9,8 @@
 #include <set>
 #include <sstream>
 
+#include "furrow/graph.hpp"
+
 namespace furrow::ab {
 namespace {
 
@@ -54,6 +56,13 @@ std::vector<MetricDef> build_catalog() {
       [=](const R& r) { return r.aligned.heading.rmse * kDeg; });
   add("heading_unaligned_rmse_deg", "|heading error| RMSE, unaligned", "deg", true,
       [=](const R& r) { return r.unaligned.heading.rmse * kDeg; });
+  add("heading_increment_1s_rms_deg", "RMS error of the heading change over 1 s (alignment-free)",
+      "deg", true, [=](const R& r) {
+        for (const auto& h : r.heading_increments) {
+          if (h.interval_s == 1.0 && h.count > 0) return h.rms_rad * kDeg;
+        }
+        return std::numeric_limits<double>::quiet_NaN();
+      });
   add("p70_m", "70 % of the error is below (SE(2)-aligned CDF)", "m", true,
       [](const R& r) { return r.aligned.cdf.quantile(0.7); });
   add("p70_unaligned_m", "70 % of the error is below (unaligned CDF, Fig. 7.8)", "m", true,
@@ -101,6 +110,9 @@ class Parser {
     } catch (const YAML::Exception& ex) {
       error(ex.mark, "YAML syntax: " + ex.msg);
       finish();
+    }
+    for (const furrow::Diagnostic& d : furrow::duplicate_yaml_keys(text, file_.string())) {
+      errors_.push_back(d.str());
     }
     const YAML::Node root = loaded;
     if (!root.IsMap()) {
