@@ -43,6 +43,7 @@ class CommandSource : public Node {
     // left, right, main clutch, brake, throttle, gear
     out.emit(kOut, from_seconds(static_cast<double>(i_++) / p_.rate_hz),
              msg::ActuatorCommand{1.0, 1.0, 1.0, 0.0, 0.7, 1});
+    furrow::test::Store::get().counter("t.commands.emitted")++;
     return Status::ok();
   }
 
@@ -52,24 +53,46 @@ class CommandSource : public Node {
   std::int64_t i_ = 0;
 };
 
+// The command's throttle as a Scalar: what t.gate takes, so a blocked node can hang off the
+// command source itself.
+class CommandValue : public Node {
+ public:
+  struct Params {};
+  static constexpr Input<msg::ActuatorCommand> kIn{"in", "a command"};
+  static constexpr Output<msg::Scalar> kOut{"out", "its throttle"};
+  static void declare(Contract<Params>& c) {
+    c.summary("command -> scalar");
+    c.input(kIn);
+    c.output(kOut);
+  }
+  explicit CommandValue(const Params&) {}
+  Status process(const InputSet& in, OutputSet& out) override {
+    out.emit(kOut, in.stamp(), msg::Scalar{in.get(kIn)->throttle});
+    return Status::ok();
+  }
+};
+
 NodeRegistry& registry() {
   static NodeRegistry* r = [] {
     auto* reg = new NodeRegistry;
     furrow::test::add_test_types(*reg);
     reg->add(make_node_type<CommandSource>("t.commands"));
+    reg->add(make_node_type<CommandValue>("t.command_value"));
     reg->add(make_node_type<ActuationSinkNode>("actuation.sink"));
     return reg;
   }();
   return *r;
 }
 
-std::string graph(const std::string& device, const std::string& extra_nodes) {
+std::string graph(const std::string& device, const std::string& extra_nodes,
+                  int watchdog_ms = 200) {
   return "nodes:\n"
          "  - id: commands\n    type: t.commands\n    params: {rate_hz: 50}\n"
          "  - id: actuators\n    type: actuation.sink\n"
          "    params: {device: " +
          device +
-         ", baud: 115200, period_ms: 20, watchdog_ms: 200, "
+         ", baud: 115200, period_ms: 20, watchdog_ms: " + std::to_string(watchdog_ms) +
+         ", "
          "clear_commands: 2, close_ms: 100}\n"
          "    inputs: {command: commands.out}\n" +
          extra_nodes;
@@ -162,6 +185,64 @@ TEST(ActuationSinkGraph, StopFlagEndsInTheSafeState) {
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   expect_ends_safe(pty.frames());
 }
+
+// Issue 17: a slow node on an unrelated branch (a logger sleeping 0.3 s per packet) tripped the
+// actuator watchdog 11 times in about 7 s, because live back-pressure held every source back for
+// any full queue. Here the other branch is blocked outright (t.gate, capacity 1) until the
+// command source has produced 150 commands (3 s at 50 Hz) or a 60 s guard expires: on another
+// source, and behind a `latest` edge from the command source itself. The commands keep flowing
+// to the sink, which never trips its watchdog. The watchdog is 2 s here, so that only a command
+// path held back (not a busy machine's scheduling) can trip it; held back, the source stops
+// producing and the guard expires (checked by feeding the blocked node through a fifo edge).
+class ActuationSinkGraphSlowBranch : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ActuationSinkGraphSlowBranch, DoesNotTripTheWatchdog) {
+  furrow::test::Store::get().clear();
+  const std::string which = GetParam();
+  const std::string key = std::string("act_slow_") + which;
+  const std::string slow =
+      which == std::string("other_source")
+          ? "  - id: ticks\n    type: t.source\n    params: {count: 0, rate_hz: 50, key: " + key +
+                "_src}\n  - id: logger\n    type: t.gate\n    params: {key: " + key +
+                "}\n    inputs: {in: {from: ticks.out, capacity: 1}}\n"
+          : "  - id: scalar\n    type: t.command_value\n    inputs: {in: {from: commands.out, "
+            "queue: latest}}\n  - id: logger\n    type: t.gate\n    params: {key: " +
+                key + "}\n    inputs: {in: {from: scalar.out, capacity: 1}}\n";
+  PtyPeer pty;
+  const auto g = validate_graph(
+      parse_graph_string(graph(pty.slave_name(), slow, 2000), "act.yaml"), registry());
+  std::atomic<bool> stop{false};
+  std::size_t commands_while_blocked = 0;
+  std::thread stopper([&] {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    auto& emitted = furrow::test::Store::get().counter("t.commands.emitted");
+    while (std::chrono::steady_clock::now() < deadline && emitted.load() < 150) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    commands_while_blocked = static_cast<std::size_t>(emitted.load());
+    furrow::test::Store::get().counter(key + ".open") = 1;
+    stop = true;
+  });
+  RunOptions o;
+  o.mode = RunMode::kLive;
+  o.threads = 2;
+  o.stop_flag = &stop;
+  const RunResult r = run_graph(g, o);
+  stopper.join();
+  ASSERT_TRUE(r.status.is_ok()) << r.status.message();
+  EXPECT_GE(commands_while_blocked, 150u) << "the command source waited for the blocked branch";
+  EXPECT_GE(stats(r, "actuators").calls, 150) << "the commands did not reach the sink";
+  EXPECT_GE(furrow::test::Store::get().counter(key + ".entered").load(), 1)
+      << "the other branch was really blocked";
+  const auto& c = stats(r, "actuators").counters;
+  EXPECT_EQ(c.count("watchdog_trips") ? c.at("watchdog_trips") : 0, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  expect_ends_safe(pty.frames());
+}
+
+INSTANTIATE_TEST_SUITE_P(Branches, ActuationSinkGraphSlowBranch,
+                         ::testing::Values("other_source", "behind_latest"),
+                         [](const auto& info) { return std::string(info.param); });
 
 }  // namespace
 }  // namespace furrow::actuation
