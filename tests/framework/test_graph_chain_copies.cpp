@@ -161,6 +161,7 @@ const std::vector<Copy> kCopies = {
 // comparisons, which descend from graphs/vo_klt_icr.yaml. A new graph with a chain node type must
 // be added to kCopies or here (GraphsWithChainNodesAreListed).
 const std::map<std::string, std::string> kNotCopies = {
+    {"vo_klt_homography.yaml", "VO method variant (vo.homography) of vo_klt_icr.yaml"},
     {"vo_klt_rigid.yaml", "VO method variant (vo.rigid_motion) of vo_klt_icr.yaml"},
     {"vo_phase_correlation.yaml", "VO method variant (phase correlation) of vo_klt_icr.yaml"},
     {"vo_two_camera.yaml", "two-camera VO (down + front), its own per-camera tuning"},
