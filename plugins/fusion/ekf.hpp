@@ -62,12 +62,16 @@ struct RangeBearingMeasurement {
 // Coefficients of the process error model eq. 6.8 (Chenavier and Crowley):
 //   Q11 = k_ss |dD cos(theta)|, Q22 = k_ss |dD sin(theta)|, Q33 = k_stheta |dD| + k_thetatheta
 //   |dth|
-// The thesis estimates them experimentally but does not print them; the defaults are a starting
-// point for a downward camera drifting a few percent of the distance (docs/fusion.md).
+// The thesis estimates them experimentally but does not print them. The defaults are the
+// downward-camera KLT + ICR odometry's drift measured against ground truth on the simulator
+// (docs/vo.md: 0.3 % of the distance and 0.2 deg after 10 m straight, 0.94 deg after a square
+// loop's 2 pi turned), as the random walk that reaches those errors (docs/fusion.md "Noise
+// model"). Characterize a real camera on its own recordings; graphs/tractor_live.yaml keeps the
+// conservative real-ground values until then.
 struct ProcessNoise {
-  double k_ss = 2.5e-3;          // m^2 of position variance per m travelled
-  double k_stheta = 1e-3;        // rad^2 of heading variance per m travelled
-  double k_thetatheta = 2.5e-3;  // rad^2 of heading variance per rad turned
+  double k_ss = 1e-4;          // m^2 of position variance per m travelled (3.2 cm after 10 m)
+  double k_stheta = 1.2e-6;    // rad^2 of heading variance per m travelled (0.2 deg after 10 m)
+  double k_thetatheta = 4e-5;  // rad^2 of heading variance per rad turned (0.36 deg per rad)
 };
 
 enum class InitMode {
@@ -83,8 +87,10 @@ struct EkfOptions {
   // kFromFirstFix: the heading cannot be observed from one fix.
   double initial_heading = 0.0;        // rad
   double initial_heading_sigma = 0.5;  // rad
-  // Below this predicted range the bearing Jacobian (1/r, eq. 6.6) is ill-defined: skip.
-  double min_range = 1e-3;  // m
+  // A fix with a measured or a predicted range below this is skipped: at the station the
+  // bearing is undefined and the Jacobian's 1/r (eq. 6.6) unbounded, and the linearization needs
+  // r well above the position sigma (a few cm when fixes come). No station fix is that close.
+  double min_range = 0.1;  // m
   // Added to the fix-derived position covariance so it is never singular.
   double min_position_variance = 1e-8;  // m^2
   // Gate lock-out recovery: after this many fixes in a row rejected by the gate the filter is
@@ -112,7 +118,7 @@ enum class Status : std::uint8_t {
   kRejectedNonFinite,      // NaN or inf in the values, covariance or station pose
   kRejectedBadCovariance,  // covariance not symmetric, negative, or (R) not positive definite
   kRejectedNegativeRange,  // range < 0
-  kSkippedSmallRange,      // predicted range below min_range (vehicle at the station)
+  kSkippedSmallRange,      // measured or predicted range below min_range (at the station)
   kRejectedNumerical,      // S or P+ not positive definite or not finite
   kRejectedTooOld,         // LaggedEkf: older than the history
   kRejectedOutOfOrder,     // LaggedEkf: increment not newer than the previous one

@@ -91,9 +91,9 @@ class EkfNode : public Node {
  public:
   struct Params {
     // Process noise, eq. 6.8.
-    double k_ss = 2.5e-3;
-    double k_stheta = 1e-3;
-    double k_thetatheta = 2.5e-3;
+    double k_ss = 1e-4;
+    double k_stheta = 1.2e-6;
+    double k_thetatheta = 4e-5;
     // Stereo station (world origin in the thesis).
     double station_x = 0.0;
     double station_y = 0.0;
@@ -104,7 +104,7 @@ class EkfNode : public Node {
     std::vector<double> initial_pose{0.0, 0.0, 0.0};
     std::vector<double> initial_sigma{0.1, 0.1, 0.1};
     double initial_heading_sigma = 0.5;
-    double min_range = 1e-3;
+    double min_range = 0.1;
     // Lagged fixes.
     double history_window = 2.0;
     int history_capacity = 512;
@@ -160,6 +160,10 @@ class EkfNode : public Node {
   furrow::Status on_fix(Timestamp stamp, const msg::RangeBearing& fix, OutputSet& out);
   void on_start(const msg::Pose2D& start);
   void emit_diagnostics(Timestamp stamp, const FusionDiagnostics& d, OutputSet& out);
+  // Counts a fix's final outcome and emits its NIS (finite) and a diagnostics packet.
+  void report_fix(Timestamp stamp, Status status, double nis, const FusionDiagnostics& d,
+                  OutputSet& out);
+  void count_fix(Status status);
 
   Params p_;
   Context* ctx_ = nullptr;
