@@ -111,16 +111,19 @@ TEST(SystemdUnit, CleanStopIsNotAFailure) {
   pid_t pid = -1;
   ASSERT_EQ(posix_spawn(&pid, furrow.c_str(), nullptr, nullptr, argv.data(), environ), 0);
   // Running: the CSV sink has written rows (bounded wait; a loaded machine may be slow to start).
+  // While the run lasts the sink writes values.csv.partial; an orderly end renames it
+  // (docs/graph_yaml.md "Output files").
   const fs::path csv = out / "values.csv";
+  const fs::path partial = out / "values.csv.partial";
   bool running = false;
   for (int i = 0; i < 600 && !running; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
     std::error_code ec;
-    running = fs::exists(csv, ec) && fs::file_size(csv, ec) > 40;
+    running = fs::exists(partial, ec) && fs::file_size(partial, ec) > 40;
     int status = 0;
     if (waitpid(pid, &status, WNOHANG) == pid) FAIL() << "furrow ended before it was stopped";
   }
-  ASSERT_TRUE(running) << "the live graph wrote nothing to " << csv;
+  ASSERT_TRUE(running) << "the live graph wrote nothing to " << partial;
 
   ASSERT_EQ(::kill(pid, kill_signal), 0);
   int status = 0;
@@ -139,7 +142,8 @@ TEST(SystemdUnit, CleanStopIsNotAFailure) {
   EXPECT_TRUE(success.count(code))
       << "`systemctl stop` sends " << strsignal(kill_signal) << "; furrow exits " << code
       << ", which " << kUnit.filename() << " counts as a failure (SuccessExitStatus=)";
-  // The stop was an orderly one: the sink closed its file with whole lines.
+  // The stop was an orderly one: the sink closed its file with whole lines, under its final name.
+  EXPECT_FALSE(fs::exists(partial)) << "an orderly stop renames the .partial file";
   std::ifstream in(csv);
   std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   ASSERT_FALSE(all.empty());
