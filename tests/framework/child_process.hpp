@@ -2,6 +2,7 @@
 // The real `furrow` binary as a child process, for the CLI tests (test_cli.cpp, test_faults.cpp):
 // start it with stdout/stderr in files, wait for it with a guard, read what it wrote.
 #include <fcntl.h>
+#include <sys/prctl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -33,6 +34,9 @@ inline Child spawn_furrow(const std::vector<std::string>& args, const std::files
   argv.push_back(nullptr);
   c.pid = ::fork();
   if (c.pid == 0) {
+    // A test that fails an ASSERT before it stops its child (an endless live graph) must not
+    // leave furrow running on the machine: the child dies with the test process.
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     const int out = ::open(c.out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     const int err = ::open(c.err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     ::dup2(out, 1);
