@@ -6,7 +6,8 @@
 3. chromium loads the page: the DOM must show the pose and the station's fixes with the gate's
    decisions, the NIS summary and the node table; a screenshot is kept as an artefact.
 No step waits for a time: the server prints its address when it listens, chromium's virtual time
-budget lets the page's fetch finish before the DOM is dumped.
+budget lets the page's fetch finish before the DOM is dumped, and the page is loaded again (a
+bounded number of times) while it does not yet say the run finished.
 """
 import os
 import re
@@ -64,9 +65,17 @@ def main():
         if not m:
             fail("furrow view printed no address: " + line + server.stderr.read())
         url = m.group(1)
-        profile = tempfile.mkdtemp(prefix="chromium_", dir=work)
-        d = chromium("--dump-dom", url, profile=profile)
-        dom = d.stdout
+        # The replay reaches the page over a WebSocket, which chromium's virtual time does not
+        # wait for: on a loaded machine the DOM can be dumped before the stream has arrived. Load
+        # again (a fresh profile each time) until the page says the run finished, at most 6 times;
+        # the checks below then judge what it shows.
+        for attempt in range(6):
+            profile = tempfile.mkdtemp(prefix="chromium_", dir=work)
+            d = chromium("--dump-dom", url, profile=profile)
+            dom = d.stdout
+            if 'class="finished"' in dom:
+                break
+            print(f"page not finished after load {attempt + 1}; loading again")
         with open(os.path.join(ARTEFACTS, "field_test_view.html"), "w") as f:
             f.write(dom)
         pose = re.search(r'id="pose">pose: x <b>(-?\d+\.\d+)</b> m, y <b>(-?\d+\.\d+)</b> m', dom)
