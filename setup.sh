@@ -113,8 +113,13 @@ test_asan_framework() {
   configure_build build-asan-framework -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFURROW_SANITIZE=address \
     -DFURROW_BUILD_BENCHMARKS=OFF -DFURROW_PLUGINS=util
   cmake --build build-asan-framework -j"$JOBS" --target furrow_framework_tests
+  # Left out here, run by the Release ctest stage: the tests that crash or exit() a furrow child
+  # on purpose to check Furrow's own crash handler (ASan/UBSan install their own SIGSEGV handler
+  # and report first; LeakSanitizer turns a node's exit(0) into exit status 23), and one that
+  # needs `furrow sim` (the sim plugin is not in this util-only build).
+  local exclude='^(Faults\.(CheckSurvivesAnUnusedPluginWhoseConstructorCrashes|SegfaultInProcessNamesTheNodeAndKeepsTheRows|ExitInProcessIsAFailureNamingTheNode)|Cli\.ScenarioWithADuplicateKeyOrHugeSecondsIsRefused)$'
   (cd build-asan-framework && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    ctest -L framework --output-on-failure -j"$JOBS")
+    ctest -L framework -E "$exclude" --output-on-failure -j"$JOBS")
 }
 
 # Every framework, plugin, eval, ab and calibrate test under ASan + UBSan, except label `slow`
