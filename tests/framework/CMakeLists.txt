@@ -83,9 +83,10 @@ add_dependencies(test_framework_loader furrow_plugin_scanner)
 # fuzzer itself; no dlopen.
 if(FURROW_FUZZ)
   set(_src ${PROJECT_SOURCE_DIR}/framework/src)
+  # Links the framework library (built instrumented in the fuzz tree) rather than a list of its
+  # sources: the loader now reaches the crash context and the output files.
   furrow_add_fuzzer(fuzz_graph_loader SOURCES fuzz_graph_loader.cpp
-    ${_src}/graph.cpp ${_src}/params.cpp ${_src}/node.cpp ${_src}/registry.cpp
-    LIBS yaml-cpp opencv_core Eigen3::Eigen Threads::Threads ${CMAKE_DL_LIBS})
+    LIBS furrow_core yaml-cpp opencv_core Eigen3::Eigen Threads::Threads ${CMAKE_DL_LIBS})
   target_include_directories(fuzz_graph_loader PRIVATE ${PROJECT_SOURCE_DIR}/framework/include)
   target_compile_definitions(fuzz_graph_loader PRIVATE
     FURROW_PLUGIN_RELDIR="${FURROW_PLUGIN_INSTALL_DIR}")
