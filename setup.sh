@@ -204,12 +204,7 @@ if [ "${TSAN_SPLIT:-0}" = 1 ]; then
 fi
 # Left out: Network.LoopbackLatency measures latency (200 VGA images through the byte-wise wire
 # codec), minutes under TSan, over the same publish/subscribe path as the other Network tests.
-# Network.LostLinkAndRestartAreDetectedAndCounted and Network.LiveEkfRunsOnOdometryWhileTheLinkIsLost
-# depend on wall-clock timing (a 0.6 s link timeout against 0.05 s heartbeats; a live graph that
-# must end within a 60 s watchdog): under TSan's slowdown on a busy machine the first saw the link
-# lost twice and the second hit its watchdog, with no TSan report in either (issue 17's rule: no
-# test may depend on timing; they need rewriting in tests/plugins/io).
-TSAN_EXCLUDE='^Network\.(LoopbackLatency|LostLinkAndRestartAreDetectedAndCounted|LiveEkfRunsOnOdometryWhileTheLinkIsLost)$'
+TSAN_EXCLUDE='^Network\.LoopbackLatency$'
 test_tsan() {
   log "executor, live-mode and actuation tests under ThreadSanitizer (build-tsan, TSan-built oneTBB)"
   local tbb

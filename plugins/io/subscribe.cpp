@@ -174,7 +174,7 @@ Status Subscribe::open(Context& ctx) {
     }
   }
   if (curve_) ctx.info("CURVE to " + p_.endpoint + ": only the holder of " + p_.curve_server_key + "'s secret is accepted");
-  const std::int64_t opened_at = monotonic_ns();
+  const std::int64_t opened_at = elapsed_();
   last_rx_ = opened_at;
   next_sync_ = opened_at;
   next_diag_ = opened_at + static_cast<std::int64_t>(p_.diagnostics_period * 1e9);
@@ -248,7 +248,7 @@ std::int64_t Subscribe::applied_offset_ns() const {
   return from_seconds(p_.clock_offset);
 }
 
-void Subscribe::poll_time_socket(std::int64_t now) {
+void Subscribe::poll_time_socket(std::int64_t elapsed) {
   if (!time_) return;
   zmq::message_t m;
   while (time_->recv(m, zmq::recv_flags::dontwait)) {
@@ -258,10 +258,10 @@ void Subscribe::poll_time_socket(std::int64_t now) {
       count("clock_sync_replies");
     }
   }
-  if (now >= next_sync_) {
+  if (elapsed >= next_sync_) {
     const std::string req = wire::encode_sync_request(monotonic_ns());
     (void)time_->send(zmq::buffer(req), zmq::send_flags::dontwait);
-    next_sync_ = now + static_cast<std::int64_t>(p_.sync_period * 1e9);
+    next_sync_ = elapsed + static_cast<std::int64_t>(p_.sync_period * 1e9);
   }
 }
 
@@ -272,14 +272,15 @@ void Subscribe::emit_diagnostics(OutputSet& out, std::int64_t now, const std::st
   d.message = message;
   for (const auto& [k, v] : totals_) d.values[k] = static_cast<double>(v);
   d.values["link_up"] = link_up_ ? 1.0 : 0.0;
-  d.values["seconds_since_rx"] = (now - last_rx_) * 1e-9;
+  d.values["seconds_since_rx"] = (elapsed_() - last_rx_) * 1e-9;
   d.values["clock_offset_s"] = to_seconds(applied_offset_ns());
   if (sync_.valid()) d.values["clock_sync_delay_s"] = to_seconds(sync_.delay_ns());
   // Live: this machine's clock (what live cameras stamp with); replay: the last packet's stamp.
   out.emit(kDiagnostics, live_ ? now : last_stamp_, std::move(d));
 }
 
-Subscribe::Event Subscribe::on_frame(const zmq::message_t& m, std::int64_t now, OutputSet& out) {
+Subscribe::Event Subscribe::on_frame(const zmq::message_t& m, std::int64_t now,
+                                     std::int64_t elapsed, OutputSet& out) {
   wire::FrameHeader h;
   Packet packet;
   std::string error;
@@ -288,7 +289,7 @@ Subscribe::Event Subscribe::on_frame(const zmq::message_t& m, std::int64_t now, 
     count("decode_errors");
     return Event::kNone;
   }
-  last_rx_ = now;
+  last_rx_ = elapsed;
   if (h.session != session_) {
     if (session_ != 0) {
       count("publisher_restarts");
@@ -380,7 +381,7 @@ Status Subscribe::produce(OutputSet& out) {
     // frames waiting in the queue are no sign of a lost link.
     zmq::message_t m;
     while (data_->recv(m, zmq::recv_flags::dontwait)) {
-      const Event e = on_frame(m, monotonic_ns(), out);
+      const Event e = on_frame(m, monotonic_ns(), elapsed_(), out);
       // Live: counted and dropped (a field link keeps running). Replay: every packet of the
       // stream would be dropped and the run would end "successfully" without it.
       if (e == Event::kTypeMismatch && !live_) {
@@ -394,10 +395,10 @@ Status Subscribe::produce(OutputSet& out) {
       }
       if (out.emitted() > 0) return Status::ok();
     }
-    const std::int64_t now = monotonic_ns();
+    const std::int64_t now = monotonic_ns(), elapsed = elapsed_();
     poll_monitors();
-    if (live_) poll_time_socket(now);
-    if (link_up_ && now - last_rx_ > static_cast<std::int64_t>(p_.link_timeout * 1e9)) {
+    if (live_) poll_time_socket(elapsed);
+    if (link_up_ && elapsed - last_rx_ > static_cast<std::int64_t>(p_.link_timeout * 1e9)) {
       link_up_ = false;
       count("link_lost");
       ctx_->warning("link to " + p_.endpoint + " lost: nothing received for " +
@@ -405,12 +406,12 @@ Status Subscribe::produce(OutputSet& out) {
       emit_diagnostics(out, now, "link lost");
       return Status::ok();
     }
-    if (!live_ && now - last_rx_ > static_cast<std::int64_t>(p_.replay_timeout * 1e9)) {
+    if (!live_ && elapsed - last_rx_ > static_cast<std::int64_t>(p_.replay_timeout * 1e9)) {
       return Status::error("nothing received from " + p_.endpoint + " for replay_timeout " +
                            std::to_string(p_.replay_timeout) + " s (is the publisher running?)");
     }
-    if (live_ && p_.diagnostics_period > 0 && now >= next_diag_) {
-      next_diag_ = now + static_cast<std::int64_t>(p_.diagnostics_period * 1e9);
+    if (live_ && p_.diagnostics_period > 0 && elapsed >= next_diag_) {
+      next_diag_ = elapsed + static_cast<std::int64_t>(p_.diagnostics_period * 1e9);
       emit_diagnostics(out, now, link_up_ ? "link up" : (ever_up_ ? "link lost" : "not connected"));
       return Status::ok();
     }

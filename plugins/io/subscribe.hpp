@@ -33,6 +33,7 @@
 //     params: {endpoint: "tcp://station:5560", time_endpoint: "tcp://station:5561", type: RangeBearing}
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -40,6 +41,7 @@
 
 #include <zmq.hpp>
 
+#include "furrow/clock.hpp"
 #include "furrow/messages.hpp"
 #include "furrow/node.hpp"
 #include "io/curve.hpp"
@@ -82,11 +84,17 @@ class Subscribe : public Node {
   std::int64_t applied_offset_ns() const;
   const wire::ClockSync& clock_sync() const { return sync_; }
   bool link_up() const { return link_up_; }
+  // The clock of elapsed time (link_timeout, replay_timeout, diagnostics_period, sync_period):
+  // monotonic_ns unless replaced before open(). Stamps and the clock-offset measurements stay on
+  // CLOCK_MONOTONIC. A test that owns this clock decides when time passes, so no scheduling
+  // delay (a heartbeat thread descheduled for longer than link_timeout) can look like a lost link.
+  void set_elapsed_clock(std::function<std::int64_t()> clock) { elapsed_ = std::move(clock); }
 
  private:
   enum class Event { kNone, kPacket, kEnd, kTypeMismatch };
-  Event on_frame(const zmq::message_t& m, std::int64_t now, OutputSet& out);
-  void poll_time_socket(std::int64_t now);
+  // `now`: CLOCK_MONOTONIC (stamps, one-way times); `elapsed`: elapsed_() (timeouts).
+  Event on_frame(const zmq::message_t& m, std::int64_t now, std::int64_t elapsed, OutputSet& out);
+  void poll_time_socket(std::int64_t elapsed);
   void emit_diagnostics(OutputSet& out, std::int64_t now, const std::string& message);
   void count(const std::string& what, std::int64_t n = 1);
   void poll_monitors();
@@ -107,8 +115,9 @@ class Subscribe : public Node {
   std::uint64_t candidate_ = 0;  // seq that would confirm an implausible jump
   wire::ClockSync sync_;
   std::deque<std::int64_t> one_way_;  // recent receive - send times (ns)
-  std::int64_t next_sync_ = 0, next_diag_ = 0;
-  std::int64_t last_rx_ = 0;
+  std::function<std::int64_t()> elapsed_ = monotonic_ns;
+  std::int64_t next_sync_ = 0, next_diag_ = 0;  // on elapsed_
+  std::int64_t last_rx_ = 0;                    // on elapsed_
   bool link_up_ = false, ever_up_ = false;
   bool ended_ = false;  // the publisher's end-of-stream arrived (end_on_eos)
   Packet held_;         // a packet for the next produce() call
