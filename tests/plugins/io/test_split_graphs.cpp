@@ -140,13 +140,16 @@ class SplitGraphs : public ::testing::Test {
 
   fs::path run_single() {
     // Run every time (about a second): a cached result would outlive a change to the nodes.
-    const fs::path out = root_ / "single";
+    // One folder per test: ctest -j runs the tests of this file in parallel processes, and one
+    // test's remove_all must not delete the other's outputs while its furrow writes them.
+    const fs::path out =
+        root_ / ("single_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     std::error_code ec;
     fs::remove_all(out, ec);
     const std::string cmd =
         run("field_test.yaml", {"dataset=" + data_.string(), "out=" + out.string()}, "",
-            root_ / "single.log");
-    EXPECT_EQ(std::system(cmd.c_str()), 0) << read_file(root_ / "single.log");
+            out.string() + ".log");
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << read_file(out.string() + ".log");
     return out;
   }
 
@@ -170,8 +173,11 @@ std::vector<std::vector<double>> read_tum(const fs::path& p) {
 TEST_F(SplitGraphs, ReplayGivesTheSingleProcessEstimateExactly) {
   const fs::path single = run_single();
   for (bool tractor_first : {false, true}) {
+    // link_timeout 60 s (tractor.yaml: 1 s): in replay the tractor waits for every fix anyway,
+    // and a station process that a loaded machine leaves unscheduled for over a second between
+    // heartbeats is no lost link; "no link_lost" below then still means the link never broke.
     const fs::path split = run_split(tractor_first ? "replay_tractor_first" : "replay", "",
-                                     tractor_first);
+                                     tractor_first, "--set fixes.link_timeout=60");
     const std::string a = read_file(single / "trajectory.tum");
     ASSERT_FALSE(a.empty());
     EXPECT_EQ(read_tum(single / "trajectory.tum").size(), 121u);
