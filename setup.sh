@@ -122,6 +122,27 @@ test_asan_framework() {
     ctest -L framework -E "$exclude" --output-on-failure -j"$JOBS")
 }
 
+# The plugin tests that matter most for memory errors, under ASan + UBSan, small enough for CI:
+# the VO algorithms and nodes, the EKF and its nodes, the io readers (dataset, PNG) and the wire
+# decoder, the actuation sink / frame protocol / receiver, stereo, undistortion. Only their
+# targets are built (cmake --build --target), not all 216 files of `asan`. Left out, as in
+# `asan`: the end-to-end graph runs and the sim-rendering tests (test_vo_nodes_integration,
+# test_io_split_graphs, test_stereo_sim, test_io_network's LoopbackLatency measurement) and the
+# tests that crash a child on purpose (the sanitizers' own handlers answer first).
+ASAN_PLUGIN_TESTS=(test_vo_core test_vo_nodes test_fusion_core test_fusion_nodes test_io_dataset
+  test_io_png_reader test_io_wire test_actuation test_stereo test_undistort)
+ASAN_PLUGIN_EXCLUDE='(_NOT_BUILT$|^Network\.LoopbackLatency$)'
+test_asan_plugins() {
+  log "vo, fusion, io, actuation, stereo and undistort tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan-plugins)"
+  configure_build build-asan-plugins "${SAN_BUILD[@]}" "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
+    -DFURROW_SANITIZE=address "-DFURROW_PLUGINS=util;io;vo;undistort;stereo;fusion;actuation"
+  cmake --build build-asan-plugins -j"$JOBS" --target "${ASAN_PLUGIN_TESTS[@]}"
+  (cd build-asan-plugins && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest -L '^(vo|fusion|io|actuation|stereo|undistort)$' -E "$ASAN_PLUGIN_EXCLUDE" \
+      --output-on-failure -j"$JOBS" --timeout 900)
+}
+
 # Every framework, plugin, eval, ab and calibrate test under ASan + UBSan, except label `slow`
 # (test_control_closed_loop: the whole closed-loop system, 30-40 s of CPU in Release, several
 # minutes under ASan; its parts run here in test_control and test_control_model_loop) and the
@@ -225,8 +246,15 @@ test_tsan() {
   done
   # halt_on_error: the first report fails the test (and a `furrow` child exits non-zero), so no
   # race goes by as a warning in a passing log.
+  # OPENCV_FOR_THREADS_NUM=1: OpenCV runs its parallel_for_ bodies on the calling thread. Its
+  # TBB backend instantiates oneTBB's header templates (parallel_for's tree, wait_context's
+  # atomic release) inside Debian's uninstrumented libopencv_core, so TSan sees the waiting
+  # thread's acquire in libtbb but never the worker's release, and reports the next
+  # task_group_context on the same stack as a race with the previous one (seen in SplitGraphs:
+  # cv::imdecode in the dataset reader against cv::remap in undistort, both only in libtbb and
+  # libopencv_core). TSan cannot judge OpenCV's threads; every Furrow thread still runs.
   (cd build-tsan && LD_LIBRARY_PATH="$tbb/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
-    TSAN_OPTIONS="suppressions=$ROOT/tests/tsan.supp halt_on_error=1 second_deadlock_stack=1 history_size=4" \
+    OPENCV_FOR_THREADS_NUM=1 TSAN_OPTIONS="suppressions=$ROOT/tests/tsan.supp halt_on_error=1 second_deadlock_stack=1 history_size=4" \
     ctest -R "$TSAN_FILTER" -E "$TSAN_EXCLUDE" --output-on-failure -j"$JOBS" --timeout 900)
 }
 
@@ -339,8 +367,8 @@ case "${1:-}" in
     [ ${#stages[@]} -eq 0 ] && stages=(ctest install package asan_framework tsan fuzz)
     for stage in "${stages[@]}"; do
       case "$stage" in
-        ctest | install | package | asan_framework | asan | tsan | fuzz) ;;
-        *) echo "unknown test stage '$stage' (ctest install package asan_framework asan tsan fuzz)" >&2; exit 2 ;;
+        ctest | install | package | asan_framework | asan_plugins | asan | tsan | fuzz) ;;
+        *) echo "unknown test stage '$stage' (ctest install package asan_framework asan_plugins asan tsan fuzz)" >&2; exit 2 ;;
       esac
     done
     install_packages
@@ -353,6 +381,7 @@ case "${1:-}" in
         install) timed install test_install ;;
         package) timed package test_package ;;
         asan_framework) timed asan_framework test_asan_framework ;;
+        asan_plugins) timed asan_plugins test_asan_plugins ;;
         asan) timed asan test_asan ;;
         tsan) timed tsan test_tsan ;;
         fuzz) timed fuzz test_fuzz ;;
