@@ -3,9 +3,13 @@
 // Both run the same chain of 10 pass-through nodes over the same Packets, single-threaded and
 // with 2 threads. Furrow's figure includes everything a graph run does (building the TBB graph,
 // open/close, the replay scheduler); with 20000 packets per run that is amortized. After the
-// benchmarks, a table prints per-hop nanoseconds for both and their ratio, from this same run.
+// The two sides take turns (bench/interleave.hpp): each round runs Furrow once and raw oneTBB
+// once, a ratio is taken per round, and the table gives the medians, the ratio's median and its
+// min-max spread over the rounds, at one and at two threads.
 //
-//   ./build/bin/bench_executor --benchmark_repetitions=5
+//   ./build/bin/bench_executor --rounds=15
+//
+// One side alone through Google Benchmark (for perf or callgrind): pass --benchmark_filter.
 //
 // Instructions per hop (one iteration under valgrind; divide by 20000 * 11 hops):
 //   valgrind --tool=callgrind --toggle-collect='*BM_Furrow*' ./build/bin/bench_executor
@@ -15,6 +19,8 @@
 #include <tbb/global_control.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <map>
 #include <string>
 
@@ -23,6 +29,7 @@
 #include "furrow/messages.hpp"
 #include "furrow/node.hpp"
 #include "furrow/registry.hpp"
+#include "interleave.hpp"
 
 namespace {
 
@@ -97,41 +104,50 @@ const furrow::ValidatedGraph& chain_graph() {
   return graph;
 }
 
-void BM_Furrow(benchmark::State& state) {
+void run_furrow(int threads) {
   furrow::RunOptions options;
-  options.threads = static_cast<int>(state.range(0));
-  for (auto _ : state) {
-    const furrow::RunResult r = furrow::run_graph(chain_graph(), options);
-    if (!r.status.is_ok()) state.SkipWithError(r.status.message().c_str());
+  options.threads = threads;
+  const furrow::RunResult r = furrow::run_graph(chain_graph(), options);
+  if (!r.status.is_ok()) {
+    std::fprintf(stderr, "furrow run failed: %s\n", r.status.message().c_str());
+    std::exit(1);
   }
+}
+
+void run_raw_tbb(int threads) {
+  tbb::global_control control(tbb::global_control::max_allowed_parallelism,
+                              static_cast<std::size_t>(threads));
+  tbb::flow::graph g;
+  std::vector<std::unique_ptr<tbb::flow::function_node<furrow::Packet, furrow::Packet>>> hops;
+  for (int i = 0; i < kHops; ++i) {
+    hops.push_back(std::make_unique<tbb::flow::function_node<furrow::Packet, furrow::Packet>>(
+        g, tbb::flow::unlimited, [](const furrow::Packet& p) { return p; }));
+    if (i > 0) tbb::flow::make_edge(*hops[i - 1], *hops[i]);
+  }
+  double sum = 0;
+  tbb::flow::function_node<furrow::Packet> sink(g, tbb::flow::serial, [&sum](const furrow::Packet& p) {
+    sum += p.get<furrow::msg::Scalar>().value;
+    return tbb::flow::continue_msg();
+  });
+  tbb::flow::make_edge(*hops.back(), sink);
+  for (std::int64_t i = 0; i < kPackets; ++i) {
+    hops.front()->try_put(furrow::Packet::make(i, furrow::msg::Scalar{static_cast<double>(i)}));
+  }
+  g.wait_for_all();
+  benchmark::DoNotOptimize(sum);
+}
+
+constexpr double kNsPerHop = 1e9 / (static_cast<double>(kPackets) * (kHops + 1));
+
+void BM_Furrow(benchmark::State& state) {
+  for (auto _ : state) run_furrow(static_cast<int>(state.range(0)));
   state.counters["ns_per_hop"] = benchmark::Counter(
       static_cast<double>(state.iterations()) * kPackets * (kHops + 1),
       benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
 void BM_RawTbb(benchmark::State& state) {
-  tbb::global_control control(tbb::global_control::max_allowed_parallelism,
-                              static_cast<std::size_t>(state.range(0)));
-  for (auto _ : state) {
-    tbb::flow::graph g;
-    std::vector<std::unique_ptr<tbb::flow::function_node<furrow::Packet, furrow::Packet>>> hops;
-    for (int i = 0; i < kHops; ++i) {
-      hops.push_back(std::make_unique<tbb::flow::function_node<furrow::Packet, furrow::Packet>>(
-          g, tbb::flow::unlimited, [](const furrow::Packet& p) { return p; }));
-      if (i > 0) tbb::flow::make_edge(*hops[i - 1], *hops[i]);
-    }
-    double sum = 0;
-    tbb::flow::function_node<furrow::Packet> sink(g, tbb::flow::serial, [&sum](const furrow::Packet& p) {
-      sum += p.get<furrow::msg::Scalar>().value;
-      return tbb::flow::continue_msg();
-    });
-    tbb::flow::make_edge(*hops.back(), sink);
-    for (std::int64_t i = 0; i < kPackets; ++i) {
-      hops.front()->try_put(furrow::Packet::make(i, furrow::msg::Scalar{static_cast<double>(i)}));
-    }
-    g.wait_for_all();
-    benchmark::DoNotOptimize(sum);
-  }
+  for (auto _ : state) run_raw_tbb(static_cast<int>(state.range(0)));
   state.counters["ns_per_hop"] = benchmark::Counter(
       static_cast<double>(state.iterations()) * kPackets * (kHops + 1),
       benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
@@ -140,44 +156,39 @@ void BM_RawTbb(benchmark::State& state) {
 BENCHMARK(BM_Furrow)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RawTbb)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// Collects ns_per_hop of every run (the median when repetitions are asked for).
-class RatioReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    ConsoleReporter::ReportRuns(runs);
-    for (const auto& r : runs) {
-      const bool agg = r.run_type == Run::RT_Aggregate;
-      if (agg && r.aggregate_name != "median") continue;
-      auto it = r.counters.find("ns_per_hop");
-      if (it == r.counters.end()) continue;
-      std::string name = r.run_name.function_name + "/" + r.run_name.args;
-      if (!agg && seen_aggregate_) continue;
-      if (agg) seen_aggregate_ = true;
-      per_hop_[name] = it->second.value * 1e9;
-    }
-  }
-  void print_ratios() const {
-    std::printf("\n%-10s %16s %16s %8s\n", "threads", "furrow ns/hop", "raw tbb ns/hop", "ratio");
-    for (const char* t : {"1", "2"}) {
-      auto f = per_hop_.find(std::string("BM_Furrow/") + t);
-      auto r = per_hop_.find(std::string("BM_RawTbb/") + t);
-      if (f == per_hop_.end() || r == per_hop_.end()) continue;
-      std::printf("%-10s %16.1f %16.1f %8.2f\n", t, f->second, r->second, f->second / r->second);
-    }
-  }
-
- private:
-  std::map<std::string, double> per_hop_;
-  bool seen_aggregate_ = false;
-};
-
 }  // namespace
 
 int main(int argc, char** argv) {
+  const int rounds = furrow::bench::take_rounds_flag(argc, argv, 15);
+  bool filtered = false;
+  for (int i = 1; i < argc; ++i) filtered |= std::strncmp(argv[i], "--benchmark_filter", 18) == 0;
   benchmark::Initialize(&argc, argv);
-  RatioReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  reporter.print_ratios();
+  if (filtered) {  // one Google Benchmark side alone (callgrind, perf)
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+  }
+  std::vector<std::pair<int, furrow::bench::Comparison>> results;
+  for (int threads : {1, 2}) {
+    const std::vector<furrow::bench::Side> sides = {
+        {"furrow", [threads] { run_furrow(threads); }, kNsPerHop},
+        {"raw oneTBB", [threads] { run_raw_tbb(threads); }, kNsPerHop},
+    };
+    results.emplace_back(threads, furrow::bench::interleave(
+                                      std::to_string(threads) + " thread(s), " +
+                                          std::to_string(kPackets) + " packets x " +
+                                          std::to_string(kHops + 1) + " hops",
+                                      sides, 1, rounds, "ns/hop"));
+  }
+  // Medians over the rounds; "ratio" is the median of the per-round ratios (wall time), "CPU
+  // ratio" the same for the process's CPU time (less sensitive to other work on the machine).
+  std::printf("\n%-8s %14s %11s %7s %14s %10s %14s\n", "threads", "furrow ns/hop", "raw ns/hop",
+              "ratio", "ratio min-max", "CPU ratio", "CPU min-max");
+  for (const auto& [threads, c] : results) {
+    std::printf("%-8d %14.1f %11.1f %7.2f %6.2f - %5.2f %10.2f %6.2f - %5.2f\n", threads,
+                c.sides[0].median, c.sides[1].median, c.ratios[0].median, c.ratios[0].min,
+                c.ratios[0].max, c.ratios_cpu[0].median, c.ratios_cpu[0].min, c.ratios_cpu[0].max);
+  }
   benchmark::Shutdown();
   return 0;
 }
