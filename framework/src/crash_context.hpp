@@ -24,19 +24,20 @@ CrashInfo& crash_info();  // this thread's
 // Marks the current thread as inside a node call for its lifetime (nests: restores the outer).
 class CrashScope {
  public:
+  // One look-up of the thread's record per call (in a shared library each is a __tls_get_addr).
   CrashScope(const char* id, const char* type, const char* call, std::int64_t stamp)
-      : saved_(crash_info()) {
-    CrashInfo& c = crash_info();
-    c.node_id = id;
-    c.node_type = type;
-    c.call = call;
-    c.stamp = stamp;
+      : info_(crash_info()), saved_(info_) {
+    info_.node_id = id;
+    info_.node_type = type;
+    info_.call = call;
+    info_.stamp = stamp;
   }
-  ~CrashScope() { crash_info() = saved_; }
+  ~CrashScope() { info_ = saved_; }
   CrashScope(const CrashScope&) = delete;
   CrashScope& operator=(const CrashScope&) = delete;
 
  private:
+  CrashInfo& info_;
   CrashInfo saved_;
 };
 

@@ -37,6 +37,8 @@
 #include <sstream>
 #include <thread>
 
+#include <time.h>
+
 #include "crash_context.hpp"
 #include "furrow/output_file.hpp"
 #include "input_assembler.hpp"
@@ -46,6 +48,16 @@ namespace furrow {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// When a call started, for the "stuck for N s" of a drain timeout: taken on every call, so the
+// coarse clock (the kernel's last tick, a few ms of resolution, no TSC read; on a VM a precise
+// clock_gettime was 17 % of a pass-through hop under perf).
+std::int64_t coarse_now_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC_COARSE, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
 using Emissions = std::vector<OutputSet::Emission>;
 
 // What one node emitted for one epoch. A single packet (the common case) travels inline, so a
@@ -820,7 +832,7 @@ bool RuntimeNode::enter(const char* what, Timestamp stamp) {
   }
   active_stamp_.store(stamp, std::memory_order_relaxed);
   active_what_.store(what, std::memory_order_relaxed);
-  active_since_ns_.store(Clock::now().time_since_epoch().count(), std::memory_order_relaxed);
+  active_since_ns_.store(coarse_now_ns(), std::memory_order_relaxed);
   return true;
 }
 
@@ -1320,7 +1332,7 @@ RunResult Runtime::run() {
 // closes every node that is not (sinks flush, devices go to their safe state), writes out what
 // output files still buffer, and hands over to options_.on_stuck (default: exit status 1).
 void Runtime::abandon(const std::string& why) {
-  const auto now = Clock::now().time_since_epoch().count();
+  const std::int64_t now = coarse_now_ns();
   std::string stuck;
   for (auto& n : nodes_) {
     n->closed_.store(true, std::memory_order_seq_cst);  // no call starts any more
