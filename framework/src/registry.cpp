@@ -15,6 +15,7 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 extern char** environ;
@@ -112,14 +113,16 @@ int run_plugin_scanner(int fd, const std::vector<std::string>& paths) {
   return 0;
 }
 
-std::vector<PluginLoadError> NodeRegistry::scan(const std::vector<std::filesystem::path>& files) {
+namespace {
+
+// Runs furrow-plugin-scanner over `files`. `scanned`: set for the files whose outcome the scanner
+// reported (loaded, or crashed/exited in it); the others (a timeout, no scanner) are left out of
+// the cache.
+std::vector<PluginLoadError> scan_in_helper(const std::filesystem::path& scanner,
+                                            const std::vector<std::filesystem::path>& files,
+                                            std::vector<bool>& scanned) {
   std::vector<PluginLoadError> bad;
-  if (!isolated_ || files.empty() || std::getenv("FURROW_PLUGIN_ISOLATION") &&
-                                         std::string(std::getenv("FURROW_PLUGIN_ISOLATION")) == "0") {
-    return bad;
-  }
-  const std::filesystem::path scanner = plugin_scanner_path();
-  if (scanner.empty()) return bad;  // no helper installed: load in-process, unisolated
+  scanned.assign(files.size(), false);
   std::size_t next = 0;
   while (next < files.size()) {
     int fds[2];
@@ -177,6 +180,7 @@ std::vector<PluginLoadError> NodeRegistry::scan(const std::vector<std::filesyste
         if (line[0] == 'D') {
           current = -1;
           done_upto = static_cast<std::size_t>(i) + 1;
+          if (i >= 0 && static_cast<std::size_t>(i) < files.size()) scanned[i] = true;
         }
       }
     }
@@ -194,11 +198,184 @@ std::vector<PluginLoadError> NodeRegistry::scan(const std::vector<std::filesyste
     const std::string why = timed_out ? "did not finish loading within " +
                                             std::to_string(static_cast<int>(kScanTimeoutS)) + " s"
                                       : describe_status(status);
+    if (!timed_out) scanned[static_cast<std::size_t>(current)] = true;  // a hang may be load
     bad.push_back({files[static_cast<std::size_t>(current)].string(),
                    "the library " + why + " while being loaded by furrow-plugin-scanner (its "
                    "static constructors or those of a library it needs); not loaded. Remove it "
                    "from the plugin folder or fix it"});
     next = static_cast<std::size_t>(current) + 1;
+  }
+  return bad;
+}
+
+}  // namespace
+
+namespace {
+
+// ---- scan cache ---------------------------------------------------------------------------------
+// What the scanner said about each library file (loaded, or how it crashed), so that a `furrow`
+// start does not pay the helper process (about a second: it loads every plugin and what they
+// link) when no plugin changed. Like GStreamer's registry cache: one file under
+// $XDG_CACHE_HOME/furrow (else ~/.cache/furrow; FURROW_PLUGIN_CACHE names another file, or 0 turns
+// the cache off). An entry holds for one file identity: path, size, mtime, ctime, device and
+// inode (a rebuilt or copied-over library changes at least one), and the whole cache for one
+// runtime: furrow version, plugin ABI, C++ library and the identity of the framework library
+// itself (a rebuilt libfurrow may load plugins differently). A hang (scanner timeout) is never
+// cached: on a loaded machine it may be slowness. A cache that cannot be read or written is
+// simply not used.
+
+std::filesystem::path scan_cache_file() {
+  if (const char* env = std::getenv("FURROW_PLUGIN_CACHE")) {
+    if (std::string(env) == "0" || !*env) return {};
+    return env;
+  }
+  std::filesystem::path base;
+  if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg && *xdg && xdg[0] == '/') {
+    base = xdg;
+  } else if (const char* home = std::getenv("HOME"); home && *home) {
+    base = std::filesystem::path(home) / ".cache";
+  } else {
+    return {};
+  }
+  return base / "furrow" / "plugin-scan.cache";
+}
+
+std::string file_identity(const std::filesystem::path& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return {};
+  std::ostringstream os;
+  os << st.st_size << ' ' << st.st_mtim.tv_sec << '.' << st.st_mtim.tv_nsec << ' '
+     << st.st_ctim.tv_sec << '.' << st.st_ctim.tv_nsec << ' ' << st.st_dev << ' ' << st.st_ino;
+  return os.str();
+}
+
+// The runtime this cache is valid for (first line of the file).
+std::string scan_cache_header() {
+  std::string self;
+  Dl_info info{};
+  if (dladdr(reinterpret_cast<void*>(&scan_cache_file), &info) && info.dli_fname) {
+    self = std::string(info.dli_fname) + " " + file_identity(info.dli_fname);
+  }
+  std::ostringstream os;
+  os << "furrow-plugin-scan-cache 1 furrow " << kVersion << " abi " << kAbiMajor << '.'
+     << kAbiMinor << ' ' << FURROW_COMPILER_ID << " lib " << self;
+  return os.str();
+}
+
+// Entry lines: path TAB identity TAB "ok" | "bad" TAB message (no tabs or newlines in either).
+struct CacheEntry {
+  std::string identity;
+  bool ok = true;
+  std::string message;
+};
+using ScanCache = std::map<std::string, CacheEntry>;
+
+ScanCache read_scan_cache(const std::filesystem::path& file, const std::string& header) {
+  ScanCache cache;
+  std::ifstream in(file);
+  std::string line;
+  if (!in || !std::getline(in, line) || line != header) return cache;
+  while (std::getline(in, line)) {
+    const std::size_t a = line.find('\t');
+    const std::size_t b = a == std::string::npos ? a : line.find('\t', a + 1);
+    const std::size_t c = b == std::string::npos ? b : line.find('\t', b + 1);
+    if (c == std::string::npos) continue;
+    CacheEntry e;
+    e.identity = line.substr(a + 1, b - a - 1);
+    e.ok = line.compare(b + 1, c - b - 1, "ok") == 0;
+    e.message = line.substr(c + 1);
+    cache[line.substr(0, a)] = std::move(e);
+  }
+  return cache;
+}
+
+// Written to a temporary file and renamed over the old one: two furrow processes starting at once
+// never see half a cache (one of their updates may be lost, which costs a rescan).
+void write_scan_cache(const std::filesystem::path& file, const std::string& header,
+                      const ScanCache& cache) {
+  std::error_code ec;
+  std::filesystem::create_directories(file.parent_path(), ec);
+  const std::filesystem::path tmp =
+      file.string() + ".tmp" + std::to_string(static_cast<long>(::getpid()));
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    if (!out) return;
+    out << header << '\n';
+    for (const auto& [path, e] : cache) {
+      out << path << '\t' << e.identity << '\t' << (e.ok ? "ok" : "bad") << '\t' << e.message
+          << '\n';
+    }
+    out.flush();
+    if (!out) {
+      out.close();
+      std::filesystem::remove(tmp, ec);
+      return;
+    }
+  }
+  std::filesystem::rename(tmp, file, ec);
+  if (ec) std::filesystem::remove(tmp, ec);
+}
+
+bool cacheable(const std::string& s) { return s.find_first_of("\t\n") == std::string::npos; }
+
+}  // namespace
+
+std::vector<PluginLoadError> NodeRegistry::scan(const std::vector<std::filesystem::path>& files) {
+  std::vector<PluginLoadError> bad;
+  if (!isolated_ || files.empty() || (std::getenv("FURROW_PLUGIN_ISOLATION") &&
+                                          std::string(std::getenv("FURROW_PLUGIN_ISOLATION")) == "0")) {
+    return bad;
+  }
+  const std::filesystem::path scanner = plugin_scanner_path();
+  if (scanner.empty()) return bad;  // no helper installed: load in-process, unisolated
+  const std::filesystem::path cache_file = scan_cache_file();
+  if (cache_file.empty()) {
+    std::vector<bool> scanned;
+    return scan_in_helper(scanner, files, scanned);
+  }
+  const std::string header = scan_cache_header();
+  ScanCache cache = read_scan_cache(cache_file, header);
+  // Keys are absolute paths: the same library reached through another folder spelling is the
+  // same file.
+  std::vector<std::string> keys(files.size()), ids(files.size());
+  std::vector<std::filesystem::path> todo;
+  std::vector<std::size_t> todo_index;
+  std::vector<std::optional<PluginLoadError>> known(files.size());
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    std::error_code ec;
+    const auto abs = std::filesystem::absolute(files[i], ec);
+    keys[i] = ec ? files[i].string() : abs.lexically_normal().string();
+    ids[i] = file_identity(files[i]);
+    auto it = cache.find(keys[i]);
+    if (!ids[i].empty() && it != cache.end() && it->second.identity == ids[i]) {
+      if (!it->second.ok) known[i] = PluginLoadError{files[i].string(), it->second.message};
+      continue;
+    }
+    todo.push_back(files[i]);
+    todo_index.push_back(i);
+  }
+  bool changed = false;
+  if (!todo.empty()) {
+    std::vector<bool> scanned;
+    const auto found = scan_in_helper(scanner, todo, scanned);
+    for (std::size_t j = 0; j < todo.size(); ++j) {
+      const std::size_t i = todo_index[j];
+      auto f = std::find_if(found.begin(), found.end(),
+                            [&](const PluginLoadError& e) { return e.path == todo[j].string(); });
+      if (f != found.end()) known[i] = *f;
+      if (!scanned[j] || ids[i].empty() || !cacheable(keys[i]) ||
+          (f != found.end() && !cacheable(f->message))) {
+        continue;
+      }
+      // The identity again: a file replaced while the scanner read it is not vouched for.
+      if (file_identity(files[i]) != ids[i]) continue;
+      cache[keys[i]] = CacheEntry{ids[i], f == found.end(), f == found.end() ? "" : f->message};
+      changed = true;
+    }
+  }
+  if (changed) write_scan_cache(cache_file, header, cache);
+  for (auto& k : known) {
+    if (k) bad.push_back(std::move(*k));
   }
   return bad;
 }

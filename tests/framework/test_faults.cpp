@@ -6,6 +6,7 @@
 // Nothing here depends on speed: a test waits for an event (a marker file, lines in an output)
 // with a generous guard that only matters when the behaviour is broken.
 #include <fcntl.h>
+#include <stdlib.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -16,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -154,6 +156,82 @@ TEST_F(Faults, WorldWritablePluginFolderIsRefusedUnlessAllowed) {
   Child ok = spawn({"nodes", "--plugin-path", open.string(), "--allow-insecure-plugins"}, dir_);
   wait_for(ok.pid);
   EXPECT_NE(slurp(ok.out_file).find("fault.fail"), std::string::npos) << slurp(ok.err_file);
+}
+
+// ---- the plugin scan cache (docs/plugin_abi.md, "Crashes") ---------------------------------------
+
+// Sets an environment variable for the life of the object (the spawned furrow inherits it).
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, const std::string& value) : name_(name) {
+    if (const char* old = std::getenv(name)) old_ = old;
+    ::setenv(name, value.c_str(), 1);
+  }
+  ~ScopedEnv() {
+    if (old_) ::setenv(name_, old_->c_str(), 1);
+    else ::unsetenv(name_);
+  }
+
+ private:
+  const char* name_;
+  std::optional<std::string> old_;
+};
+
+TEST_F(Faults, ScanCacheRescansAPluginThatChanged) {
+  const ScopedEnv cache("XDG_CACHE_HOME", (dir_ / "cache").string());
+  const fs::path plugins = dir_ / "plugins";
+  fs::create_directories(plugins);
+  const fs::path lib = plugins / "libfurrow_fixture_x.so";
+  fs::copy_file(kFixtures / "faults" / "libfurrow_fixture_faults.so", lib);
+  Child first = spawn({"nodes", "--plugin-path", plugins.string()}, dir_);
+  ASSERT_EQ(wait_for(first.pid).code, 0) << slurp(first.err_file);
+  EXPECT_NE(slurp(first.out_file).find("fault.fail"), std::string::npos);
+  const std::string entries = slurp(dir_ / "cache" / "furrow" / "plugin-scan.cache");
+  EXPECT_NE(entries.find(lib.string() + "\t"), std::string::npos) << entries;
+
+  // The same file name now holds a library that crashes while loading. A cache that still
+  // vouched for it would let furrow load it in-process and die.
+  fs::copy_file(kFixtures / "ctor_segv" / "libfurrow_fixture_ctor_segv.so", lib,
+                fs::copy_options::overwrite_existing);
+  Child second = spawn({"check", "graphs/hello.yaml", "--plugin-path", plugins.string()}, dir_);
+  const Exit e = wait_for(second.pid);
+  const std::string err = slurp(second.err_file);
+  EXPECT_FALSE(e.signalled) << "furrow died with signal " << e.code << "\n" << err;
+  EXPECT_EQ(e.code, 0) << err;
+  EXPECT_NE(err.find("libfurrow_fixture_x.so"), std::string::npos) << err;
+  EXPECT_NE(err.find("crashed with signal"), std::string::npos) << err;
+}
+
+TEST_F(Faults, ScanCacheStillReportsAPluginThatCrashes) {
+  const ScopedEnv cache("XDG_CACHE_HOME", (dir_ / "cache").string());
+  const std::vector<std::string> args = {"check", "graphs/hello.yaml", "--plugin-path",
+                                         (kFixtures / "ctor_segv").string()};
+  Child first = spawn(args, dir_);
+  ASSERT_EQ(wait_for(first.pid).code, 0) << slurp(first.err_file);
+  // Second start: a scanner that reports nothing (it exits at once). Only the cache can still
+  // tell furrow that the library crashes; without it furrow would load it and die.
+  const ScopedEnv scanner("FURROW_PLUGIN_SCANNER", "/bin/false");
+  Child second = spawn(args, dir_);
+  const Exit e = wait_for(second.pid);
+  const std::string err = slurp(second.err_file);
+  EXPECT_FALSE(e.signalled) << "furrow died with signal " << e.code << "\n" << err;
+  EXPECT_EQ(e.code, 0) << err;
+  EXPECT_NE(slurp(second.out_file).find(": ok"), std::string::npos);
+  EXPECT_NE(err.find("libfurrow_fixture_ctor_segv.so"), std::string::npos) << err;
+  EXPECT_NE(err.find("crashed with signal"), std::string::npos) << err;
+}
+
+TEST_F(Faults, UnwritableScanCacheIsNoError) {
+  std::ofstream(dir_ / "not_a_folder") << "x";  // XDG_CACHE_HOME is a file: nothing can go there
+  const ScopedEnv cache("XDG_CACHE_HOME", (dir_ / "not_a_folder").string());
+  Child c = spawn({"check", "graphs/hello.yaml", "--plugin-path", (kFixtures / "ctor_segv").string()},
+                  dir_);
+  const Exit e = wait_for(c.pid);
+  const std::string err = slurp(c.err_file);
+  EXPECT_FALSE(e.signalled) << err;
+  EXPECT_EQ(e.code, 0) << err;
+  EXPECT_NE(err.find("crashed with signal"), std::string::npos) << err;
+  EXPECT_EQ(err.find("cache"), std::string::npos) << err;
 }
 
 // ---- nodes that crash, exit or throw ------------------------------------------------------------
