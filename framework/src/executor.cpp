@@ -37,7 +37,10 @@
 #include <sstream>
 #include <thread>
 
+#include <linux/membarrier.h>
+#include <sys/syscall.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "crash_context.hpp"
 #include "furrow/output_file.hpp"
@@ -49,9 +52,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// When a call started, for the "stuck for N s" of a drain timeout: taken on every call, so the
-// coarse clock (the kernel's last tick, a few ms of resolution, no TSC read; on a VM a precise
-// clock_gettime was 17 % of a pass-through hop under perf).
+// The clock of "stuck for N s" (Runtime::now_ns_): coarse, the kernel's last tick. Calls read the
+// watchdog's copy instead of a clock (on a VM a precise clock_gettime per call was 17 % of a
+// pass-through hop under perf).
 std::int64_t coarse_now_ns() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC_COARSE, &ts);
@@ -59,6 +62,29 @@ std::int64_t coarse_now_ns() {
 }
 
 using Emissions = std::vector<OutputSet::Emission>;
+
+// Asymmetric fences (membarrier(2), Linux 4.14): the frequent side pays a compiler barrier, the
+// rare side a system call that runs a full barrier on every thread of the process. Without
+// membarrier (older kernel, a seccomp filter) both sides use a real fence.
+bool asymmetric_fences() {
+  static const bool ok = [] {
+    const long q = syscall(SYS_membarrier, MEMBARRIER_CMD_QUERY, 0);
+    if (q < 0 || !(q & MEMBARRIER_CMD_PRIVATE_EXPEDITED)) return false;
+    return syscall(SYS_membarrier, MEMBARRIER_CMD_REGISTER_PRIVATE_EXPEDITED, 0) == 0;
+  }();
+  return ok;
+}
+const bool kAsymmetricAtLoad = asymmetric_fences();  // registered before any run starts threads
+
+inline void light_fence() {
+  if (kAsymmetricAtLoad) std::atomic_signal_fence(std::memory_order_seq_cst);
+  else std::atomic_thread_fence(std::memory_order_seq_cst);
+}
+
+void heavy_fence() {
+  if (kAsymmetricAtLoad && syscall(SYS_membarrier, MEMBARRIER_CMD_PRIVATE_EXPEDITED, 0) == 0) return;
+  std::atomic_thread_fence(std::memory_order_seq_cst);
+}
 
 // What one node emitted for one epoch. A single packet (the common case) travels inline, so a
 // hop costs no allocation; more go in a shared vector.
@@ -177,7 +203,7 @@ class RuntimeNode final : public Context {
   std::atomic<std::int64_t> active_since_ns_{0};
   std::atomic<const char*> active_what_{""};
   bool enter(const char* what, Timestamp stamp);
-  void leave() { active_.fetch_sub(1, std::memory_order_seq_cst); }
+  void leave();
   // Replay: the epoch being handled (busy_ holder); kNoEpoch before the first.
   std::uint64_t current_epoch_ = detail::kNoEpoch;
 
@@ -235,6 +261,11 @@ class RuntimeNode final : public Context {
   bool single_lane_ = false;  // exactly one input, wired from one predecessor
   int single_from_port_ = -1;  // single_lane_: the predecessor's port
   std::atomic<bool> busy_{false};
+  // Replay with one thread (Runtime::solo_): every chain runs on the calling thread (a nested one
+  // too, from a node that waits on TBB work inside process()), so busy_ needs no locked
+  // instruction; otherwise claiming and letting go of it pair with park()'s park_seq_ increment.
+  bool claim(std::memory_order order);
+  void release_busy();
   detail::InputAssembler assembler_;
   std::mutex inbox_mu_;
   std::vector<std::pair<int, Packet>> inbox_;  // feedback packets: (input port, packet)
@@ -311,7 +342,7 @@ class RuntimeNode final : public Context {
     }
     // Puts all but the kept token; false if there is none.
     bool finish() {
-      put_more();
+      if (!more.empty()) put_more();
       return has;
     }
   };
@@ -363,6 +394,10 @@ class Runtime {
   std::vector<int> sources_;  // node indices of sources, graph order
   EpochLog log_;
   bool single_thread_ = false;  // max_allowed_parallelism is 1
+  bool solo_ = false;           // replay on one thread: see RuntimeNode::claim
+  // The watchdog's clock (coarse, ticked at every 5 ms poll): when a call started, for the
+  // "stuck for N s" of a drain timeout, without a clock read per call.
+  std::atomic<std::int64_t> now_ns_{0};
   const bool timed_ = options_.collect_stats || !options_.trace_file.empty();
   std::filesystem::path graph_dir_;
   Clock::time_point t0_ = Clock::now();
@@ -572,7 +607,7 @@ void RuntimeNode::drain_inbox_into_assembler() {
 // none for a node with one predecessor (lock_free_).
 void RuntimeNode::handle_replay(const Token& t, Outbox& box) {
   bool fast = false;
-  if (!busy_.exchange(true, std::memory_order_acquire)) {
+  if (claim(std::memory_order_acquire)) {
     if (lock_free_) {
       // busy_ held: next_epoch_ is ours. A token's epoch is published, so is every one before.
       skip_unneeded(t.epoch);
@@ -604,11 +639,24 @@ void RuntimeNode::handle_replay(const Token& t, Outbox& box) {
       park(t);
     }
     // The worker may have let go between its last look and our park: then it is ours.
-    if (busy_.exchange(true, std::memory_order_seq_cst)) return;
+    if (!claim(std::memory_order_seq_cst)) return;
   }
   if (fast) process_epoch(t.epoch, &t, 1, &box);
   if (lock_free_) drain_and_release_lf(fast, box);
   else drain_and_release(fast, box);
+}
+
+bool RuntimeNode::claim(std::memory_order order) {
+  if (rt_.solo_) {
+    if (busy_.load(std::memory_order_relaxed)) return false;
+    busy_.store(true, std::memory_order_relaxed);
+    return true;
+  }
+  return !busy_.exchange(true, order);
+}
+
+void RuntimeNode::release_busy() {
+  busy_.store(false, rt_.solo_ ? std::memory_order_relaxed : std::memory_order_seq_cst);
 }
 
 // Precondition: busy_ held (lock_free_). Advances next_epoch_ over epochs, below `limit` and
@@ -655,10 +703,10 @@ void RuntimeNode::drain_and_release_lf(bool progressed, Outbox& box) {
       drained_seq_ = seen;
     }
     const std::uint64_t drained = drained_seq_;
-    busy_.store(false, std::memory_order_seq_cst);
+    release_busy();
     // A token parked after our last look saw busy_ set and left it to us.
     if (park_seq_.load(std::memory_order_seq_cst) == drained) return;
-    if (busy_.exchange(true, std::memory_order_acquire)) return;
+    if (!claim(std::memory_order_acquire)) return;
     progressed = false;
   }
 }
@@ -694,10 +742,10 @@ void RuntimeNode::drain_and_release(bool progressed, Outbox& box) {
       drained_seq_ = seen;
     }
     const std::uint64_t drained = drained_seq_;
-    busy_.store(false, std::memory_order_seq_cst);
+    release_busy();
     // A token parked after our last look saw busy_ set and left it to us.
     if (park_seq_.load(std::memory_order_seq_cst) == drained) return;
-    if (busy_.exchange(true, std::memory_order_acquire)) return;
+    if (!claim(std::memory_order_acquire)) return;
     progressed = false;
   }
 }
@@ -824,16 +872,34 @@ void RuntimeNode::record_call(Clock::time_point start, Timestamp stamp) {
   }
 }
 
+// enter() and abandon() are a Dekker pair: enter publishes active_ then reads closed_, abandon
+// publishes closed_ then reads active_. A serial node is entered by one thread at a time (the
+// busy_ holder, a source's thread, open/close), so its count needs no locked instruction; and with
+// membarrier(2) the fence that makes the pair work is paid by abandon() (a system call, once per
+// stuck run) instead of by every call (light_fence is then only a compiler barrier).
 bool RuntimeNode::enter(const char* what, Timestamp stamp) {
-  active_.fetch_add(1, std::memory_order_seq_cst);
+  if (contract_->concurrency == Concurrency::kReentrant) {
+    active_.fetch_add(1, std::memory_order_seq_cst);
+  } else {
+    active_.store(active_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+    light_fence();
+  }
   if (closed_.load(std::memory_order_seq_cst)) {
-    active_.fetch_sub(1, std::memory_order_seq_cst);
+    leave();
     return false;
   }
   active_stamp_.store(stamp, std::memory_order_relaxed);
   active_what_.store(what, std::memory_order_relaxed);
-  active_since_ns_.store(coarse_now_ns(), std::memory_order_relaxed);
+  active_since_ns_.store(rt_.now_ns_.load(std::memory_order_relaxed), std::memory_order_relaxed);
   return true;
+}
+
+void RuntimeNode::leave() {
+  if (contract_->concurrency == Concurrency::kReentrant) {
+    active_.fetch_sub(1, std::memory_order_seq_cst);
+  } else {
+    active_.store(active_.load(std::memory_order_relaxed) - 1, std::memory_order_release);
+  }
 }
 
 bool RuntimeNode::call_process(const Packet* slots, Timestamp stamp, Emissions& out) {
@@ -1257,39 +1323,58 @@ RunResult Runtime::run() {
                                                     static_cast<std::size_t>(options_.threads));
   }
   single_thread_ = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism) == 1;
+  solo_ = single_thread_ && options_.mode == RunMode::kReplay;
   build();
   // After a stop (a signal, or a failure) in-flight work gets drain_timeout_s; then handling is
   // abandoned (aborting_). A node still inside a call a moment later is stuck: abandon() reports
   // it, closes every node that can be closed and ends the process (options_.on_stuck). The
   // watchdog polls the stop flags (set from a signal handler) every 5 ms, and is woken at once
-  // when the run ends, so that run_graph does not wait for its next poll.
-  std::mutex finished_mu;
-  std::condition_variable finished_cv;
-  bool finished = false;  // guarded by finished_mu
-  std::thread watchdog([&] {
-    std::unique_lock<std::mutex> lock(finished_mu);
+  // when the run ends. run_graph does not wait for it to go either: on a busy machine a thread
+  // that was just woken may get a core only after the scheduler's next round, several ms later
+  // (a fifth of a 20 ms benchmark run). Once `finished` is set it touches nothing of this
+  // Runtime, only the shared state it holds; it is joined instead if it is inside abandon().
+  struct Finish {
+    std::mutex mu;
+    std::condition_variable cv;
+    bool finished = false;
+    bool abandoning = false;
+  };
+  const auto fin = std::make_shared<Finish>();
+  std::mutex& finished_mu = fin->mu;
+  std::condition_variable& finished_cv = fin->cv;
+  bool& finished = fin->finished;
+  now_ns_.store(coarse_now_ns(), std::memory_order_relaxed);
+  std::thread watchdog([this, fin] {
+    std::unique_lock<std::mutex> lock(fin->mu);
+    bool& finished = fin->finished;
     auto forced = [&] { return options_.force_stop_flag && options_.force_stop_flag->load(); };
     auto seconds = [](double s) {
       return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
     };
+    // Waits one poll period; false once the run finished (then nothing of `this` is touched).
+    auto poll = [&] {
+      fin->cv.wait_for(lock, std::chrono::milliseconds(5), [&] { return finished; });
+      if (finished) return false;
+      now_ns_.store(coarse_now_ns(), std::memory_order_relaxed);
+      return true;
+    };
     while (!finished && !stop_requested() && !forced()) {
-      finished_cv.wait_for(lock, std::chrono::milliseconds(5), [&] { return finished; });
+      if (!poll()) return;
     }
     if (finished) return;
     const auto deadline = Clock::now() + seconds(options_.drain_timeout_s);
-    while (!finished && !forced() && Clock::now() < deadline) {
-      finished_cv.wait_for(lock, std::chrono::milliseconds(5), [&] { return finished; });
+    while (!forced() && Clock::now() < deadline) {
+      if (!poll()) return;
     }
-    if (finished) return;
     const bool by_force = forced();
     aborting_ = true;
     // Abandoned handling ends within a moment unless a node is inside a call that does not
     // return.
     const auto grace = Clock::now() + seconds(std::min(1.0, std::max(0.1, options_.drain_timeout_s)));
-    while (!finished && Clock::now() < grace) {
-      finished_cv.wait_for(lock, std::chrono::milliseconds(5), [&] { return finished; });
+    while (Clock::now() < grace) {
+      if (!poll()) return;
     }
-    if (finished) return;
+    fin->abandoning = true;  // run() joins this thread now
     lock.unlock();
     char buf[96];
     std::snprintf(buf, sizeof buf, "%.1f s", options_.drain_timeout_s);
@@ -1314,12 +1399,15 @@ RunResult Runtime::run() {
     else run_live();
   }
   tbb_graph_.wait_for_all();
+  bool join_watchdog = false;
   {
     std::lock_guard<std::mutex> lock(finished_mu);
     finished = true;
+    join_watchdog = fin->abandoning;
   }
   finished_cv.notify_all();
-  watchdog.join();
+  if (join_watchdog) watchdog.join();
+  else watchdog.detach();
   if (progress_thread.joinable()) progress_thread.join();
   close_all();
   const double wall = std::chrono::duration<double>(Clock::now() - wall0).count();
@@ -1337,6 +1425,7 @@ void Runtime::abandon(const std::string& why) {
   for (auto& n : nodes_) {
     n->closed_.store(true, std::memory_order_seq_cst);  // no call starts any more
   }
+  heavy_fence();  // pairs with RuntimeNode::enter's light_fence
   for (auto& n : nodes_) {
     if (n->active_.load(std::memory_order_seq_cst) == 0) continue;
     const Timestamp stamp = n->active_stamp_.load();
