@@ -11,7 +11,8 @@
 # Environment: JOBS (default 2), BUILD_DIR (default build), FURROW_SKIP_APT=1 to skip apt-get,
 #   FUZZ_SECONDS (default 15: time per fuzz target in `test`),
 #   FURROW_WITH_FFTW=1 to build phase correlation on FFTW 3 (GPL-2+: the binaries become GPL; the
-#   default build and the .deb use OpenCV's DFT and stay Apache-2.0).
+#   default build and the .deb use OpenCV's DFT and stay Apache-2.0); FURROW_FFT=kissfft for
+#   KissFFT (BSD-3, slower than OpenCV's DFT here: docs/vo.md).
 set -euo pipefail
 cd "$(dirname "$0")"
 ROOT=$PWD
@@ -29,10 +30,13 @@ PACKAGES=(build-essential cmake ccache pkg-config git dpkg-dev file
   clang libclang-rt-14-dev
   graphviz  # the `furrow dot G.yaml | dot -Tsvg` of README and docs (a tool, not linked)
   chromium)  # chromium: only the live view's browser test (not in the .deb)
-FFTW_ARGS=(-DFURROW_WITH_FFTW=OFF)  # explicit, so an old build folder configured ON is switched back
+# Explicit, so an old build folder configured with another back end is switched back.
+FFT_ARGS=(-DFURROW_WITH_FFTW=OFF "-DFURROW_FFT=${FURROW_FFT:-opencv}")
 if [ "${FURROW_WITH_FFTW:-0}" = 1 ]; then
   PACKAGES+=(libfftw3-dev)
-  FFTW_ARGS=(-DFURROW_WITH_FFTW=ON)
+  FFT_ARGS=(-DFURROW_WITH_FFTW=ON)
+elif [ "${FURROW_FFT:-opencv}" = kissfft ]; then
+  PACKAGES+=(libkissfft-dev)
 fi
 
 log() { printf '\n== %s\n' "$*" >&2; }
@@ -70,7 +74,7 @@ configure_build() {  # dir, extra cmake args...
 
 build_main() {
   log "building ($BUILD_DIR, -j$JOBS)"
-  configure_build "$BUILD_DIR" "${FFTW_ARGS[@]}"
+  configure_build "$BUILD_DIR" "${FFT_ARGS[@]}"
   cmake --build "$BUILD_DIR" -j"$JOBS"
 }
 

@@ -174,7 +174,7 @@ const Sequence& pc_sequence(int width) {
 }
 
 void BM_PhaseCorrelator(benchmark::State& state) {
-  state.SetLabel(furrow::vo::RealFft2d::backend());  // fftw3f, or opencv (FURROW_WITH_FFTW=OFF)
+  state.SetLabel(furrow::vo::RealFft2d::backend());  // fftw3f, kissfft or opencv (CMake FURROW_FFT)
   const Sequence& seq = pc_sequence(static_cast<int>(state.range(0)));
   furrow::vo::PhaseCorrelator pc;
   std::vector<double> errors;

@@ -9,6 +9,13 @@
 #include <map>
 #include <mutex>
 #include <utility>
+#elif FURROW_HAVE_KISSFFT
+#include <kiss_fft.h>
+#include <kiss_fftr.h>
+
+#include <algorithm>
+#include <string>
+#include <vector>
 #endif
 
 namespace furrow::vo {
@@ -26,6 +33,24 @@ inline void normalise_complex(float ar, float ai, float br, float bi, float& out
   const float inv = m > kTinyMagnitude ? 1.0f / m : 0.0f;
   out_re = re * inv;
   out_im = im * inv;
+}
+
+// Cross power of two half spectra in the r2c layout FFTW and KissFFT share (rows x (cols/2 + 1)
+// interleaved complex), with the purely real bins (row 0 | rows/2) x (col 0 | cols/2) set to zero.
+[[maybe_unused]] void cross_power_half(const float* pa, const float* pb, float* pc, int rows,
+                                       int half_cols) {
+  const std::size_t n = static_cast<std::size_t>(rows) * half_cols;
+  for (std::size_t k = 0; k < n; ++k) {
+    normalise_complex(pa[2 * k], pa[2 * k + 1], pb[2 * k], pb[2 * k + 1], pc[2 * k],
+                      pc[2 * k + 1]);
+  }
+  for (int r : {0, rows / 2}) {
+    for (int c : {0, half_cols - 1}) {
+      const std::size_t k = static_cast<std::size_t>(r) * half_cols + c;
+      pc[2 * k] = 0.0f;
+      pc[2 * k + 1] = 0.0f;
+    }
+  }
 }
 
 void check_size(cv::Size size) {
@@ -114,24 +139,86 @@ void RealFft2d::forward(int slot, int /*nonzero_rows*/) {
 }
 
 const cv::Mat& RealFft2d::correlate(int a, int b) {
-  const int rows = size_.height, cols = impl_->half_cols;
-  const std::size_t n = static_cast<std::size_t>(rows) * cols;
-  const float* pa = reinterpret_cast<const float*>(impl_->spectrum[a].get());
-  const float* pb = reinterpret_cast<const float*>(impl_->spectrum[b].get());
-  float* pc = reinterpret_cast<float*>(impl_->cross.get());
-  for (std::size_t k = 0; k < n; ++k) {
-    normalise_complex(pa[2 * k], pa[2 * k + 1], pb[2 * k], pb[2 * k + 1], pc[2 * k],
-                      pc[2 * k + 1]);
-  }
-  // The purely real bins: (row 0 | rows/2) x (col 0 | cols/2 of the full width).
-  for (int r : {0, rows / 2}) {
-    for (int c : {0, cols - 1}) {
-      impl_->cross.get()[static_cast<std::size_t>(r) * cols + c][0] = 0.0f;
-      impl_->cross.get()[static_cast<std::size_t>(r) * cols + c][1] = 0.0f;
-    }
-  }
+  cross_power_half(reinterpret_cast<const float*>(impl_->spectrum[a].get()),
+                   reinterpret_cast<const float*>(impl_->spectrum[b].get()),
+                   reinterpret_cast<float*>(impl_->cross.get()), size_.height, impl_->half_cols);
   fftwf_execute_dft_c2r(impl_->plans.inverse, impl_->cross.get(), impl_->surface.get());
   return impl_->surface_view;
+}
+
+#elif FURROW_HAVE_KISSFFT
+
+// KissFFT (BSD-3, Debian libkissfft-dev) as row-column transforms: real FFTs along the rows
+// (kiss_fftr), complex FFTs down the half-spectrum columns (kiss_fft). Not kiss_fftndr: Debian 12's
+// 131.1.0-4.1~deb12u1 (the CVE-2026-41445 fix) refuses every size above 52x52 there
+// (mborgerding/kissfft#129). Configurations are read-only while transforming; the column scratch
+// is per instance, so instances run on any thread. The spectra have FFTW's r2c layout.
+struct RealFft2d::Impl {
+  struct CfgFree {
+    void operator()(void* p) const { kiss_fft_free(p); }
+  };
+  std::unique_ptr<kiss_fftr_state, CfgFree> row_forward, row_inverse;
+  std::unique_ptr<kiss_fft_state, CfgFree> col_forward, col_inverse;
+  int half_cols = 0;
+  std::vector<kiss_fft_cpx> spectrum[2], cross, column;
+  cv::Mat surface;
+
+  // In-place complex FFT of every column of a rows x half_cols spectrum.
+  void columns(kiss_fft_cfg cfg, kiss_fft_cpx* spec, int rows) {
+    for (int c = 0; c < half_cols; ++c) {
+      kiss_fft_stride(cfg, spec + c, column.data(), half_cols);
+      for (int r = 0; r < rows; ++r) spec[static_cast<std::size_t>(r) * half_cols + c] = column[r];
+    }
+  }
+};
+
+const char* RealFft2d::backend() { return "kissfft"; }
+
+void RealFft2d::prepare(cv::Size size) {
+  check_size(size);
+  impl_ = std::make_unique<Impl>();
+  impl_->row_forward.reset(kiss_fftr_alloc(size.width, 0, nullptr, nullptr));
+  impl_->row_inverse.reset(kiss_fftr_alloc(size.width, 1, nullptr, nullptr));
+  impl_->col_forward.reset(kiss_fft_alloc(size.height, 0, nullptr, nullptr));
+  impl_->col_inverse.reset(kiss_fft_alloc(size.height, 1, nullptr, nullptr));
+  if (!impl_->row_forward || !impl_->row_inverse || !impl_->col_forward || !impl_->col_inverse) {
+    throw std::runtime_error("KissFFT could not set up a " + std::to_string(size.width) + "x" +
+                             std::to_string(size.height) + " transform");
+  }
+  impl_->half_cols = size.width / 2 + 1;
+  const std::size_t half = static_cast<std::size_t>(size.height) * impl_->half_cols;
+  for (auto& s : impl_->spectrum) s.resize(half);
+  impl_->cross.resize(half);
+  impl_->column.resize(size.height);
+  size_ = size;
+  input_ = cv::Mat::zeros(size, CV_32F);
+  impl_->surface.create(size, CV_32F);
+}
+
+void RealFft2d::forward(int slot, int nonzero_rows) {
+  const int rows = size_.height, hc = impl_->half_cols;
+  const int live = nonzero_rows > 0 && nonzero_rows < rows ? nonzero_rows : rows;
+  kiss_fft_cpx* spec = impl_->spectrum[slot].data();
+  for (int r = 0; r < live; ++r) {
+    kiss_fftr(impl_->row_forward.get(), input_.ptr<float>(r), spec + static_cast<std::size_t>(r) * hc);
+  }
+  std::fill(spec + static_cast<std::size_t>(live) * hc, spec + static_cast<std::size_t>(rows) * hc,
+            kiss_fft_cpx{0.0f, 0.0f});
+  impl_->columns(impl_->col_forward.get(), spec, rows);
+}
+
+const cv::Mat& RealFft2d::correlate(int a, int b) {
+  const int rows = size_.height, hc = impl_->half_cols;
+  kiss_fft_cpx* cross = impl_->cross.data();
+  cross_power_half(reinterpret_cast<const float*>(impl_->spectrum[a].data()),
+                   reinterpret_cast<const float*>(impl_->spectrum[b].data()),
+                   reinterpret_cast<float*>(cross), rows, hc);
+  impl_->columns(impl_->col_inverse.get(), cross, rows);
+  for (int r = 0; r < rows; ++r) {
+    kiss_fftri(impl_->row_inverse.get(), cross + static_cast<std::size_t>(r) * hc,
+               impl_->surface.ptr<float>(r));
+  }
+  return impl_->surface;
 }
 
 #else  // cv::dft

@@ -1,11 +1,14 @@
 #pragma once
-// 2-D DFT of a real image and back, for the phase correlator (thesis 4.1). Two back ends:
+// 2-D DFT of a real image and back, for the phase correlator (thesis 4.1). Three back ends,
+// chosen at build time (CMake FURROW_FFT):
 //  - FFTW 3 (single precision, Debian libfftw3-dev) when the build found it (FURROW_HAVE_FFTW):
 //    about 2.5x faster than cv::dft at 320x240 (docs/vo.md). Plans are made once per size with
 //    FFTW_ESTIMATE (deterministic, no timing runs) under a process-wide lock and shared; each
 //    instance executes them on its own aligned buffers, which FFTW allows from any thread.
-//  - cv::dft otherwise (CCS-packed spectrum), the same numbers to float rounding.
-// Both give the unnormalised transforms (inverse(forward(x)) = rows * cols * x).
+//  - KissFFT (BSD-3, Debian libkissfft-dev, FURROW_HAVE_KISSFFT): permissive, but slower than
+//    cv::dft here (docs/vo.md); kept so the comparison can be rerun.
+//  - cv::dft otherwise, the default (CCS-packed spectrum), the same numbers to float rounding.
+// All give the unnormalised transforms (inverse(forward(x)) = rows * cols * x).
 #include <memory>
 #include <opencv2/core.hpp>
 
@@ -20,7 +23,7 @@ class RealFft2d {
   RealFft2d(const RealFft2d&) = delete;
   RealFft2d& operator=(const RealFft2d&) = delete;
 
-  static const char* backend();  // "fftw3f" or "opencv"
+  static const char* backend();  // "fftw3f", "kissfft" or "opencv"
 
   // Sizes the buffers and (FFTW) finds the plans. rows, cols > 0, both even.
   void prepare(cv::Size size);
