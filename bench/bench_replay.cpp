@@ -5,13 +5,17 @@
 //   BM_DecodePngReader  the same files through io::PngReader, the decoder capture.dataset uses;
 //   BM_ReplayInPlace    capture.dataset's produce() with prefetch: 0 (decodes in the call);
 //   BM_ReplayPrefetch   the same with the default prefetch: 4 (decodes on the reader thread);
-// frames dropped after use (what a graph pays), all in wall time per frame, and prints each replay
-// / decode. process_cpu_us_per_frame counts every thread's CPU (the decoding moves, it does not
-// vanish). Command: ./build/bin/bench_replay --benchmark_repetitions=5
+// frames dropped after use (what a graph pays). The sides take turns (bench/interleave.hpp): each
+// round runs every side once, and the ratios to cv::imread are taken per round; printed: medians
+// and min-max of wall and process CPU time per frame (CPU counts every thread: the decoding moves
+// to the reader thread, it does not vanish). Command: ./build/bin/bench_replay --rounds=9
+// (one side alone through Google Benchmark: --benchmark_filter=BM_ReplayPrefetch).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <map>
@@ -26,6 +30,7 @@
 #include "io/capture_dataset.hpp"
 #include "io/dataset.hpp"
 #include "io/png_reader.hpp"
+#include "interleave.hpp"
 
 namespace {
 
@@ -59,6 +64,28 @@ std::vector<std::filesystem::path> pngs() {
   std::sort(files.begin(), files.end());
   return files;
 }
+
+// One pass of each side, for the interleaved comparison in main().
+void decode_pass_imread(const std::vector<std::filesystem::path>& files) {
+  for (const auto& f : files) {
+    cv::Mat m = cv::imread(f.string(), cv::IMREAD_UNCHANGED);
+    benchmark::DoNotOptimize(m.data);
+  }
+}
+
+void decode_pass_reader(const std::vector<std::filesystem::path>& files) {
+  static furrow::io::PngReader reader;
+  for (const auto& f : files) {
+    cv::Mat m = reader.read(f);
+    benchmark::DoNotOptimize(m.data);
+  }
+  if (reader.fallbacks() != 0) {
+    std::fprintf(stderr, "PngReader fell back to OpenCV\n");
+    std::exit(1);
+  }
+}
+
+void replay_pass(int prefetch);
 
 // Decodes every PNG of the stream with `decode` per iteration; counter: wall time per frame.
 template <class Decode>
@@ -146,6 +173,35 @@ void replay(benchmark::State& state, int prefetch) {
   state.counters["process_cpu_us_per_frame"] = (process_cpu_s() - cpu0) / frames * 1e6;
 }
 
+void replay_pass(int prefetch) {
+  static const furrow::NodeTypeInfo type =
+      furrow::make_node_type<furrow::io::CaptureDataset>("capture.dataset");
+  furrow::io::CaptureDataset::Params params;
+  params.path = dataset_dir().string();
+  params.prefetch = prefetch;
+  BenchContext ctx;
+  std::vector<furrow::OutputSet::Emission> out;
+  furrow::io::CaptureDataset node(params);
+  if (!node.open(ctx).is_ok()) std::exit(1);
+  int frames = 0;
+  for (;;) {
+    out.clear();
+    furrow::OutputSet os(type.contract, out);
+    const furrow::Status st = node.produce(os);
+    if (st.is_end_of_stream()) break;
+    if (!st.is_ok()) {
+      std::fprintf(stderr, "%s\n", st.message().c_str());
+      std::exit(1);
+    }
+    frames += static_cast<int>(out.size());
+  }
+  node.close(ctx);
+  if (frames != kFrames) {
+    std::fprintf(stderr, "replay lost frames\n");
+    std::exit(1);
+  }
+}
+
 void BM_ReplayInPlace(benchmark::State& state) { replay(state, 0); }
 void BM_ReplayPrefetch(benchmark::State& state) { replay(state, 4); }
 
@@ -154,42 +210,26 @@ BENCHMARK(BM_DecodePngReader)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReplayInPlace)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReplayPrefetch)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-class RatioReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    ConsoleReporter::ReportRuns(runs);
-    for (const auto& r : runs) {
-      const bool agg = r.run_type == Run::RT_Aggregate;
-      if (agg && r.aggregate_name != "median") continue;
-      if (!agg && seen_aggregate_) continue;
-      if (agg) seen_aggregate_ = true;
-      auto it = r.counters.find("us_per_frame");
-      if (it != r.counters.end()) per_frame_[r.run_name.function_name] = it->second.value * 1e6;
-    }
-  }
-  void print() const {
-    auto d = per_frame_.find("BM_DecodePngs");
-    if (d == per_frame_.end()) return;
-    for (const char* name : {"BM_DecodePngReader", "BM_ReplayInPlace", "BM_ReplayPrefetch"}) {
-      auto r = per_frame_.find(name);
-      if (r == per_frame_.end()) continue;
-      std::printf("decode %.0f us/frame, %s %.0f us/frame (wall), replay / decode = %.2f\n",
-                  d->second, name + 3, r->second, r->second / d->second);
-    }
-  }
-
- private:
-  std::map<std::string, double> per_frame_;
-  bool seen_aggregate_ = false;
-};
-
 }  // namespace
 
 int main(int argc, char** argv) {
+  const int rounds = furrow::bench::take_rounds_flag(argc, argv, 9);
+  bool filtered = false;
+  for (int i = 1; i < argc; ++i) filtered |= std::strncmp(argv[i], "--benchmark_filter", 18) == 0;
   benchmark::Initialize(&argc, argv);
-  RatioReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  reporter.print();
+  if (filtered) {  // sides alone through Google Benchmark (perf, callgrind)
+    benchmark::RunSpecifiedBenchmarks();
+  } else {
+    const auto files = pngs();
+    constexpr double kUsPerFrame = 1e6 / kFrames;
+    furrow::bench::interleave(
+        std::to_string(kFrames) + " frames 640x480 grey, per frame",
+        {{"cv::imread", [&] { decode_pass_imread(files); }, kUsPerFrame},
+         {"io::PngReader", [&] { decode_pass_reader(files); }, kUsPerFrame},
+         {"replay prefetch 0", [] { replay_pass(0); }, kUsPerFrame},
+         {"replay prefetch 4", [] { replay_pass(4); }, kUsPerFrame}},
+        0, rounds, "us");
+  }
   benchmark::Shutdown();
   std::filesystem::remove_all(dataset_dir());
   return 0;
