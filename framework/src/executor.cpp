@@ -82,7 +82,15 @@ inline void light_fence() {
 }
 
 void heavy_fence() {
-  if (kAsymmetricAtLoad && syscall(SYS_membarrier, MEMBARRIER_CMD_PRIVATE_EXPEDITED, 0) == 0) return;
+  if (kAsymmetricAtLoad) {
+    if (syscall(SYS_membarrier, MEMBARRIER_CMD_PRIVATE_EXPEDITED, 0) == 0) return;
+    // A fork()ed child starts unregistered (the kernel clears it with the new address space);
+    // registering now is enough, the light side never depended on it.
+    if (syscall(SYS_membarrier, MEMBARRIER_CMD_REGISTER_PRIVATE_EXPEDITED, 0) == 0 &&
+        syscall(SYS_membarrier, MEMBARRIER_CMD_PRIVATE_EXPEDITED, 0) == 0) {
+      return;
+    }
+  }
   std::atomic_thread_fence(std::memory_order_seq_cst);
 }
 
