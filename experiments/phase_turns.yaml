@@ -2,8 +2,8 @@
 # (four left pivot turns, 360 deg in all, downward camera at the tractor's mounting 0.75 m ahead
 # of the axle), estimated by the default phase-correlation graph (3x3 tiles -> ground projection
 # -> rigid fit) and by the thesis' arc model (full-frame shift, heading from the lateral shift).
-# An under-read of the turns shows as a final heading error of the same sign in every repeat
-# (heading_unaligned_rmse_deg and the trajectories' last pose; docs/vo.md "Phase correlation").
+# An under-read of the turns shows as a negative turn_error_percent in every repeat (the total
+# turn read against the true one, furrow eval "Total turn"; docs/vo.md "Phase correlation").
 #   furrow ab experiments/phase_turns.yaml --out out/ab/phase_turns --jobs 2
 name: phase_turns
 description: "Square loop: tiled phase correlation vs the arc model, turn under-read"
@@ -19,5 +19,5 @@ datasets:
     seed: 21
     seed_per_repeat: true
 repeats: 2
-metrics: [final_percent, final_error_m, heading_unaligned_rmse_deg, ate_unaligned_mean_m, distance_m]
+metrics: [final_percent, final_error_m, turn_error_percent, turn_abs_error_deg, heading_unaligned_rmse_deg, ate_unaligned_mean_m, distance_m]
 compare: [tiles, arc]

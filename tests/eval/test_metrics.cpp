@@ -381,6 +381,39 @@ TEST(HeadingIncrement, WrapsAroundPiAndSkipsGaps) {
   EXPECT_EQ(h.count, expected);
 }
 
+// ---- total turn ----
+
+TEST(Turn, TwoFullTurnsReadShortAreUnwrapped) {
+  // Truth: two full turns (4 pi) in 20 s at 10 Hz; the estimate reads 90 % of the rate and starts
+  // 1 rad off (ignored). Wrapping the end headings would give a few degrees, not 72.
+  const auto make = [](double scale, double offset) {
+    return make_trajectory(201, 10.0, [=](std::size_t, double t, double* x, double* y,
+                                          double* yaw) {
+      *x = *y = 0;
+      *yaw = offset + scale * (4.0 * M_PI / 20.0) * (t - 100.0);
+    });
+  };
+  const TurnError turn = turn_error(associate(make(0.9, 1.0), make(1.0, 0.0)).pairs);
+  EXPECT_NEAR(turn.gt_turn_rad, 4.0 * M_PI, 1e-9);
+  EXPECT_NEAR(turn.est_turn_rad, 0.9 * 4.0 * M_PI, 1e-9);
+  EXPECT_NEAR(turn.error_rad, -0.4 * M_PI, 1e-9);
+  EXPECT_NEAR(turn.percent, -10.0, 1e-9);
+}
+
+TEST(Turn, AStraightRunHasNoPercent) {
+  // 5 deg of true turn: the error is given, the percentage of so little turn is not.
+  const Trajectory gt = make_trajectory(51, 10.0, [](std::size_t, double t, double* x, double* y,
+                                                     double* yaw) {
+    *x = t - 100.0, *y = 0, *yaw = 0.0872664626 * (t - 100.0) / 5.0;
+  });
+  Trajectory est = gt;
+  for (StampedPose2& p : est) p = StampedPose2::planar(p.t_ns, p.x, p.y, 2.0 * p.yaw);
+  const TurnError turn = turn_error(associate(est, gt).pairs);
+  EXPECT_NEAR(turn.error_rad, 0.0872664626, 1e-9);
+  EXPECT_TRUE(std::isnan(turn.percent));
+  EXPECT_EQ(turn_error({}).error_rad, 0.0);
+}
+
 TEST(HeadingIncrement, InTheReportJsonAndText) {
   const Trajectory gt =
       make_trajectory(31, 10.0, [](std::size_t, double t, double* x, double* y, double* yaw) {

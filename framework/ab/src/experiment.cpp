@@ -63,6 +63,10 @@ std::vector<MetricDef> build_catalog() {
         }
         return std::numeric_limits<double>::quiet_NaN();
       });
+  add("turn_abs_error_deg", "|total turn read - true total turn| (alignment-free)", "deg", true,
+      [=](const R& r) { return std::fabs(r.turn.error_rad) * kDeg; });
+  add("turn_error_percent", "total turn read against the true one, signed (< 0: reads short)", "%",
+      false, [](const R& r) { return r.turn.percent; });
   add("p70_m", "70 % of the error is below (SE(2)-aligned CDF)", "m", true,
       [](const R& r) { return r.aligned.cdf.quantile(0.7); });
   add("p70_unaligned_m", "70 % of the error is below (unaligned CDF, Fig. 7.8)", "m", true,

@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 namespace furrow::eval {
@@ -373,6 +374,19 @@ HeadingIncrementError heading_increment_error(const std::vector<AssociatedPair>&
 
 // ---------------------------------------------------------------------------------------------
 // Final position and along-path errors
+
+TurnError turn_error(const std::vector<AssociatedPair>& pairs) {
+  TurnError out;
+  for (std::size_t i = 1; i < pairs.size(); ++i) {
+    out.gt_turn_rad += wrap_angle(pairs[i].gt.yaw - pairs[i - 1].gt.yaw);
+    out.est_turn_rad += wrap_angle(pairs[i].est.yaw - pairs[i - 1].est.yaw);
+  }
+  out.error_rad = out.est_turn_rad - out.gt_turn_rad;
+  out.percent = std::fabs(out.gt_turn_rad) >= kMinTurnForPercentRad
+                    ? 100.0 * out.error_rad / std::fabs(out.gt_turn_rad)
+                    : std::numeric_limits<double>::quiet_NaN();
+  return out;
+}
 
 FinalError final_error(const std::vector<AssociatedPair>& pairs, const Se2& gt_T_est) {
   FinalError f;

@@ -177,6 +177,7 @@ EvalResult evaluate(const Trajectory& est, const Trajectory& gt, const EvalOptio
   for (double interval : options.heading_intervals_s) {
     r.heading_increments.push_back(heading_increment_error(a.pairs, interval));
   }
+  r.turn = turn_error(a.pairs);
   r.along_path = error_along_path(a.pairs, r.aligned.alignment.gt_T_est);
   return r;
 }
@@ -272,6 +273,12 @@ std::string to_json(const EvalResult& r, const JsonOptions& options) {
     w.end_object();
   }
   w.end_array();
+  w.begin_object("turn");
+  w.value("gt_rad", r.turn.gt_turn_rad);
+  w.value("est_rad", r.turn.est_turn_rad);
+  w.value("error_rad", r.turn.error_rad);
+  w.value("percent", r.turn.percent);
+  w.end_object();
   if (options.include_samples) {
     std::vector<double> t, d, e_u, e_a, h_u, h_a;
     for (const PathErrorSample& s : r.along_path) {
@@ -343,6 +350,13 @@ std::string to_text(const EvalResult& r) {
     } else {
       row(label.c_str(), h.rms_rad * kRadToDeg, h.rms_rad * kRadToDeg, "%.3f");
     }
+  }
+  row("total turn read [deg]", r.turn.est_turn_rad * kRadToDeg, r.turn.est_turn_rad * kRadToDeg,
+      "%.2f");
+  row("total true turn [deg]", r.turn.gt_turn_rad * kRadToDeg, r.turn.gt_turn_rad * kRadToDeg,
+      "%.2f");
+  if (std::isfinite(r.turn.percent)) {
+    row("turn error [% of turn]", r.turn.percent, r.turn.percent, "%.2f");
   }
 
   o << "\nrelative error (KITTI-style, on ground-truth distance, alignment-free)\n";

@@ -181,6 +181,22 @@ HeadingIncrementError heading_increment_error(const std::vector<AssociatedPair>&
                                               double interval_s);
 
 // ---------------------------------------------------------------------------------------------
+// Total turn (how much of the rotation an estimate reads: phase correlation under-reads turns)
+
+struct TurnError {
+  double gt_turn_rad = 0.0;   // ground truth's heading change, first to last pair, unwrapped
+  double est_turn_rad = 0.0;  // the estimate's, unwrapped
+  double error_rad = 0.0;     // est - gt: < 0 when the estimate turns less than the truth
+  // 100 error / |gt turn|; NaN below kMinTurnForPercentRad of true turn (a straight run).
+  double percent = 0.0;
+};
+inline constexpr double kMinTurnForPercentRad = 0.1745329251994330;  // 10 deg
+// Unwrapped: the sum of the wrapped increments between consecutive pairs, so several full turns
+// count as such (an increment must stay below 180 deg, which holds at any frame rate used here).
+// Alignment-free, like heading_increment_error. Fewer than 2 pairs give zeros.
+TurnError turn_error(const std::vector<AssociatedPair>& pairs);
+
+// ---------------------------------------------------------------------------------------------
 // Final position (loop closure) and along-path errors
 
 struct FinalError {

@@ -45,6 +45,7 @@ struct EvalResult {
   FrameMetrics aligned;                     // SE(2), always computed
   RelativeError relative;                   // alignment-invariant
   std::vector<HeadingIncrementError> heading_increments;  // one per options.heading_intervals_s
+  TurnError turn;                                          // alignment-free
   std::vector<PathErrorSample> along_path;  // aligned columns use aligned.alignment
 
   const FrameMetrics& primary() const {
