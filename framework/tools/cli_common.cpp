@@ -24,7 +24,37 @@ std::string range_text(const ParamInfo& p) {
   return "[" + (p.min ? num(*p.min) : std::string("-inf")) + ", " +
          (p.max ? num(*p.max) : std::string("inf")) + "]";
 }
+// A table cell: one line, no column break.
+std::string cell(std::string s) {
+  std::string out;
+  for (char ch : s) {
+    if (ch == '|') out += "\\|";
+    else if (ch == '\n') out += ' ';
+    else out += ch;
+  }
+  return out;
+}
 }  // namespace
+
+std::string markdown_params(const ContractInfo& c) {
+  if (c.params.empty()) return "No parameters.\n";
+  std::ostringstream os;
+  os << "| parameter | type | default | range | unit | meaning |\n"
+     << "| --- | --- | --- | --- | --- | --- |\n";
+  for (const auto& p : c.params) {
+    std::string range;
+    if (!p.choices.empty()) {
+      for (std::size_t i = 0; i < p.choices.size(); ++i) range += (i ? ", `" : "`") + p.choices[i] + "`";
+    } else if (range_text(p) != "-") {
+      range = range_text(p);
+    }
+    if (p.list_size) range += (range.empty() ? "" : ", ") + std::to_string(*p.list_size) + " elements";
+    const std::string def = p.required ? "(required)" : "`" + format_param_value(p.default_value) + "`";
+    os << "| `" << p.name << "` | " << to_string(p.type) << " | " << cell(def) << " | " << cell(range)
+       << " | " << cell(p.unit) << " | " << cell(p.doc) << " |\n";
+  }
+  return os.str();
+}
 
 std::string example_yaml(const ContractInfo& c) {
   if (!c.example.empty()) return c.example;

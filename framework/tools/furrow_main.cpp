@@ -64,7 +64,8 @@ Verbs:
   freeze GRAPH   write the graph with every ${var}, --set and default pinned (-o FILE, or stdout),
                  for deployment (docs/deploy.md)
   nodes [TYPE]   list node types found on the plugin path, or describe one (a type whose ports
-                 come from its parameters, python.node, with them: --set module=F.py --set class=C)
+                 come from its parameters, python.node, with them: --set module=F.py --set class=C);
+                 --markdown [TYPE..]: the parameter tables of docs/ (all types without TYPE)
   eval           compare an estimated trajectory with ground truth (furrow eval --help)
   sim            simulate a scenario into a dataset (furrow sim --help)
   calibrate      chessboard camera / stereo calibration (furrow calibrate --help)
@@ -115,6 +116,7 @@ struct Args {
   bool view_wait = false;
   std::string view_bind = "127.0.0.1";
   bool allow_insecure_plugins = false;
+  bool markdown = false;  // nodes --markdown
 };
 
 int usage_error(const std::string& msg) {
@@ -211,6 +213,8 @@ std::optional<Args> parse_args(int argc, char** argv, int& status) {
         return std::nullopt;
       }
       a.run.drain_timeout_s = t;
+    } else if (s == "--markdown" && a.verb == "nodes") {
+      a.markdown = true;
     } else if (s == "--allow-insecure-plugins") {
       a.allow_insecure_plugins = true;
     } else if (s == "--stats") {
@@ -282,6 +286,15 @@ std::optional<furrow::ValidatedGraph> load_graph(const Args& a, const furrow::No
 int cmd_nodes(const Args& a) {
   furrow::NodeRegistry registry;
   load_plugins(registry, a);
+  if (a.markdown && a.positional.empty()) {
+    // Every type: a heading and its table, the reference docs/ embeds (tests/docs/param_tables.py).
+    for (const auto* t : registry.types()) {
+      std::cout << "### `" << t->info->contract.type_name << "`\n\n"
+                << furrow::cli::markdown_params(t->info->contract) << "\n";
+    }
+    print_plugin_errors(registry);
+    return registry.errors().empty() ? 0 : 1;
+  }
   if (a.positional.empty()) {
     std::cout << furrow::cli::describe_types(registry);
     print_plugin_errors(registry);
@@ -299,6 +312,10 @@ int cmd_nodes(const Args& a) {
       }
       std::cerr << "\n";
       rc = 2;
+      continue;
+    }
+    if (a.markdown) {
+      std::cout << furrow::cli::markdown_params(t->info->contract);
       continue;
     }
     if (t->info->specialize && !a.graph.sets.empty()) {

@@ -8,6 +8,9 @@ namespace furrow::control {
 
 namespace {
 constexpr double kDeg = M_PI / 180.0;
+// An angle kept in rad, given in degrees.
+constexpr ParamConverter<double, double> kDegrees{[](const double& rad) { return rad * 180.0 / M_PI; },
+                                                  [](const double& deg) { return deg * kDeg; }};
 }
 
 void PathFollowerNode::declare(Contract<Params>& c) {
@@ -29,46 +32,48 @@ void PathFollowerNode::declare(Contract<Params>& c) {
   declare_path_params(c);
   c.param(&Params::gear, "gear", "forward gear while driving (third: 1.29 m/s)").range(1, 6);
   c.param(&Params::throttle, "throttle", "throttle while driving").range(0, 1);
-  c.param(&Params::lookahead, "lookahead",
+  c.param(&Params::lookahead_m, "lookahead",
           "pure-pursuit distance ahead of the projection on the current segment")
       .range(0.1, 20)
       .unit("m");
-  c.param(&Params::turn_on_deg, "turn_on_deg", "heading error that starts a turn (clutch out)")
+  c.param(&Params::turn_on_rad, "turn_on_deg", "heading error that starts a turn (clutch out)",
+          kDegrees)
       .range(0.01, 90)
       .unit("deg");
-  c.param(&Params::turn_off_deg, "turn_off_deg",
-          "a turn ends once the error in its direction is below this (< turn_on_deg)")
+  c.param(&Params::turn_off_rad, "turn_off_deg",
+          "a turn ends once the error in its direction is below this (< turn_on_deg)", kDegrees)
       .range(-90, 90)
       .unit("deg");
-  c.param(&Params::brake_on_deg, "brake_on_deg",
-          "heading error beyond which the released wheel is braked as well (off below half)")
+  c.param(&Params::brake_on_rad, "brake_on_deg",
+          "heading error beyond which the released wheel is braked as well (off below half)",
+          kDegrees)
       .range(0.01, 180)
       .unit("deg");
-  c.param(&Params::min_on_time, "min_on_time", "shortest clutch release").range(0, 10).unit("s");
-  c.param(&Params::min_off_time, "min_off_time", "shortest straight run between two turns")
+  c.param(&Params::min_on_s, "min_on_time", "shortest clutch release").range(0, 10).unit("s");
+  c.param(&Params::min_off_s, "min_off_time", "shortest straight run between two turns")
       .range(0, 10)
       .unit("s");
-  c.param(&Params::anticipation, "anticipation",
+  c.param(&Params::anticipation_s, "anticipation",
           "lead for the stops before a pivot and at the end (speed x this, plus braking distance)")
       .range(0, 2)
       .unit("s");
-  c.param(&Params::pivot_anticipation, "pivot_anticipation",
+  c.param(&Params::pivot_anticipation_s, "pivot_anticipation",
           "a pivot stops driving when the heading still to turn is below yaw rate x this")
       .range(0, 2)
       .unit("s");
-  c.param(&Params::pivot_radius, "pivot_radius",
+  c.param(&Params::pivot_radius_m, "pivot_radius",
           "arcs of at most this radius are driven as pivots (stop, turn about the braked wheel)")
       .range(0, 50)
       .unit("m");
-  c.param(&Params::pivot_stop, "pivot_stop",
+  c.param(&Params::pivot_stop_s, "pivot_stop",
           "shortest standstill before and after a pivot (then until at rest, at most 3x)")
       .range(0, 10)
       .unit("s");
-  c.param(&Params::braking_decel, "braking_decel",
+  c.param(&Params::braking_decel_mps2, "braking_decel",
           "deceleration of a full stop, for the stopping distance v^2 / 2a")
       .range(0.1, 50)
       .unit("m/s^2");
-  c.param(&Params::rate_window, "rate_window",
+  c.param(&Params::rate_window_s, "rate_window",
           "speed and yaw rate (stop leads, pivot end, at-rest test) from poses this far apart")
       .range(0.01, 5)
       .unit("s");
@@ -80,31 +85,17 @@ void PathFollowerNode::declare(Contract<Params>& c) {
 
 Status PathFollowerNode::open(Context& ctx) {
   ctx_ = &ctx;
-  if (!(p_.turn_off_deg < p_.turn_on_deg)) {
-    return Status::error("turn_off_deg (" + format_param_value(p_.turn_off_deg) +
-                         ") must be below turn_on_deg (" + format_param_value(p_.turn_on_deg) +
+  if (!(p_.turn_off_rad < p_.turn_on_rad)) {
+    return Status::error("turn_off_deg (" + format_param_value(kDegrees.to_param(p_.turn_off_rad)) +
+                         ") must be below turn_on_deg (" +
+                         format_param_value(kDegrees.to_param(p_.turn_on_rad)) +
                          "): that is the hysteresis");
   }
   Path path;
   const std::string file = p_.path_file.empty() ? "" : ctx.resolve_path(p_.path_file).string();
   Status st = make_path(p_, file, path);
   if (!st) return st;
-  FollowerParams fp;
-  fp.gear = p_.gear;
-  fp.throttle = p_.throttle;
-  fp.lookahead_m = p_.lookahead;
-  fp.turn_on_rad = p_.turn_on_deg * kDeg;
-  fp.turn_off_rad = p_.turn_off_deg * kDeg;
-  fp.brake_on_rad = p_.brake_on_deg * kDeg;
-  fp.min_on_s = p_.min_on_time;
-  fp.min_off_s = p_.min_off_time;
-  fp.anticipation_s = p_.anticipation;
-  fp.pivot_anticipation_s = p_.pivot_anticipation;
-  fp.pivot_radius_m = p_.pivot_radius;
-  fp.pivot_stop_s = p_.pivot_stop;
-  fp.braking_decel_mps2 = p_.braking_decel;
-  fp.rate_window_s = p_.rate_window;
-  follower_.emplace(std::move(path), fp);
+  follower_.emplace(std::move(path), static_cast<const FollowerParams&>(p_));
   last_segment_ = -1;
   last_mode_ = FollowerMode::kTrack;
   last_turning_ = 0;

@@ -34,22 +34,9 @@ namespace furrow::control {
 
 class PathFollowerNode : public Node {
  public:
-  // Defaults: FollowerParams' (angles there in rad, here in degrees).
-  struct Params : PathParams {
-    int gear = FollowerParams{}.gear;
-    double throttle = FollowerParams{}.throttle;
-    double lookahead = FollowerParams{}.lookahead_m;
-    double turn_on_deg = FollowerParams{}.turn_on_rad * 180.0 / M_PI;
-    double turn_off_deg = FollowerParams{}.turn_off_rad * 180.0 / M_PI;
-    double brake_on_deg = FollowerParams{}.brake_on_rad * 180.0 / M_PI;
-    double min_on_time = FollowerParams{}.min_on_s;
-    double min_off_time = FollowerParams{}.min_off_s;
-    double anticipation = FollowerParams{}.anticipation_s;
-    double pivot_anticipation = FollowerParams{}.pivot_anticipation_s;
-    double pivot_radius = FollowerParams{}.pivot_radius_m;
-    double pivot_stop = FollowerParams{}.pivot_stop_s;
-    double braking_decel = FollowerParams{}.braking_decel_mps2;
-    double rate_window = FollowerParams{}.rate_window_s;
+  // The path's and the follower's options are the parameters (angles given in degrees, kept in
+  // rad), plus the node's own.
+  struct Params : PathParams, FollowerParams {
     double diagnostics_period = 1.0;
   };
   static constexpr Input<msg::Pose2D> kPose{"pose", "estimated world_T_body (fusion.ekf pose)"};

@@ -83,7 +83,8 @@ struct EkfOptions {
   ProcessNoise process_noise;
   InitMode init_mode = InitMode::kFromParameters;
   Eigen::Vector3d initial_pose = Eigen::Vector3d::Zero();  // [m, m, rad]
-  Eigen::Matrix3d initial_covariance = Eigen::Vector3d(0.01, 0.01, 0.01).asDiagonal();
+  // sigma 0.1 m, 0.1 m, 0.1 rad (fusion.ekf's initial_sigma gives the standard deviations).
+  Eigen::Matrix3d initial_covariance = Eigen::Vector3d(0.1, 0.1, 0.1).cwiseAbs2().asDiagonal();
   // kFromFirstFix: the heading cannot be observed from one fix.
   double initial_heading = 0.0;        // rad
   double initial_heading_sigma = 0.5;  // rad
@@ -96,8 +97,9 @@ struct EkfOptions {
   // Gate lock-out recovery: after this many fixes in a row rejected by the gate the filter is
   // taken to be lost (its prediction, not the station, is wrong: a gate that rejects everything
   // never recovers by itself) and restarts its position from the fix, keeping its heading with
-  // at least initial_heading_sigma. 0 = never.
-  int reinit_after_gated = 0;
+  // at least initial_heading_sigma. 0 = never. 15 is what fusion.ekf always
+  // used: it brought the phase-correlation field test back from 4.27 m to 1.47 m (docs/fusion.md).
+  int reinit_after_gated = 15;
   std::string validate() const;         // empty when valid, else one problem per line
 };
 

@@ -11,6 +11,23 @@ namespace {
 
 std::int64_t seconds_to_ns(double s) { return from_seconds(s); }
 
+// Durations the options keep in ns are given in seconds.
+constexpr ParamConverter<std::int64_t, double> kSeconds{
+    [](const std::int64_t& ns) { return static_cast<double>(ns) / 1e9; },
+    [](const double& s) { return seconds_to_ns(s); }};
+constexpr ParamConverter<Eigen::Vector3d, std::vector<double>> kVector3{
+    [](const Eigen::Vector3d& v) { return std::vector<double>{v(0), v(1), v(2)}; },
+    [](const std::vector<double>& v) { return Eigen::Vector3d(v[0], v[1], v[2]); }};
+// A diagonal covariance given as its standard deviations.
+constexpr ParamConverter<Eigen::Matrix3d, std::vector<double>> kSigmas{
+    [](const Eigen::Matrix3d& c) {
+      return std::vector<double>{std::sqrt(c(0, 0)), std::sqrt(c(1, 1)), std::sqrt(c(2, 2))};
+    },
+    [](const std::vector<double>& s) -> Eigen::Matrix3d {
+      const Eigen::Vector3d sigma(s[0], s[1], s[2]);
+      return sigma.cwiseProduct(sigma).asDiagonal();
+    }};
+
 const char* verdict_name(NisVerdict v) {
   switch (v) {
     case NisVerdict::kInsufficientData:
@@ -154,14 +171,17 @@ void EkfNode::declare(Contract<Params>& c) {
   c.output(kNis);
   c.output(kDiagnostics);
 
-  c.param(&Params::k_ss, "k_ss", "Kss of eq. 6.8: position variance added per metre driven")
+  auto e = c.with(&Params::ekf);
+  auto noise = e.with(&EkfOptions::process_noise);
+  auto d = c.with(&Params::diagnostics);
+  noise.param(&ProcessNoise::k_ss, "k_ss", "Kss of eq. 6.8: position variance added per metre driven")
       .unit("m^2/m")
       .range(0.0, 10.0);
-  c.param(&Params::k_stheta, "k_stheta",
+  noise.param(&ProcessNoise::k_stheta, "k_stheta",
           "Kstheta of eq. 6.8: heading variance added per metre driven")
       .unit("rad^2/m")
       .range(0.0, 10.0);
-  c.param(&Params::k_thetatheta, "k_thetatheta",
+  noise.param(&ProcessNoise::k_thetatheta, "k_thetatheta",
           "Kthetatheta of eq. 6.8: heading variance added per radian turned")
       .unit("rad^2/rad")
       .range(0.0, 10.0);
@@ -182,60 +202,62 @@ void EkfNode::declare(Contract<Params>& c) {
           "(bearing taken as world-frame)")
       .choices({"params", "message"});
 
-  c.param(&Params::init, "init",
+  e.param(&EkfOptions::init_mode, "init",
           "params: start at initial_pose; first_fix: position from the first valid fix, heading "
-          "initial_pose[2] (no pose is output before it)")
-      .choices({"params", "first_fix"});
-  c.param(&Params::initial_pose, "initial_pose", "initial [x, y, theta] (theta also for first_fix)")
+          "initial_pose[2] (no pose is output before it)",
+          {{"params", InitMode::kFromParameters}, {"first_fix", InitMode::kFromFirstFix}});
+  e.param(&EkfOptions::initial_pose, "initial_pose",
+          "initial [x, y, theta] (theta also for first_fix)", kVector3)
       .unit("m, m, rad")
       .size(3)
       .range(-1e4, 1e4);
-  c.param(&Params::initial_sigma, "initial_sigma",
-          "initial standard deviations [x, y, theta] (init: params); diagonal covariance")
+  e.param(&EkfOptions::initial_covariance, "initial_sigma",
+          "initial standard deviations [x, y, theta] (init: params); diagonal covariance",
+          kSigmas)
       .unit("m, m, rad")
       .size(3)
       .range(1e-6, 1e3);
-  c.param(&Params::initial_heading_sigma, "initial_heading_sigma",
+  e.param(&EkfOptions::initial_heading_sigma, "initial_heading_sigma",
           "heading standard deviation after a first_fix initialization")
       .unit("rad")
       .range(1e-6, 10.0);
-  c.param(&Params::min_range, "min_range",
+  e.param(&EkfOptions::min_range, "min_range",
           "fixes whose measured or predicted range is below this are skipped (at the station "
           "the bearing is undefined, 1/r of eq. 6.6); counter small_range")
       .unit("m")
       .range(1e-6, 100.0);
 
-  c.param(&Params::history_window, "history_window",
-          "how late a fix may arrive and still be applied at its stamp (older: too_old)")
+  c.param(&Params::history_window_ns, "history_window",
+          "how late a fix may arrive and still be applied at its stamp (older: too_old)", kSeconds)
       .unit("s")
       .range(0.01, 60.0);
   c.param(&Params::history_capacity, "history_capacity",
           "history entries kept (increments + fixes + splits); must hold history_window of inputs")
       .range(64, 100000);
-  c.param(&Params::max_future, "max_future",
-          "how far a fix may lead the latest increment (more: too_far_ahead)")
+  c.param(&Params::max_future_ns, "max_future",
+          "how far a fix may lead the latest increment (more: too_far_ahead)", kSeconds)
       .unit("s")
       .range(0.0, 10.0);
 
-  c.param(&Params::max_position_sigma, "max_position_sigma",
+  d.param(&DiagnosticsOptions::max_position_sigma, "max_position_sigma",
           "degraded when the largest position standard deviation exceeds this")
       .unit("m")
       .range(1e-6, 1e4);
-  c.param(&Params::max_time_without_fix, "max_time_without_fix",
-          "degraded when no fix was accepted for this long")
+  d.param(&DiagnosticsOptions::max_time_without_fix_ns, "max_time_without_fix",
+          "degraded when no fix was accepted for this long", kSeconds)
       .unit("s")
       .range(0.001, 1e5);
-  c.param(&Params::nis_window, "nis_window", "accepted fixes in the NIS consistency mean")
+  d.param(&DiagnosticsOptions::nis_window, "nis_window", "accepted fixes in the NIS consistency mean")
       .range(1, 100000);
-  c.param(&Params::nis_band_probability, "nis_band_probability",
+  d.param(&DiagnosticsOptions::nis_band_probability, "nis_band_probability",
           "two-sided probability of the NIS consistency band")
       .range(0.5, 0.999999);
-  c.param(&Params::degrade_on_nis_too_high, "degrade_on_nis_too_high",
+  d.param(&DiagnosticsOptions::degrade_on_nis_too_high, "degrade_on_nis_too_high",
           "degraded while a full NIS window's mean lies above its band (overconfident filter)");
-  c.param(&Params::max_gate_rejections, "max_gate_rejections",
+  d.param(&DiagnosticsOptions::max_gate_rejections_since_fix, "max_gate_rejections",
           "degraded after this many fixes in a row rejected by the gate (0: never)")
       .range(0, 1000000);
-  c.param(&Params::reinit_after_gated, "reinit_after_gated",
+  e.param(&EkfOptions::reinit_after_gated, "reinit_after_gated",
           "gate lock-out recovery: after this many fixes in a row rejected by the gate, restart "
           "the position from the fix (heading kept, sigma >= initial_heading_sigma); a gate that "
           "rejects everything never recovers alone (0: never; counter reinitialized)")
@@ -260,35 +282,16 @@ void EkfNode::declare(Contract<Params>& c) {
 furrow::Status EkfNode::open(Context& ctx) {
   ctx_ = &ctx;
   std::string error;
-  const GateParams gp = gate_params_of(p_);
-  std::shared_ptr<const Gate> gate = make_gate_from_params(gp, &error);
+  std::shared_ptr<const Gate> gate = make_gate_from_params(p_, &error);
   if (!gate) return furrow::Status::error(error);
 
-  LaggedEkfOptions o;
-  o.ekf.process_noise = ProcessNoise{p_.k_ss, p_.k_stheta, p_.k_thetatheta};
-  o.ekf.init_mode = p_.init == "first_fix" ? InitMode::kFromFirstFix : InitMode::kFromParameters;
-  o.ekf.initial_pose = Eigen::Vector3d(p_.initial_pose[0], p_.initial_pose[1], p_.initial_pose[2]);
-  const Eigen::Vector3d sigma(p_.initial_sigma[0], p_.initial_sigma[1], p_.initial_sigma[2]);
-  o.ekf.initial_covariance = sigma.cwiseProduct(sigma).asDiagonal();
-  o.ekf.initial_heading = p_.initial_pose[2];
-  o.ekf.initial_heading_sigma = p_.initial_heading_sigma;
-  o.ekf.min_range = p_.min_range;
-  o.ekf.reinit_after_gated = p_.reinit_after_gated;
-  o.history_capacity = p_.history_capacity;
-  o.history_window_ns = seconds_to_ns(p_.history_window);
-  o.max_future_ns = seconds_to_ns(p_.max_future);
-  o.diagnostics.max_position_sigma = p_.max_position_sigma;
-  o.diagnostics.max_time_without_fix_ns = seconds_to_ns(p_.max_time_without_fix);
-  o.diagnostics.nis_window = p_.nis_window;
-  o.diagnostics.nis_band_probability = p_.nis_band_probability;
-  o.diagnostics.degrade_on_nis_too_high = p_.degrade_on_nis_too_high;
-  o.diagnostics.max_gate_rejections_since_fix = p_.max_gate_rejections;
+  LaggedEkfOptions o = p_;  // slices off the gate and the node's own fields
+  o.ekf.initial_heading = o.ekf.initial_pose(2);
   const std::string problems = o.validate();
   if (!problems.empty()) return furrow::Status::error("invalid parameters:\n" + problems);
 
-  options_ = o;
   gate_ = gate;
-  filter_ = std::make_unique<LaggedEkf>(options_, gate_);
+  filter_ = std::make_unique<LaggedEkf>(o, gate_);
   moved_ = started_ = has_increment_ = false;
   station_ = StationPose{p_.station_x, p_.station_y, p_.station_theta};
   station_from_message_ = p_.station_source == "message";
@@ -314,7 +317,7 @@ void EkfNode::on_start(const msg::Pose2D& start) {
     return;
   }
   // Only zero-motion increments so far: restart the filter at the start pose, same time origin.
-  LaggedEkfOptions o = options_;
+  LaggedEkfOptions o = p_;
   o.ekf.initial_pose = Eigen::Vector3d(start.x, start.y, wrap_angle(start.theta));
   o.ekf.initial_heading = o.ekf.initial_pose(2);
   if (o.ekf.init_mode == InitMode::kFromFirstFix) o.ekf.init_mode = InitMode::kFromParameters;

@@ -55,7 +55,7 @@ struct GateParams {
 // Builds the gate; on bad values returns null and sets *error.
 std::shared_ptr<const Gate> make_gate_from_params(const GateParams& p, std::string* error);
 
-// The four gate parameters of a node whose Params has the GateParams fields (fusion.ekf,
+// The four gate parameters of a node whose Params derives from GateParams (fusion.ekf,
 // fusion.gate): declared once, so both nodes document and bound them alike.
 template <class P>
 void declare_gate_params(Contract<P>& c) {
@@ -73,10 +73,6 @@ void declare_gate_params(Contract<P>& c) {
       .unit("m")
       .range(1e-6, 1e4);
 }
-template <class P>
-GateParams gate_params_of(const P& p) {
-  return GateParams{p.gate, p.gate_probability, p.gate_max_mahalanobis, p.gate_max_range_residual};
-}
 
 // Fills fusion types from messages. `station_from_message` takes the station pose carried by the
 // RangeBearing instead of `station`.
@@ -89,39 +85,15 @@ const char* increment_counter_name(Status status);
 
 class EkfNode : public Node {
  public:
-  struct Params {
-    // Process noise, eq. 6.8.
-    double k_ss = 1e-4;
-    double k_stheta = 1.2e-6;
-    double k_thetatheta = 4e-5;
+  // The filter's options (LaggedEkfOptions, with the EKF's and the degraded rule's inside) and the
+  // gate's are the parameters, their defaults written once there; the node adds its own below.
+  // init_mode's heading (initial_heading) is initial_pose[2].
+  struct Params : LaggedEkfOptions, GateParams {
     // Stereo station (world origin in the thesis).
     double station_x = 0.0;
     double station_y = 0.0;
     double station_theta = 0.0;
     std::string station_source = "params";
-    // Initial state.
-    std::string init = "params";
-    std::vector<double> initial_pose{0.0, 0.0, 0.0};
-    std::vector<double> initial_sigma{0.1, 0.1, 0.1};
-    double initial_heading_sigma = 0.5;
-    double min_range = 0.1;
-    // Lagged fixes.
-    double history_window = 2.0;
-    int history_capacity = 512;
-    double max_future = 0.5;
-    // Degraded rule.
-    double max_position_sigma = 1.0;
-    double max_time_without_fix = 5.0;
-    int nis_window = 50;
-    double nis_band_probability = 0.95;
-    bool degrade_on_nis_too_high = true;
-    int max_gate_rejections = 10;
-    int reinit_after_gated = 15;
-    // Gate.
-    std::string gate = "chi_square";
-    double gate_probability = 0.95;
-    double gate_max_mahalanobis = 3.0;
-    double gate_max_range_residual = 1.0;
     double diagnostics_period = 1.0;
     // Increments that carry no information (confidence 0, zero motion and covariance: the
     // odometry lost track) are applied as zero motion with this much uncertainty per second.
@@ -168,7 +140,6 @@ class EkfNode : public Node {
   Params p_;
   Context* ctx_ = nullptr;
   std::unique_ptr<LaggedEkf> filter_;
-  LaggedEkfOptions options_;
   std::shared_ptr<const Gate> gate_;
   bool moved_ = false;    // an increment with motion or a fix reached the filter
   bool started_ = false;  // a `start` packet was used

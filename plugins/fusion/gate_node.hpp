@@ -32,6 +32,7 @@
 #include "furrow/messages.hpp"
 #include "furrow/node.hpp"
 #include "fusion/ekf.hpp"
+#include "fusion/ekf_node.hpp"  // GateParams
 #include "fusion/gate.hpp"
 
 namespace furrow::fusion {
@@ -48,11 +49,7 @@ GateDecision judge_fix(const RangeBearingMeasurement& z, const Eigen::Vector3d& 
 
 class GateNode : public Node {
  public:
-  struct Params {
-    std::string gate = "chi_square";
-    double gate_probability = 0.95;
-    double gate_max_mahalanobis = 3.0;
-    double gate_max_range_residual = 1.0;
+  struct Params : GateParams {
     double station_x = 0.0;
     double station_y = 0.0;
     double station_theta = 0.0;

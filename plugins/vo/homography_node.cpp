@@ -49,14 +49,14 @@ void HomographyNode::declare(Contract<Params>& c) {
       .unit("rad");
   c.param(&Params::robust, "robust",
           "ransac: inliers within ransac_threshold px (fast); lmeds: least median of squares (no "
-          "threshold, up to 50 % outliers, slower)")
-      .choices({"ransac", "lmeds"});
+          "threshold, up to 50 % outliers, slower)",
+          {{"ransac", HomographyRobust::kRansac}, {"lmeds", HomographyRobust::kLmeds}});
   c.param(&Params::ransac_threshold, "ransac_threshold", "RANSAC reprojection error of an inlier")
       .range(0.01, 100)
       .unit("px");
   c.param(&Params::max_iterations, "max_iterations", "RANSAC / LMedS iterations at most")
       .range(1, 100000);
-  c.param(&Params::min_tracks, "min_tracks",
+  c.param(&Params::min_points, "min_tracks",
           "fewer tracks or inliers give zero motion with confidence 0")
       .range(4, 100000);
   c.param(&Params::max_rotation, "max_rotation",
@@ -79,12 +79,6 @@ void HomographyNode::declare(Contract<Params>& c) {
 
 Status HomographyNode::open(Context& ctx) {
   ctx_ = &ctx;
-  fit_.robust = p_.robust == "lmeds" ? HomographyRobust::kLmeds : HomographyRobust::kRansac;
-  fit_.ransac_threshold = p_.ransac_threshold;
-  fit_.max_iterations = p_.max_iterations;
-  fit_.min_points = p_.min_tracks;
-  fit_.max_rotation = p_.max_rotation;
-  fit_.max_height_change = p_.max_height_change;
   height_ = p_.height;
   if (p_.calibration.empty()) {
     if (p_.fx <= 0.0 || p_.fy <= 0.0) {
@@ -129,15 +123,15 @@ Status HomographyNode::process(const InputSet& in, OutputSet& out) {
     cur_px_.push_back(t.cur);
   }
   msg::GroundDisplacement g = no_motion(f.camera);
-  if (static_cast<int>(prev_px_.size()) < p_.min_tracks || !(f.confidence > 0.0)) {
-    report_no_motion(*ctx_, f, prev_px_.size(), static_cast<std::size_t>(p_.min_tracks), first);
+  if (static_cast<int>(prev_px_.size()) < p_.min_points || !(f.confidence > 0.0)) {
+    report_no_motion(*ctx_, f, prev_px_.size(), static_cast<std::size_t>(p_.min_points), first);
     out.emit(kDisplacement, in.stamp(), g);
     return Status::ok();
   }
   const cv::Matx33d k = camera_matrix(f.image_size);
   const cv::Vec3d normal = ground_normal_for_tilt(p_.tilt);
   const cv::Vec3d forward = forward_for_tilt(p_.tilt);
-  const PlaneMotion m = estimate_plane_motion(prev_px_, cur_px_, k, normal, forward, fit_);
+  const PlaneMotion m = estimate_plane_motion(prev_px_, cur_px_, k, normal, forward, p_);
   if (!m.valid) {
     ctx_->degraded("fit_failed");
     out.emit(kDisplacement, in.stamp(), g);

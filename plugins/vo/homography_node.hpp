@@ -26,7 +26,8 @@ namespace furrow::vo {
 //     inputs: {flow: klt.flow}
 class HomographyNode : public Node {
  public:
-  struct Params {
+  // The plane-motion fit's options (min_points is the parameter min_tracks) + the node's own.
+  struct Params : PlaneMotionParams {
     std::string calibration;
     double fx = 0.0, fy = 0.0, cx = -1.0, cy = -1.0;
     double height = 0.5;
@@ -34,12 +35,6 @@ class HomographyNode : public Node {
     double ahead = 0.75;
     double lateral = 0.0;
     double yaw = 0.0;
-    std::string robust = "ransac";
-    double ransac_threshold = PlaneMotionParams{}.ransac_threshold;
-    int max_iterations = PlaneMotionParams{}.max_iterations;
-    int min_tracks = PlaneMotionParams{}.min_points;
-    double max_rotation = PlaneMotionParams{}.max_rotation;
-    double max_height_change = PlaneMotionParams{}.max_height_change;
     std::string height_mode = "tracked";
     double height_time_constant = 2.0;
     double min_variance = 1e-10;
@@ -60,7 +55,6 @@ class HomographyNode : public Node {
   cv::Matx33d camera_matrix(cv::Size size) const;
 
   Params p_;
-  PlaneMotionParams fit_;
   cv::Matx33d calib_k_ = cv::Matx33d::eye();
   cv::Size calib_size_;
   double height_ = 0.0;

@@ -32,7 +32,7 @@ void IcrNode::declare(Contract<Params>& c) {
       .range(2, 100000);
   c.param(&Params::max_pairs, "max_pairs", "vector pairs used; beyond, a seeded random subset")
       .range(1, 10000000);
-  c.param(&Params::seed, "seed", "seed of the pair subset (deterministic)").min(0);
+  c.param(&Params::seed, "seed", "seed of the pair subset (deterministic)").range(0, 4294967295.0);
   c.param(&Params::min_separation, "min_separation",
           "pairs whose bisectors nearly coincide (midpoint distance below this share of the point "
           "spread) are skipped")
@@ -51,14 +51,8 @@ void IcrNode::declare(Contract<Params>& c) {
   c.param(&Params::min_variance, "min_variance", "variance floor").range(0, 1).unit("m^2");
 }
 
-IcrNode::IcrNode(const Params& p) : p_(p) {
-  icr_.max_pairs = p.max_pairs;
-  icr_.seed = static_cast<std::uint32_t>(p.seed);
-  icr_.min_separation = p.min_separation;
-  icr_.min_crossing_sin = p.min_crossing_sin;
-  icr_.min_rotation_for_centre = p.min_rotation_for_centre;
+IcrNode::IcrNode(const Params& p) : p_(p), icr_(p) {
   icr_.want_centre = p.heading == "thesis";  // only the thesis heading reads the centre
-  icr_.compensate_scale = p.compensate_scale;
 }
 
 Status IcrNode::open(Context& ctx) {

@@ -25,15 +25,12 @@ namespace furrow::vo {
 //     inputs: {flow: project.flow}
 class IcrNode : public Node {
  public:
-  struct Params {
+  // The ICR estimator's options + the node's own. want_centre follows `heading` (only the
+  // thesis heading reads the centre); compensate_scale is on by default here (docs/vo.md).
+  struct Params : IcrParams {
+    Params() { compensate_scale = true; }
     std::string heading = "bisector";
-    bool compensate_scale = true;
     int min_tracks = 6;
-    int max_pairs = IcrParams{}.max_pairs;
-    int seed = static_cast<int>(IcrParams{}.seed);
-    double min_separation = IcrParams{}.min_separation;
-    double min_crossing_sin = IcrParams{}.min_crossing_sin;
-    double min_rotation_for_centre = IcrParams{}.min_rotation_for_centre;
     std::string variance = "of_mean";
     double min_variance = 1e-10;
   };

@@ -14,46 +14,6 @@ constexpr double kMostlyMasked = 0.5;
 
 }  // namespace
 
-KltParams KltNode::to_core(const Params& p) {
-  KltParams k;
-  k.max_features = p.max_features;
-  k.quality_level = p.quality_level;
-  k.min_distance = p.min_distance;
-  k.block_size = p.block_size;
-  k.win_size = cv::Size(p.win_size, p.win_size);
-  k.max_level = p.max_level;
-  k.max_iterations = p.max_iterations;
-  k.epsilon = p.epsilon;
-  k.min_eig_threshold = p.min_eig_threshold;
-  k.max_fb_error = p.max_fb_error;
-  k.max_residual = p.max_residual;
-  k.border = p.border;
-  k.replenish_fraction = p.replenish_fraction;
-  k.grid_cols = p.grid_cols;
-  k.grid_rows = p.grid_rows;
-  k.min_occupied_fraction = p.min_occupied_fraction;
-  k.fb_max_level = p.fb_max_level;
-  k.fb_win_size = p.fb_win_size;
-  k.predict_motion = p.predict_motion;
-  k.predicted_max_level = p.predicted_max_level;
-  k.motion_prior = p.motion_prior;
-  k.prior_level = p.prior_level;
-  k.prior_normalize_sigma = p.prior_normalize_sigma;
-  k.prior_min_response = p.prior_min_response;
-  k.edge_mask = p.edge_mask;
-  k.edge_mask_level = p.edge_mask_level;
-  k.edge_mask_sigma = p.edge_mask_sigma;
-  k.edge_mask_threshold = p.edge_mask_threshold;
-  k.edge_mask_mode = p.edge_mask_mode == "gradient" ? KltParams::EdgeMaskMode::kGradient
-                                                    : KltParams::EdgeMaskMode::kStationary;
-  k.edge_mask_change = p.edge_mask_change;
-  k.edge_mask_min_motion = p.edge_mask_min_motion;
-  k.residual_mode = p.residual == "absolute" ? KltParams::ResidualMode::kAbsolute
-                                             : KltParams::ResidualMode::kGainBias;
-  k.reset_on_size_change = true;
-  return k;
-}
-
 void KltNode::declare(Contract<Params>& c) {
   c.summary("Shi-Tomasi + pyramidal Lucas-Kanade feature tracking -> image flow field (px)");
   c.description(
@@ -72,7 +32,8 @@ void KltNode::declare(Contract<Params>& c) {
       .range(1e-6, 1.0);
   c.param(&Params::min_distance, "min_distance", "distance between features").range(0, 200).unit("px");
   c.param(&Params::block_size, "block_size", "Shi-Tomasi covariance window").range(2, 31).unit("px");
-  c.param(&Params::win_size, "win_size", "Lucas-Kanade window side per pyramid level")
+  c.param(&Params::win_size, "win_size", "Lucas-Kanade window side per pyramid level (square)",
+          kSquareSize)
       .range(5, 101)
       .unit("px");
   c.param(&Params::max_level, "max_level", "pyramid levels above the base").range(0, 8);
@@ -122,18 +83,20 @@ void KltNode::declare(Contract<Params>& c) {
   c.param(&Params::prior_min_response, "prior_min_response",
           "correlation peak below which the prior is not used (constant velocity instead)")
       .range(0, 1);
-  c.param(&Params::residual, "residual",
+  c.param(&Params::residual_mode, "residual",
           "gain_bias: a track over max_residual is measured again with the window's gain and "
-          "bias removed (survives auto-exposure steps); absolute: the raw LK residual only")
-      .choices({"gain_bias", "absolute"});
+          "bias removed (survives auto-exposure steps); absolute: the raw LK residual only",
+          {{"gain_bias", Params::ResidualMode::kGainBias},
+           {"absolute", Params::ResidualMode::kAbsolute}});
   c.param(&Params::edge_mask, "edge_mask",
           "no features where an illumination edge fixed in the image (the vehicle's shadow rim) "
           "would reach into the LK window");
   c.param(&Params::edge_mask_mode, "edge_mask_mode",
           "stationary: edges whose brightness the ground's motion does not explain, measured "
           "over two frames (leaves high-contrast texture alone); gradient: the earlier "
-          "single-frame relative-gradient rule (masks real high-contrast floors)")
-      .choices({"stationary", "gradient"});
+          "single-frame relative-gradient rule (masks real high-contrast floors)",
+          {{"stationary", Params::EdgeMaskMode::kStationary},
+           {"gradient", Params::EdgeMaskMode::kGradient}});
   c.param(&Params::edge_mask_change, "edge_mask_change",
           "stationary: log-brightness change the ground's motion does not explain that marks a "
           "static edge")
@@ -155,7 +118,7 @@ void KltNode::declare(Contract<Params>& c) {
       .range(0, 10);
 }
 
-KltNode::KltNode(const Params& p) : p_(p), tracker_(to_core(p)) {}
+KltNode::KltNode(const Params& p) : p_(p), tracker_(p) {}
 
 Status KltNode::open(Context& ctx) {
   ctx_ = &ctx;

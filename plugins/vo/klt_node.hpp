@@ -23,40 +23,9 @@ namespace furrow::vo {
 //     inputs: {image: undistort.image}
 class KltNode : public Node {
  public:
-  struct Params {  // defaults: KltParams'
-    int max_features = KltParams{}.max_features;
-    double quality_level = KltParams{}.quality_level;
-    double min_distance = KltParams{}.min_distance;
-    int block_size = KltParams{}.block_size;
-    int win_size = KltParams{}.win_size.width;
-    int max_level = KltParams{}.max_level;
-    int max_iterations = KltParams{}.max_iterations;
-    double epsilon = KltParams{}.epsilon;
-    double min_eig_threshold = KltParams{}.min_eig_threshold;
-    double max_fb_error = KltParams{}.max_fb_error;
-    double max_residual = KltParams{}.max_residual;
-    int border = KltParams{}.border;
-    double replenish_fraction = KltParams{}.replenish_fraction;
-    int grid_cols = KltParams{}.grid_cols;
-    int grid_rows = KltParams{}.grid_rows;
-    double min_occupied_fraction = KltParams{}.min_occupied_fraction;
-    int fb_max_level = KltParams{}.fb_max_level;
-    int fb_win_size = KltParams{}.fb_win_size;
-    bool predict_motion = KltParams{}.predict_motion;
-    int predicted_max_level = KltParams{}.predicted_max_level;
-    bool motion_prior = KltParams{}.motion_prior;
-    int prior_level = KltParams{}.prior_level;
-    double prior_normalize_sigma = KltParams{}.prior_normalize_sigma;
-    double prior_min_response = KltParams{}.prior_min_response;
-    bool edge_mask = KltParams{}.edge_mask;
-    std::string edge_mask_mode = "stationary";
-    double edge_mask_change = KltParams{}.edge_mask_change;
-    double edge_mask_min_motion = KltParams{}.edge_mask_min_motion;
-    std::string residual = "gain_bias";
-    int edge_mask_level = KltParams{}.edge_mask_level;
-    double edge_mask_sigma = KltParams{}.edge_mask_sigma;
-    double edge_mask_threshold = KltParams{}.edge_mask_threshold;
-  };
+  // The tracker's own options are the parameters: defaults and meanings live in KltParams only.
+  // reset_on_size_change is not one: the node restarts tracking itself on a size change.
+  using Params = KltParams;
   static constexpr Input<msg::ImageFrame> kImage{"image", "camera frames in stamp order"};
   static constexpr Output<msg::FlowField> kFlow{
       "flow", "image field (px): tracks previous -> current frame with quality 0..1"};
@@ -65,8 +34,6 @@ class KltNode : public Node {
   explicit KltNode(const Params& p);
   Status open(Context& ctx) override;
   Status process(const InputSet& in, OutputSet& out) override;
-
-  static KltParams to_core(const Params& p);
 
  private:
   Params p_;

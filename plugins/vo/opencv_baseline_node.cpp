@@ -7,19 +7,6 @@
 
 namespace furrow::vo {
 
-OpenCvBaselineParams OpenCvBaselineNode::to_core(const Params& p) {
-  OpenCvBaselineParams c;
-  c.max_corners = p.max_corners;
-  c.quality_level = p.quality_level;
-  c.min_distance = p.min_distance;
-  c.block_size = p.block_size;
-  c.win_size = p.win_size;
-  c.max_level = p.max_level;
-  c.ransac_threshold = p.ransac_threshold;
-  c.min_inliers = p.min_inliers;
-  return c;
-}
-
 void OpenCvBaselineNode::declare(Contract<Params>& c) {
   c.summary("Plain OpenCV VO per frame pair (GFTT + LK + estimateAffinePartial2D), the baseline");
   c.description(
@@ -46,7 +33,7 @@ void OpenCvBaselineNode::declare(Contract<Params>& c) {
   c.param(&Params::grid, "grid", "lattice side of the emitted vectors").range(2, 50);
 }
 
-OpenCvBaselineNode::OpenCvBaselineNode(const Params& p) : p_(p), core_(to_core(p)) {}
+OpenCvBaselineNode::OpenCvBaselineNode(const Params& p) : p_(p), core_(p) {}
 
 Status OpenCvBaselineNode::open(Context& ctx) {
   ctx_ = &ctx;

@@ -23,15 +23,7 @@ namespace furrow::vo {
 //     inputs: {image: undistort.out}
 class OpenCvBaselineNode : public Node {
  public:
-  struct Params {
-    int max_corners = OpenCvBaselineParams{}.max_corners;
-    double quality_level = OpenCvBaselineParams{}.quality_level;
-    double min_distance = OpenCvBaselineParams{}.min_distance;
-    int block_size = OpenCvBaselineParams{}.block_size;
-    int win_size = OpenCvBaselineParams{}.win_size;
-    int max_level = OpenCvBaselineParams{}.max_level;
-    double ransac_threshold = OpenCvBaselineParams{}.ransac_threshold;
-    int min_inliers = OpenCvBaselineParams{}.min_inliers;
+  struct Params : OpenCvBaselineParams {  // the baseline's options + the node's own
     int grid = 5;
   };
   static constexpr Input<msg::ImageFrame> kImage{"image", "camera frames in stamp order"};
@@ -44,7 +36,6 @@ class OpenCvBaselineNode : public Node {
   Status process(const InputSet& in, OutputSet& out) override;
 
  private:
-  static OpenCvBaselineParams to_core(const Params& p);
   Params p_;
   OpenCvBaseline core_;
   FrameGate gate_;

@@ -6,32 +6,6 @@
 #include "furrow/plugin.hpp"
 
 namespace furrow::vo {
-namespace {
-
-PhaseCorrelatorParams to_core(const PhaseCorrelationNode::Params& p) {
-  PhaseCorrelatorParams c;
-  c.window = p.window == "none" ? WindowType::kNone : WindowType::kHanning;
-  c.subpixel = p.subpixel == "sinc" ? SubPixelMethod::kSinc : SubPixelMethod::kCentroid;
-  c.centroid_radius = p.centroid_radius;
-  c.min_response = p.min_response;
-  c.min_texture_stddev = p.min_texture_stddev;
-  c.reset_on_size_change = true;
-  return c;
-}
-
-TiledRegistrationParams to_tiled(const PhaseCorrelationNode::Params& p) {
-  TiledRegistrationParams t;
-  t.tiles_x = p.tiles_x;
-  t.tiles_y = p.tiles_y;
-  t.tile_size = p.tile_size;
-  t.min_tile_response = p.min_tile_response;
-  t.max_residual_fraction = p.max_residual_fraction;
-  t.global = to_core(p);
-  return t;
-}
-
-}  // namespace
-
 void PhaseCorrelationNode::declare(Contract<Params>& c) {
   c.summary("FFT phase correlation of consecutive frames -> one-vector image flow field (px)");
   c.description(
@@ -45,18 +19,21 @@ void PhaseCorrelationNode::declare(Contract<Params>& c) {
             "  inputs: {image: undistort.image}");
   c.input(kImage);
   c.output(kFlow);
-  c.param(&Params::window, "window", "taper against the FFT wrap-around edge")
-      .choices({"hanning", "none"});
-  c.param(&Params::subpixel, "subpixel",
-          "peak interpolation: centroid (as cv::phaseCorrelate) or sinc (Foroosh 2002, less bias)")
-      .choices({"centroid", "sinc"});
-  c.param(&Params::centroid_radius, "centroid_radius", "half size of the centroid window")
+  // The node restarts on a size change itself (FrameGate), so global.reset_on_size_change is no
+  // parameter (its default, true, is what the node needs).
+  auto g = c.with(&Params::global);
+  g.param(&PhaseCorrelatorParams::window, "window", "taper against the FFT wrap-around edge",
+          {{"hanning", WindowType::kHanning}, {"none", WindowType::kNone}});
+  g.param(&PhaseCorrelatorParams::subpixel, "subpixel",
+          "peak interpolation: centroid (as cv::phaseCorrelate) or sinc (Foroosh 2002, less bias)",
+          {{"centroid", SubPixelMethod::kCentroid}, {"sinc", SubPixelMethod::kSinc}});
+  g.param(&PhaseCorrelatorParams::centroid_radius, "centroid_radius", "half size of the centroid window")
       .range(1, 10)
       .unit("px");
-  c.param(&Params::min_response, "min_response",
+  g.param(&PhaseCorrelatorParams::min_response, "min_response",
           "peak responses below this are rejected (confidence 0, no vector)")
       .range(0.0, 1.0);
-  c.param(&Params::min_texture_stddev, "min_texture_stddev",
+  g.param(&PhaseCorrelatorParams::min_texture_stddev, "min_texture_stddev",
           "frames with less grey-level spread have no texture to correlate")
       .range(0.0, 255.0)
       .unit("grey levels");
@@ -78,10 +55,10 @@ void PhaseCorrelationNode::declare(Contract<Params>& c) {
       .range(0.01, 0.5);
 }
 
-PhaseCorrelationNode::PhaseCorrelationNode(const Params& p) : p_(p), correlator_(to_core(p)) {
+PhaseCorrelationNode::PhaseCorrelationNode(const Params& p) : p_(p), correlator_(p.global) {
   if (p.tiles_x * p.tiles_y > 1) {
     if (p.tile_size % 2 != 0) throw std::invalid_argument("tile_size must be even");
-    tiled_ = std::make_unique<TiledPhaseRegistration>(to_tiled(p));
+    tiled_ = std::make_unique<TiledPhaseRegistration>(p);
   }
 }
 

@@ -30,18 +30,11 @@ namespace furrow::vo {
 //     inputs: {image: undistort.image}
 class PhaseCorrelationNode : public Node {
  public:
-  struct Params {
-    std::string window = "hanning";
-    std::string subpixel = "centroid";
-    int centroid_radius = 2;
-    double min_response = 0.03;
-    double min_texture_stddev = 0.5;
-    // Tiled registration (issue 15 item 7): 1 x 1 is the thesis' one full-frame vector for
-    // vo.arc_motion; more tiles give one vector per tile, for vo.rigid_motion (rotation too).
-    int tiles_x = 1, tiles_y = 1;
-    int tile_size = 64;
-    double min_tile_response = 0.05;
-    double max_residual_fraction = 0.3;
+  // The tiled registration's options (the full-frame correlator's in `global`). Only the tile
+  // grid's default differs: 1 x 1 is the thesis' one full-frame vector for vo.arc_motion; more
+  // tiles give one vector per tile, for vo.rigid_motion (rotation too).
+  struct Params : TiledRegistrationParams {
+    Params() { tiles_x = tiles_y = 1; }
   };
   static constexpr Input<msg::ImageFrame> kImage{"image", "camera frames in stamp order"};
   static constexpr Output<msg::FlowField> kFlow{

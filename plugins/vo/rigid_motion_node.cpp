@@ -20,9 +20,12 @@ void RigidMotionNode::declare(Contract<Params>& c) {
   c.output(kDisplacement);
   c.param(&Params::min_tracks, "min_tracks", "fewer tracks give zero motion with confidence 0")
       .range(2, 100000);
-  c.param(&Params::threshold, "threshold",
+  c.param(&Params::robust_threshold, "threshold",
           "robust: inliers within robust_k robust sigmas of the residuals (LMedS hypotheses; "
-          "unbiased when the flow is not rigid); fixed: within inlier_threshold")
+          "unbiased when the flow is not rigid); fixed: within inlier_threshold",
+          ParamConverter<bool, std::string>{
+              [](const bool& robust) { return std::string(robust ? "robust" : "fixed"); },
+              [](const std::string& s) { return s == "robust"; }})
       .choices({"robust", "fixed"});
   c.param(&Params::inlier_threshold, "inlier_threshold",
           "threshold fixed: ground residual |prev - (R cur + t)| of an inlier")
@@ -37,9 +40,9 @@ void RigidMotionNode::declare(Contract<Params>& c) {
       .unit("m");
   c.param(&Params::max_iterations, "max_iterations", "RANSAC iterations at most (adaptive stop)")
       .range(1, 100000);
-  c.param(&Params::ransac_confidence, "ransac_confidence", "RANSAC stops at this success probability")
+  c.param(&Params::confidence, "ransac_confidence", "RANSAC stops at this success probability")
       .range(0.5, 0.999999);
-  c.param(&Params::seed, "seed", "RANSAC seed (deterministic)").min(0);
+  c.param(&Params::seed, "seed", "RANSAC seed (deterministic)").range(0, 4294967295.0);
   c.param(&Params::refine_iterations, "refine_iterations",
           "least-squares re-fit + inlier re-selection rounds")
       .range(0, 100);
@@ -49,16 +52,7 @@ void RigidMotionNode::declare(Contract<Params>& c) {
   c.param(&Params::min_variance, "min_variance", "variance floor").range(0, 1).unit("m^2");
 }
 
-RigidMotionNode::RigidMotionNode(const Params& p) : p_(p) {
-  fit_.inlier_threshold = p.inlier_threshold;
-  fit_.max_iterations = p.max_iterations;
-  fit_.confidence = p.ransac_confidence;
-  fit_.seed = static_cast<std::uint32_t>(p.seed);
-  fit_.refine_iterations = p.refine_iterations;
-  fit_.robust_threshold = p.threshold == "robust";
-  fit_.robust_k = p.robust_k;
-  fit_.min_inlier_threshold = p.min_inlier_threshold;
-}
+RigidMotionNode::RigidMotionNode(const Params& p) : p_(p) {}
 
 Status RigidMotionNode::open(Context& ctx) {
   ctx_ = &ctx;
@@ -81,7 +75,7 @@ Status RigidMotionNode::process(const InputSet& in, OutputSet& out) {
     out.emit(kDisplacement, in.stamp(), no_motion(f.camera));
     return Status::ok();
   }
-  const BodyMotion m = estimate_body_motion(flow, fit_);
+  const BodyMotion m = estimate_body_motion(flow, p_);
   msg::GroundDisplacement g = no_motion(f.camera);
   if (!m.valid) {
     ctx_->degraded("fit_failed");

@@ -23,16 +23,16 @@ namespace furrow::vo {
 //     inputs: {flow: project.flow}
 class RigidMotionNode : public Node {
  public:
-  struct Params {
+  // The rigid fit's options (confidence is the parameter ransac_confidence, robust_threshold
+  // the parameter threshold) + the node's own. Ground flow is in metres, so the fit's thresholds
+  // default to a 2 mm fixed inlier residual and a 0.01 mm robust floor, and the robust test is on.
+  struct Params : RigidFitParams {
+    Params() {
+      inlier_threshold = 0.002;
+      min_inlier_threshold = 1e-5;
+      robust_threshold = true;
+    }
     int min_tracks = 6;
-    std::string threshold = "robust";
-    double inlier_threshold = 0.002;
-    double robust_k = RigidFitParams{}.robust_k;
-    double min_inlier_threshold = 1e-5;
-    int max_iterations = 200;
-    double ransac_confidence = 0.999;
-    int seed = 0x5eed;
-    int refine_iterations = 3;
     std::string variance = "of_mean";
     double min_variance = 1e-10;
   };
@@ -47,7 +47,6 @@ class RigidMotionNode : public Node {
 
  private:
   Params p_;
-  RigidFitParams fit_;
   Context* ctx_ = nullptr;
   bool first_field_ = true;  // the first field of a stream has no tracks by construction
 };

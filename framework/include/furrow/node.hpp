@@ -34,11 +34,14 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <initializer_list>
 #include <map>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "furrow/packet.hpp"
@@ -112,48 +115,141 @@ struct ContractInfo {
   const ParamInfo* param(std::string_view name) const;
 };
 
-template <class P>
-class Contract {
+// Declares parameters bound to members of S, a struct inside the node's Params object: the
+// Params itself (Contract<P> is the scope of P) or a core options struct it holds
+// (Contract::with). A member of a base class of S binds too. Defaults are read from a
+// default-constructed Params, so the core struct's initializers are the only place they are
+// written.
+template <class S>
+class ParamScope {
  public:
-  explicit Contract(ContractInfo& info) : info_(&info) {}
+  // `access` maps the Params object the framework fills to the S inside it.
+  ParamScope(ContractInfo& info, std::function<S*(void*)> access, std::shared_ptr<void> defaults)
+      : info_(&info), access_(std::move(access)), defaults_(std::move(defaults)) {}
+
+  // A member of a parameter type (bool, int, unsigned, double, float, string, lists).
+  template <class M, class C>
+  ParamBuilder param(M C::*member, const char* name, const char* doc) {
+    static_assert(std::is_base_of_v<C, S>, "the member must belong to this scope's struct");
+    ParamInfo& p = add(name, doc, ParamTypeOf<M>::kType);
+    p.default_value = detail::to_param_value(member_of(defaults_.get()).*member);
+    p.assign = [access = access_, member](void* params, const ParamValue& v) {
+      detail::from_param_value(v, static_cast<C&>(*access(params)).*member);
+    };
+    return ParamBuilder(p);
+  }
+  // A member given in YAML as another type V (cv::Size from an int, radians given in degrees).
+  template <class M, class C, class V>
+  ParamBuilder param(M C::*member, const char* name, const char* doc, ParamConverter<M, V> conv) {
+    static_assert(std::is_base_of_v<C, S>, "the member must belong to this scope's struct");
+    ParamInfo& p = add(name, doc, ParamTypeOf<V>::kType);
+    p.default_value = detail::to_param_value(conv.to_param(member_of(defaults_.get()).*member));
+    p.assign = [access = access_, member, conv](void* params, const ParamValue& v) {
+      V value{};
+      detail::from_param_value(v, value);
+      static_cast<C&>(*access(params)).*member = conv.from_param(value);
+    };
+    return ParamBuilder(p);
+  }
+  // An enum member given in YAML by name: a string parameter whose choices are the names, in this
+  // order. The member's default must be one of them.
+  template <class E, class C, std::enable_if_t<std::is_enum_v<E>, int> = 0>
+  ParamBuilder param(E C::*member, const char* name, const char* doc,
+                     std::initializer_list<std::pair<const char*, E>> names) {
+    static_assert(std::is_base_of_v<C, S>, "the member must belong to this scope's struct");
+    ParamInfo& p = add(name, doc, ParamType::kString);
+    std::vector<std::pair<std::string, E>> table(names.begin(), names.end());
+    const E def = member_of(defaults_.get()).*member;
+    bool named = false;
+    for (const auto& [n, e] : table) {
+      p.choices.push_back(n);
+      if (e == def && !named) p.default_value = n;
+      named = named || e == def;
+    }
+    if (!named) {
+      throw std::logic_error(info_->type_name + ": the default of parameter '" + name +
+                             "' is none of its names");
+    }
+    p.assign = [access = access_, member, table](void* params, const ParamValue& v) {
+      const auto& s = std::get<std::string>(v);  // one of the choices: checked before
+      for (const auto& [n, e] : table) {
+        if (n == s) static_cast<C&>(*access(params)).*member = e;
+      }
+    };
+    return ParamBuilder(p);
+  }
+  // The scope of a struct member of S (e.g. the core options a node's Params holds besides its own
+  // fields): `c.with(&Params::klt).param(&KltParams::win_size, ...)`.
+  template <class T, class C>
+  ParamScope<T> with(T C::*member) const {
+    static_assert(std::is_base_of_v<C, S>, "the member must belong to this scope's struct");
+    return ParamScope<T>(
+        *info_,
+        [access = access_, member](void* params) -> T* {
+          return &(static_cast<C&>(*access(params)).*member);
+        },
+        defaults_);
+  }
+
+ protected:
+  ParamInfo& add(const char* name, const char* doc, ParamType type) {
+    ParamInfo p;
+    p.name = name;
+    p.doc = doc;
+    p.type = type;
+    info_->params.push_back(std::move(p));
+    return info_->params.back();
+  }
+  S& member_of(void* params) const { return *access_(params); }
+
+  ContractInfo* info_;
+  std::function<S*(void*)> access_;
+  std::shared_ptr<void> defaults_;  // a default-constructed Params
+};
+
+template <class P>
+class Contract : public ParamScope<P> {
+ public:
+  explicit Contract(ContractInfo& info)
+      : ParamScope<P>(info, [](void* p) { return static_cast<P*>(p); }, std::make_shared<P>()) {}
 
   Contract& summary(std::string s) {
-    info_->summary = std::move(s);
+    this->info_->summary = std::move(s);
     return *this;
   }
   Contract& description(std::string s) {
-    info_->description = std::move(s);
+    this->info_->description = std::move(s);
     return *this;
   }
   Contract& example(std::string yaml) {
-    info_->example = std::move(yaml);
+    this->info_->example = std::move(yaml);
     return *this;
   }
   Contract& thesis(std::string sections) {
-    info_->thesis = std::move(sections);
+    this->info_->thesis = std::move(sections);
     return *this;
   }
   Contract& source() {
-    info_->kind = NodeKind::kSource;
+    this->info_->kind = NodeKind::kSource;
     return *this;
   }
   Contract& reentrant() {
-    info_->concurrency = Concurrency::kReentrant;
+    this->info_->concurrency = Concurrency::kReentrant;
     return *this;
   }
   Contract& input_policy(InputPolicy p) {
-    info_->input_policy = p;
+    this->info_->input_policy = p;
     return *this;
   }
   template <class T>
   Contract& input(const Input<T>& port) {
-    info_->inputs.push_back(
+    this->info_->inputs.push_back(
         PortInfo{port.name, std::string(message_type_name<T>()), port.doc, port.optional, &port, {}});
     return *this;
   }
   template <class T>
   Contract& output(const Output<T>& port) {
-    info_->outputs.push_back(
+    this->info_->outputs.push_back(
         PortInfo{port.name, std::string(message_type_name<T>()), port.doc, false, &port, {}});
     return *this;
   }
@@ -163,26 +259,9 @@ class Contract {
   // parameter `.choices()` (the types the node can produce) so that an unknown name is reported at
   // its file:line:col. Emit with `out.emit(kOut, packet)`; the node must emit that type only.
   Contract& output_typed_by(const Output<AnyMessage>& port, const char* param) {
-    info_->outputs.push_back(PortInfo{port.name, "Any", port.doc, false, &port, param});
+    this->info_->outputs.push_back(PortInfo{port.name, "Any", port.doc, false, &port, param});
     return *this;
   }
-  template <class M>
-  ParamBuilder param(M P::*member, const char* name, const char* doc) {
-    ParamInfo p;
-    p.name = name;
-    p.doc = doc;
-    p.type = ParamTypeOf<M>::kType;
-    const P defaults{};
-    p.default_value = detail::to_param_value(defaults.*member);
-    p.assign = [member](void* params, const ParamValue& v) {
-      detail::from_param_value(v, static_cast<P*>(params)->*member);
-    };
-    info_->params.push_back(std::move(p));
-    return ParamBuilder(info_->params.back());
-  }
-
- private:
-  ContractInfo* info_;
 };
 
 // The packets of one call of process(). Which ports are set depends on the input policy.

@@ -1,7 +1,11 @@
 #pragma once
 // Node parameters: declared once in the node's contract (name, type, default, range, unit, doc),
-// bound to a member of the node's Params struct. The framework reads YAML, checks types and
-// ranges, reports every bad key at once, and hands the node a filled Params by value.
+// bound to a member of the node's Params struct, or of a core options struct the node uses as its
+// Params or holds in it (Contract::with), so a default is written once, where the core library
+// defines it. A member whose C++ type is no parameter type (cv::Size, an enum, an angle kept in
+// radians but given in degrees) is bound with a ParamConverter or a list of enum names. The
+// framework reads YAML, checks types and ranges, reports every bad key at once, and hands the node
+// a filled Params by value.
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -37,6 +41,10 @@ struct ParamTypeOf<std::int64_t> {
   static constexpr ParamType kType = ParamType::kInt;
 };
 template <>
+struct ParamTypeOf<unsigned> {  // e.g. a seed; give it .min(0)
+  static constexpr ParamType kType = ParamType::kInt;
+};
+template <>
 struct ParamTypeOf<float> {
   static constexpr ParamType kType = ParamType::kDouble;
 };
@@ -68,7 +76,7 @@ struct ParamTypeOf<std::vector<std::string>> {
 namespace detail {
 template <class M>
 ParamValue to_param_value(const M& m) {
-  if constexpr (std::is_same_v<M, int>) {
+  if constexpr (std::is_same_v<M, int> || std::is_same_v<M, unsigned>) {
     return static_cast<std::int64_t>(m);
   } else if constexpr (std::is_same_v<M, float>) {
     return static_cast<double>(m);
@@ -80,8 +88,8 @@ ParamValue to_param_value(const M& m) {
 }
 template <class M>
 void from_param_value(const ParamValue& v, M& m) {
-  if constexpr (std::is_same_v<M, int>) {
-    m = static_cast<int>(std::get<std::int64_t>(v));
+  if constexpr (std::is_same_v<M, int> || std::is_same_v<M, unsigned>) {
+    m = static_cast<M>(std::get<std::int64_t>(v));
   } else if constexpr (std::is_same_v<M, float>) {
     m = static_cast<float>(std::get<double>(v));
   } else if constexpr (std::is_same_v<M, std::vector<int>>) {
@@ -92,6 +100,16 @@ void from_param_value(const ParamValue& v, M& m) {
   }
 }
 }  // namespace detail
+
+// How a member of C++ type M is given in YAML as a parameter type V, both ways. Captureless lambdas
+// convert to the function pointers, e.g. a square cv::Size given as one int:
+//   constexpr ParamConverter<cv::Size, int> kSquareSize{
+//       [](const cv::Size& s) { return s.width; }, [](const int& n) { return cv::Size(n, n); }};
+template <class M, class V>
+struct ParamConverter {
+  V (*to_param)(const M&);    // the default shown by `furrow nodes`, from the member's default
+  M (*from_param)(const V&);  // a checked YAML value into the member
+};
 
 // Everything the framework knows about one parameter.
 struct ParamInfo {

@@ -442,6 +442,7 @@ TEST(Ekf, GateLockOutRecoversByReinitializingFromTheFix) {
   options.initial_covariance = Eigen::Vector3d(0.01, 0.01, 0.001).asDiagonal();
   options.initial_heading_sigma = 0.2;
   const RangeBearingMeasurement m = fix(5.0, 0.0, 0.05, 0.01);
+  options.reinit_after_gated = 0;  // never
   Ekf stuck(options);
   for (int i = 0; i < 20; ++i) EXPECT_EQ(stuck.update(m).status, Status::kRejectedGate) << i;
   EXPECT_EQ(stuck.state().gated_in_a_row, 20);

@@ -582,7 +582,7 @@ TEST(GateNode, ZeroRangeNearTheStationIsSkipped) {
   for (const double x : {0.03, 0.5}) {
     const GateDecision d = judge_fix(z, Eigen::Vector3d(x, 0.0, 0.0),
                                      Eigen::Vector3d(0.0025, 0.0025, 4e-4).asDiagonal(), NoGate(),
-                                     EkfNode::Params{}.min_range);
+                                     EkfNode::Params{}.ekf.min_range);
     EXPECT_FALSE(d.judged) << x;
     EXPECT_EQ(d.reason, "small_range") << x;
   }
