@@ -7,3 +7,12 @@ add_test(NAME docs.examples_check
           ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_docs.py
           ${CMAKE_BINARY_DIR}/bin/furrow ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs.examples_check PROPERTIES LABELS docs)
+
+# The parameter tables in docs/*.md (<!-- params: TYPE --> regions) equal what the contracts
+# print (`furrow nodes --markdown`), and every node type has one (tests/docs/param_tables.py).
+add_test(NAME docs.param_tables
+  COMMAND ${CMAKE_COMMAND} -E env
+          "FURROW_PLUGIN_PATH=${FURROW_PLUGIN_OUTPUT_DIR}"
+          ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/param_tables.py
+          ${CMAKE_BINARY_DIR}/bin/furrow ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.param_tables PROPERTIES LABELS docs)
