@@ -28,9 +28,12 @@ std::string range_text(const ParamInfo& p) {
 std::string cell(std::string s) {
   std::string out;
   for (char ch : s) {
-    if (ch == '|') out += "\\|";
-    else if (ch == '\n') out += ' ';
-    else out += ch;
+    if (ch == '|')
+      out += "\\|";
+    else if (ch == '\n')
+      out += ' ';
+    else
+      out += ch;
   }
   return out;
 }
@@ -44,14 +47,17 @@ std::string markdown_params(const ContractInfo& c) {
   for (const auto& p : c.params) {
     std::string range;
     if (!p.choices.empty()) {
-      for (std::size_t i = 0; i < p.choices.size(); ++i) range += (i ? ", `" : "`") + p.choices[i] + "`";
+      for (std::size_t i = 0; i < p.choices.size(); ++i)
+        range += (i ? ", `" : "`") + p.choices[i] + "`";
     } else if (range_text(p) != "-") {
       range = range_text(p);
     }
-    if (p.list_size) range += (range.empty() ? "" : ", ") + std::to_string(*p.list_size) + " elements";
-    const std::string def = p.required ? "(required)" : "`" + format_param_value(p.default_value) + "`";
-    os << "| `" << p.name << "` | " << to_string(p.type) << " | " << cell(def) << " | " << cell(range)
-       << " | " << cell(p.unit) << " | " << cell(p.doc) << " |\n";
+    if (p.list_size)
+      range += (range.empty() ? "" : ", ") + std::to_string(*p.list_size) + " elements";
+    const std::string def =
+        p.required ? "(required)" : "`" + format_param_value(p.default_value) + "`";
+    os << "| `" << p.name << "` | " << to_string(p.type) << " | " << cell(def) << " | "
+       << cell(range) << " | " << cell(p.unit) << " | " << cell(p.doc) << " |\n";
   }
   return os.str();
 }

@@ -9,8 +9,9 @@ namespace furrow::control {
 namespace {
 constexpr double kDeg = M_PI / 180.0;
 // An angle kept in rad, given in degrees.
-constexpr ParamConverter<double, double> kDegrees{[](const double& rad) { return rad * 180.0 / M_PI; },
-                                                  [](const double& deg) { return deg * kDeg; }};
+constexpr ParamConverter<double, double> kDegrees{
+    [](const double& rad) { return rad * 180.0 / M_PI; },
+    [](const double& deg) { return deg * kDeg; }};
 }
 
 void PathFollowerNode::declare(Contract<Params>& c) {

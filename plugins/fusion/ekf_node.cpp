@@ -16,7 +16,9 @@ constexpr ParamConverter<std::int64_t, double> kSeconds{
     [](const std::int64_t& ns) { return static_cast<double>(ns) / 1e9; },
     [](const double& s) { return seconds_to_ns(s); }};
 constexpr ParamConverter<Eigen::Vector3d, std::vector<double>> kVector3{
-    [](const Eigen::Vector3d& v) { return std::vector<double>{v(0), v(1), v(2)}; },
+    [](const Eigen::Vector3d& v) {
+      return std::vector<double>{v(0), v(1), v(2)};
+    },
     [](const std::vector<double>& v) { return Eigen::Vector3d(v[0], v[1], v[2]); }};
 // A diagonal covariance given as its standard deviations.
 constexpr ParamConverter<Eigen::Matrix3d, std::vector<double>> kSigmas{
@@ -174,15 +176,19 @@ void EkfNode::declare(Contract<Params>& c) {
   auto e = c.with(&Params::ekf);
   auto noise = e.with(&EkfOptions::process_noise);
   auto d = c.with(&Params::diagnostics);
-  noise.param(&ProcessNoise::k_ss, "k_ss", "Kss of eq. 6.8: position variance added per metre driven")
+  noise
+      .param(&ProcessNoise::k_ss, "k_ss",
+             "Kss of eq. 6.8: position variance added per metre driven")
       .unit("m^2/m")
       .range(0.0, 10.0);
-  noise.param(&ProcessNoise::k_stheta, "k_stheta",
-          "Kstheta of eq. 6.8: heading variance added per metre driven")
+  noise
+      .param(&ProcessNoise::k_stheta, "k_stheta",
+             "Kstheta of eq. 6.8: heading variance added per metre driven")
       .unit("rad^2/m")
       .range(0.0, 10.0);
-  noise.param(&ProcessNoise::k_thetatheta, "k_thetatheta",
-          "Kthetatheta of eq. 6.8: heading variance added per radian turned")
+  noise
+      .param(&ProcessNoise::k_thetatheta, "k_thetatheta",
+             "Kthetatheta of eq. 6.8: heading variance added per radian turned")
       .unit("rad^2/rad")
       .range(0.0, 10.0);
 
@@ -212,8 +218,7 @@ void EkfNode::declare(Contract<Params>& c) {
       .size(3)
       .range(-1e4, 1e4);
   e.param(&EkfOptions::initial_covariance, "initial_sigma",
-          "initial standard deviations [x, y, theta] (init: params); diagonal covariance",
-          kSigmas)
+          "initial standard deviations [x, y, theta] (init: params); diagonal covariance", kSigmas)
       .unit("m, m, rad")
       .size(3)
       .range(1e-6, 1e3);
@@ -247,7 +252,8 @@ void EkfNode::declare(Contract<Params>& c) {
           "degraded when no fix was accepted for this long", kSeconds)
       .unit("s")
       .range(0.001, 1e5);
-  d.param(&DiagnosticsOptions::nis_window, "nis_window", "accepted fixes in the NIS consistency mean")
+  d.param(&DiagnosticsOptions::nis_window, "nis_window",
+          "accepted fixes in the NIS consistency mean")
       .range(1, 100000);
   d.param(&DiagnosticsOptions::nis_band_probability, "nis_band_probability",
           "two-sided probability of the NIS consistency band")

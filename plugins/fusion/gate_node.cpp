@@ -104,8 +104,7 @@ void GateNode::declare(Contract<Params>& c) {
 furrow::Status GateNode::open(Context& ctx) {
   ctx_ = &ctx;
   std::string error;
-  gate_ = make_gate_from_params(p_,
-      &error);
+  gate_ = make_gate_from_params(p_, &error);
   if (!gate_) return furrow::Status::error(error);
   station_ = StationPose{p_.station_x, p_.station_y, p_.station_theta};
   return furrow::Status::ok();

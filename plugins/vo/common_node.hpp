@@ -22,7 +22,8 @@ namespace furrow::vo {
 
 // A square cv::Size (an LK window) given as its side in px, as every vo.* node takes it.
 inline constexpr ParamConverter<cv::Size, int> kSquareSize{
-    [](const cv::Size& s) { return s.width; }, [](const int& side) { return cv::Size(side, side); }};
+    [](const cv::Size& s) { return s.width; },
+    [](const int& side) { return cv::Size(side, side); }};
 
 inline bool is_ground_field(const msg::FlowField& f) { return f.image_size.empty(); }
 

@@ -27,7 +27,8 @@ void PhaseCorrelationNode::declare(Contract<Params>& c) {
   g.param(&PhaseCorrelatorParams::subpixel, "subpixel",
           "peak interpolation: centroid (as cv::phaseCorrelate) or sinc (Foroosh 2002, less bias)",
           {{"centroid", SubPixelMethod::kCentroid}, {"sinc", SubPixelMethod::kSinc}});
-  g.param(&PhaseCorrelatorParams::centroid_radius, "centroid_radius", "half size of the centroid window")
+  g.param(&PhaseCorrelatorParams::centroid_radius, "centroid_radius",
+          "half size of the centroid window")
       .range(1, 10)
       .unit("px");
   g.param(&PhaseCorrelatorParams::min_response, "min_response",

@@ -211,7 +211,8 @@ template <class P>
 class Contract : public ParamScope<P> {
  public:
   explicit Contract(ContractInfo& info)
-      : ParamScope<P>(info, [](void* p) { return static_cast<P*>(p); }, std::make_shared<P>()) {}
+      : ParamScope<P>(
+            info, [](void* p) { return static_cast<P*>(p); }, std::make_shared<P>()) {}
 
   Contract& summary(std::string s) {
     this->info_->summary = std::move(s);
@@ -243,8 +244,8 @@ class Contract : public ParamScope<P> {
   }
   template <class T>
   Contract& input(const Input<T>& port) {
-    this->info_->inputs.push_back(
-        PortInfo{port.name, std::string(message_type_name<T>()), port.doc, port.optional, &port, {}});
+    this->info_->inputs.push_back(PortInfo{
+        port.name, std::string(message_type_name<T>()), port.doc, port.optional, &port, {}});
     return *this;
   }
   template <class T>

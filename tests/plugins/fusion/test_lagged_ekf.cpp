@@ -442,7 +442,7 @@ TEST(LaggedEkf, GateStarvationIsReported) {
   LaggedEkfOptions options = default_options();
   options.diagnostics.max_gate_rejections_since_fix = 5;
   options.history_window_ns = kSecond / 2;  // the starvation run outlives the history
-  options.ekf.reinit_after_gated = 0;  // starve: never restart from the (wrong) fixes
+  options.ekf.reinit_after_gated = 0;       // starve: never restart from the (wrong) fixes
   test::ModelSimulator sim;
   sim.truth = options.ekf.initial_pose;
   LaggedEkf filter(options);
