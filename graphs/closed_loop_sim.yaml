@@ -41,8 +41,6 @@ vars:
   y0: "1.0"
   theta0: "0.0"
   duration: "200"
-  down_height: "0.60"
-  down_ahead: "0.75"
 nodes:
   # --- The vehicle (thesis 3.3), driven by the controller through feedback edges ---
   - id: tiller
@@ -66,49 +64,27 @@ nodes:
       groundtruth: tiller.groundtruth
       servo: {from: tracker.servo, feedback: true}
 
-  # --- Relative localization: graphs/field_test.yaml's VO chain (thesis 4.2-4.3) ---
-  - id: undistort
-    type: undistort
-    params: {calibration: "${calib}/down.yaml", width: 320, height: 240}
-    inputs: {in: down_camera.image}
-  - id: flow
-    type: vo.klt
-    params: {max_features: 200}
-    inputs: {image: undistort.out}
-  - id: project
-    type: vo.ground_projection
-    params: {model: pinhole, calibration: "${calib}/down.yaml", height: "${down_height}",
-             ahead: "${down_ahead}"}
-    inputs: {flow: flow.flow}
-  - id: motion
-    type: vo.icr
-    params: {heading: bisector}
-    inputs: {flow: project.flow}
-  - id: odometry
-    type: vo.odometry
-    params: {model: se2, initial_pose: ["${x0}", "${y0}", "${theta0}"]}
-    inputs: {displacement: motion.displacement}
+  # --- Relative localization: graphs/chains/vo_klt_icr.yaml, as graphs/field_test.yaml (thesis
+  # 4.2-4.3); calibration and camera mounting from the calibration dataset's calib/ and
+  # dataset.yaml (its sensors are this graph's) ---
+  - id: down
+    include: chains/vo_klt_icr.yaml
+    vars: {dataset: "${calib}/.."}
+    params: {odometry.initial_pose: ["${x0}", "${y0}", "${theta0}"]}
+    inputs: {image: down_camera.image}
 
-  # --- Absolute localization: the stereo station at the field corner (thesis chapter 5) ---
-  - id: detect
-    type: stereo.tag_detect
-    params: {hue_min: 345, hue_max: 10, sat_min: 0.8, val_min: 0.12, template_size: 20}
-    inputs: {stereo: station.stereo}
-  - id: match
-    type: stereo.match
-    params: {max_disparity: 160, row_tolerance: 1, refine_centroid: true}
-    inputs: {stereo: station.stereo, tag: detect.tag}
-  - id: range_bearing
-    type: stereo.range_bearing
-    params: {calibration: "${calib}/stereo.yaml"}
-    inputs: {tag: match.tag, servo: station.servo}
+  # --- Absolute localization: graphs/chains/station.yaml on the simulated station (chapter 5) ---
+  - id: stereo
+    include: chains/station.yaml
+    vars: {calibration: "${calib}/stereo.yaml"}
+    inputs: {stereo: station.stereo, servo: station.servo}
 
   # --- Fusion (thesis chapter 6); the start pose is the planned one, not the ground truth ---
   - id: tracker
     type: stereo.servo_tracker
     params: {dry_run: "${out}/servo_frames.bin", focal_px: 700, cx_px: 319.5}
     inputs:
-      tag: match.tag
+      tag: stereo.tag
   - id: ekf
     type: fusion.ekf
     params:
@@ -118,8 +94,8 @@ nodes:
       gate: chi_square
       gate_probability: 0.95
     inputs:
-      increment: odometry.increment
-      fix: range_bearing.range
+      increment: down.increment
+      fix: stereo.fix
 
   # --- Control (thesis 3.1-3.2, 7.1): on the estimated pose only ---
   - id: controller
@@ -166,7 +142,7 @@ nodes:
   - id: vo_trajectory
     type: io.tum_sink
     params: {path: "${out}/vo_trajectory.tum"}
-    inputs: {pose: odometry.pose}
+    inputs: {pose: down.pose}
   - id: controller_cross_track
     type: util.csv_sink
     params: {path: "${out}/cross_track.csv"}

@@ -19,58 +19,22 @@ vars:
   dataset: out/datasets/small_default
   out: out/field_test_onboard
   restamp: monotonic
-  down_height: "0.60"
-  down_ahead: "0.75"
 nodes:
   - id: data
     type: capture.dataset
     params: {path: "${dataset}", require: [down, stereo, groundtruth], restamp: "${restamp}"}
 
-  # --- Relative localization: graphs/vo_klt_icr.yaml's chain (thesis 4.2, 4.2.1, 4.2.2, 4.3.2) ---
-  - id: undistort
-    type: undistort
-    params: {calibration: "${dataset}/calib/down.yaml", width: 320, height: 240}
-    inputs: {in: data.down}
-  # --- method ---
-  - id: flow
-    type: vo.klt
-    params: {max_features: 200}
-    inputs: {image: undistort.out}
-  - id: project
-    type: vo.ground_projection
-    params: {model: pinhole, calibration: "${dataset}/calib/down.yaml", height: "${down_height}", ahead: "${down_ahead}"}
-    inputs: {flow: flow.flow}
-  - id: motion
-    type: vo.icr
-    params: {heading: bisector}
-    inputs: {flow: project.flow}
-  # --- end of method ---
-  - id: odometry
-    type: vo.odometry
-    params: {model: se2}
-    inputs: {displacement: motion.displacement, start: data.groundtruth}
+  # --- Relative localization: graphs/chains/vo_klt_icr.yaml (thesis 4.2, 4.2.1, 4.2.2, 4.3.2) ---
+  - id: down
+    include: chains/vo_klt_icr.yaml
+    vars: {dataset: "${dataset}"}
+    inputs: {image: data.down, start: data.groundtruth}
 
   # --- Absolute localization: stereo station at the field corner (thesis chapter 5) ---
-  - id: detect
-    type: stereo.tag_detect
-    # The thresholds tuned on the station renders, as in graphs/station.yaml (pinned, not left
-    # to the plugin's defaults).
-    params: {hue_min: 345, hue_max: 10, sat_min: 0.8, val_min: 0.12, template_size: 20}
-    inputs:
-      stereo: data.stereo
-  - id: match
-    type: stereo.match
-    params: {max_disparity: 160, row_tolerance: 1, refine_centroid: true}
-    inputs:
-      stereo: data.stereo
-      tag: detect.tag
-  - id: range_bearing
-    type: stereo.range_bearing
-    params:
-      calibration: ${dataset}/calib/stereo.yaml
-    inputs:
-      tag: match.tag
-      servo: data.servo
+  - id: station
+    include: chains/station.yaml
+    vars: {calibration: "${dataset}/calib/stereo.yaml"}
+    inputs: {stereo: data.stereo, servo: data.servo}
 
   # --- Fusion (thesis chapter 6) ---
   - id: ekf
@@ -82,8 +46,8 @@ nodes:
       gate: chi_square
       gate_probability: 0.95
     inputs:
-      increment: odometry.increment
-      fix: range_bearing.range
+      increment: down.increment
+      fix: station.fix
       start: data.groundtruth
 
   # --- Outputs ---
@@ -96,11 +60,11 @@ nodes:
     type: io.tum_sink
     params: {path: "${out}/vo_trajectory.tum"}
     inputs:
-      pose: odometry.pose
+      pose: down.pose
   - id: stereo_position
     type: fusion.fix_position
     inputs:
-      fix: range_bearing.range
+      fix: station.fix
   - id: stereo_trajectory
     type: io.tum_sink
     params: {path: "${out}/stereo_trajectory.tum"}

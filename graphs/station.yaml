@@ -8,7 +8,7 @@
 # Writes ${out}/trajectory.tum (the tag position of every valid fix, eq. 5.13),
 # ${out}/range_bearing.csv (one line per pair) and ${out}/servo_frames.bin (the Maestro
 # frames the tracker would have sent). For live use set tracker.device (e.g. /dev/ttyACM0) and
-# feed range.servo from tracker.servo instead of the recording.
+# feed the station's servo input from tracker.servo instead of the recording.
 #
 # The fixes also go out on the network (io.publish, docs/network.md) to graphs/tractor.yaml on
 # ${fix_endpoint} and the clock-sync socket ${fix_time_endpoint}. By default both bind loopback
@@ -42,29 +42,14 @@ nodes:
       path: ${dataset}
       require: [stereo, servo]
       streams: [stereo, servo]
-  - id: detect
-    type: stereo.tag_detect
-    params: {hue_min: 345, hue_max: 10, sat_min: 0.8, val_min: 0.12, template_size: 20}
-    inputs:
-      stereo: capture.stereo
-  - id: match
-    type: stereo.match
-    params: {max_disparity: 160, row_tolerance: 1, refine_centroid: true}
-    inputs:
-      stereo: capture.stereo
-      tag: detect.tag
-  - id: range
-    type: stereo.range_bearing
-    params:
-      calibration: ${calibration}
-      focal_px: 700
-      cx_px: 319.5
-      baseline_m: 0.40
-      sigma_disparity: 0.15
-      max_range: 40
-    inputs:
-      tag: match.tag
-      servo: capture.servo
+  # graphs/chains/station.yaml; the station defaults pinned (the node's own, used only without a
+  # calibration file).
+  - id: stereo
+    include: chains/station.yaml
+    vars: {calibration: "${calibration}"}
+    params: {range_bearing.focal_px: 700, range_bearing.cx_px: 319.5, range_bearing.baseline_m: 0.40,
+             range_bearing.sigma_disparity: 0.15, range_bearing.max_range: 40}
+    inputs: {stereo: capture.stereo, servo: capture.servo}
   - id: tracker
     type: stereo.servo_tracker
     params:
@@ -72,19 +57,19 @@ nodes:
       focal_px: 700
       cx_px: 319.5
     inputs:
-      tag: match.tag
+      tag: stereo.tag
   - id: range_csv
     type: util.csv_sink
     params:
       path: ${out}/range_bearing.csv
     inputs:
-      in: range.range
+      in: stereo.fix
   # The station's own estimate of the tractor position (eq. 5.13), per the graphs' convention a
   # pose estimate goes to ${out}/trajectory.tum (what furrow eval / furrow ab read).
   - id: position
     type: fusion.fix_position
     inputs:
-      fix: range.range
+      fix: stereo.fix
   - id: trajectory
     type: io.tum_sink
     params: {path: "${out}/trajectory.tum"}
@@ -98,4 +83,4 @@ nodes:
       time_endpoint: ${fix_time_endpoint}
       wait_subscribers: ${fix_subscribers}
     inputs:
-      in: range.range
+      in: stereo.fix

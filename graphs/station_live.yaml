@@ -36,37 +36,26 @@ nodes:
     params: {calibration: "${calibration}", write_calibration: "${out}/rectified.yaml"}
     inputs:
       in: {from: cameras.pair, queue: latest}
-  - id: detect
-    type: stereo.tag_detect
-    params: {hue_min: 345, hue_max: 10, sat_min: 0.8, val_min: 0.12, template_size: 20}
-    inputs:
-      stereo: {from: rectify.out, queue: latest}
-  - id: match
-    type: stereo.match
-    params: {max_disparity: 160, row_tolerance: 1, refine_centroid: true}
-    inputs:
-      stereo: rectify.out
-      tag: detect.tag
+  # graphs/chains/station.yaml. Real cameras and the tracker's estimate of the applied pan angle,
+  # not the simulator's exact one: the conservative noise (0.25 px disparity, 0.5 px column,
+  # 0.005 rad = 0.3 deg of hobby servo positioning error) until this rig is characterized
+  # (docs/fusion.md "Noise model"; the EKF's NIS monitor says when it is off).
+  - id: stereo
+    include: chains/station.yaml
+    vars: {calibration: "${out}/rectified.yaml", detect_queue: latest}
+    params: {range_bearing.sigma_disparity: 0.25, range_bearing.sigma_u: 0.5,
+             range_bearing.sigma_pan: 0.005, range_bearing.max_range: 40}
+    inputs: {stereo: rectify.out, servo: tracker.servo}
   - id: tracker
     type: stereo.servo_tracker
     params: {device: "${servo}", dry_run: "${out}/servo_frames.bin"}
     inputs:
-      tag: match.tag
-  - id: range
-    type: stereo.range_bearing
-    # Real cameras and the tracker's estimate of the applied pan angle, not the simulator's exact
-    # one: the conservative noise (0.25 px disparity, 0.5 px column, 0.005 rad = 0.3 deg of hobby
-    # servo positioning error) until this rig is characterized (docs/fusion.md "Noise model";
-    # the EKF's NIS monitor says when it is off).
-    params: {calibration: "${out}/rectified.yaml", sigma_disparity: 0.25, sigma_u: 0.5, sigma_pan: 0.005, max_range: 40}
-    inputs:
-      tag: match.tag
-      servo: tracker.servo
+      tag: stereo.tag
   - id: range_csv
     type: util.csv_sink
     params: {path: "${out}/range_bearing.csv"}
     inputs:
-      in: range.range
+      in: stereo.fix
   - id: publish
     type: io.publish
     doc: the fixes for the tractor's EKF (graphs/tractor_live.yaml); live mode drops, never blocks
@@ -77,4 +66,4 @@ nodes:
       curve_key: ${keys}/station.key
       curve_clients: ${keys}/tractor.pub
     inputs:
-      in: range.range
+      in: stereo.fix

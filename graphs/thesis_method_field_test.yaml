@@ -31,30 +31,24 @@ description: The thesis's method (4.2 KLT + ICR, 5.3 template stereo with trend-
 vars:
   dataset: out/datasets/thesis_field_test
   out: out/thesis_method_field_test
-  down_height: "0.60"
-  down_ahead: "0.75"
 nodes:
   - id: data
     type: capture.dataset
     params: {path: "${dataset}", require: [down, stereo, servo, groundtruth]}
 
   # --- Relative localization (thesis 4.2, 4.3.2, 4.4.5) ---
-  - id: undistort
-    type: undistort
-    params: {calibration: "${dataset}/calib/down.yaml", width: 320, height: 240}
-    inputs: {in: data.down}
+  - id: camera
+    include: chains/camera.yaml
+    vars: {dataset: "${dataset}"}
+    inputs: {image: data.down, flow: flow.flow}
   - id: flow
     type: vo.klt
     params: {max_features: 200, motion_prior: false, predict_motion: false, edge_mask: false}
-    inputs: {image: undistort.out}
-  - id: project
-    type: vo.ground_projection
-    params: {model: pinhole, calibration: "${dataset}/calib/down.yaml", height: "${down_height}", ahead: "${down_ahead}"}
-    inputs: {flow: flow.flow}
+    inputs: {image: camera.image}
   - id: motion
     type: vo.icr
     params: {heading: thesis, compensate_scale: false, variance: sample}
-    inputs: {flow: project.flow}
+    inputs: {flow: camera.flow}
   - id: odometry
     type: vo.odometry
     params: {model: thesis}

@@ -20,8 +20,6 @@ description: KLT + ICR visual odometry fused with range-bearing fixes received f
 vars:
   dataset: out/datasets/field_test
   out: out/tractor
-  down_height: "0.60"
-  down_ahead: "0.75"
   # The station's io.publish (graphs/station.yaml): data and clock-sync addresses.
   station: tcp://localhost:5560
   station_time: tcp://localhost:5561
@@ -32,28 +30,10 @@ nodes:
     params: {path: "${dataset}", require: [down, groundtruth], streams: [down, groundtruth]}
 
   # --- Relative localization: as graphs/field_test.yaml ---
-  - id: undistort
-    type: undistort
-    params: {calibration: "${dataset}/calib/down.yaml", width: 320, height: 240}
-    inputs: {in: data.down}
-  # --- method ---
-  - id: flow
-    type: vo.klt
-    params: {max_features: 200}
-    inputs: {image: undistort.out}
-  - id: project
-    type: vo.ground_projection
-    params: {model: pinhole, calibration: "${dataset}/calib/down.yaml", height: "${down_height}", ahead: "${down_ahead}"}
-    inputs: {flow: flow.flow}
-  - id: motion
-    type: vo.icr
-    params: {heading: bisector}
-    inputs: {flow: project.flow}
-  # --- end of method ---
-  - id: odometry
-    type: vo.odometry
-    params: {model: se2}
-    inputs: {displacement: motion.displacement, start: data.groundtruth}
+  - id: down
+    include: chains/vo_klt_icr.yaml
+    vars: {dataset: "${dataset}"}
+    inputs: {image: data.down, start: data.groundtruth}
 
   # --- Absolute localization: the station's fixes over the radio link ---
   - id: fixes
@@ -73,7 +53,7 @@ nodes:
       gate: chi_square
       gate_probability: 0.95
     inputs:
-      increment: odometry.increment
+      increment: down.increment
       fix: fixes.out
       start: data.groundtruth
 
@@ -87,7 +67,7 @@ nodes:
     type: io.tum_sink
     params: {path: "${out}/vo_trajectory.tum"}
     inputs:
-      pose: odometry.pose
+      pose: down.pose
   - id: nis
     type: util.csv_sink
     params: {path: "${out}/nis.csv"}

@@ -32,6 +32,7 @@ description: Onboard - live downward camera, KLT VO, EKF with station fixes, pat
 vars:
   camera: "0"
   calibration: calib/down.yaml
+  # The camera's mounting on this vehicle (body frame, m; docs/dataset.md "Geometry").
   down_height: "0.60"
   down_ahead: "0.75"
   station: tcp://station:5560
@@ -45,28 +46,22 @@ nodes:
     type: capture.camera
     params: {device: "${camera}", camera: down, width: 640, height: 480, fps: 30, grey: true}
 
-  # --- Relative localization (thesis 4.2, 4.3.2), as graphs/vo_klt_icr.yaml ---
-  - id: undistort
-    type: undistort
-    params: {calibration: "${calibration}", width: 320, height: 240}
-    # A slow frame must never queue stale images in front of the controller: drops are counted.
-    inputs: {in: {from: camera.image, queue: latest}}
-  - id: flow
-    type: vo.klt
-    params: {max_features: 200}
-    inputs: {image: undistort.out}
-  - id: project
-    type: vo.ground_projection
-    params: {model: pinhole, calibration: "${calibration}", height: "${down_height}", ahead: "${down_ahead}"}
-    inputs: {flow: flow.flow}
-  - id: motion
-    type: vo.icr
-    params: {heading: bisector}
-    inputs: {flow: project.flow}
-  - id: odometry
-    type: vo.odometry
-    params: {model: se2, initial_pose: [1.0, 1.0, 0.0]}
-    inputs: {displacement: motion.displacement}
+  # --- Relative localization (thesis 4.2, 4.3.2): graphs/chains/vo_klt_icr.yaml, as
+  # graphs/vo_klt_icr.yaml. No dataset on the vehicle: calibration and mounting are this graph's. ---
+  - id: down
+    include: chains/vo_klt_icr.yaml
+    vars:
+      dataset: ""
+      camera.calibration: "${calibration}"
+      camera.height: "${down_height}"
+      camera.ahead: "${down_ahead}"
+      camera.lateral: "0"
+      camera.tilt: "1.5707963267948966"
+      camera.yaw: "0"
+      # A slow frame must never queue stale images in front of the controller: drops are counted.
+      camera.queue: latest
+    params: {odometry.initial_pose: [1.0, 1.0, 0.0]}
+    inputs: {image: camera.image}
 
   # --- Absolute localization: the station's fixes over the radio link (docs/network.md) ---
   - id: fixes
@@ -97,7 +92,7 @@ nodes:
       gate: chi_square
       gate_probability: 0.95
     inputs:
-      increment: odometry.increment
+      increment: down.increment
       fix: fixes.out
 
   # --- Control and actuation (thesis 3.1-3.2) ---

@@ -4,49 +4,26 @@
 # camera ahead of the axle) -> dead reckoning -> ${out}/trajectory.tum. Only for a vehicle that
 # cannot slide sideways with its camera well ahead of the axle (the tractor); vo_phase_correlation
 # measures rotation from tiles for any camera position (docs/vo.md).
-# The four vo_*.yaml graphs differ only in the method nodes between `undistort` and `odom`:
-#   diff graphs/vo_klt_icr.yaml graphs/vo_klt_rigid.yaml
-# Camera mounting: read from the dataset's dataset.yaml (`cameras.down`, written by `furrow sim`,
-# `furrow import` and io.record), so a recording replays with its own geometry; --var overrides
-# (--var down_height=0.55). Only when dataset.yaml does not exist (furrow check without data)
-# are the simulator's tractor values used, with a note on stderr (docs/dataset.md "Geometry").
+# The chain is graphs/chains/vo_phase_correlation_arc.yaml, included as `down`, the same one that
+# graphs/field_test_phase_correlation.yaml fuses with the stereo station.
+# Camera mounting: read from the dataset's dataset.yaml (`cameras.down`), so a recording replays
+# with its own geometry; --var overrides (--var down.camera.height=0.55). Only when dataset.yaml
+# does not exist (furrow check without data) are the simulator's tractor values used, with a note
+# on stderr (docs/dataset.md "Geometry").
 name: vo_phase_correlation_arc
 description: FFT phase correlation + arc-model heading, downward camera
 vars:
   dataset: out/datasets/small_default
   out: out/vo_phase_correlation_arc
-  down_height: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.2, default: "0.60"}
-  down_ahead: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.0, default: "0.75"}
-  down_lateral: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.1, default: "0"}
-  down_tilt: {from: "${dataset}/dataset.yaml", key: cameras.down.pitch_down_rad, default: "1.5707963267948966"}
-  down_yaw: {from: "${dataset}/dataset.yaml", key: cameras.down.yaw_rad, default: "0"}
 nodes:
   - id: data
     type: capture.dataset
     params: {path: "${dataset}", require: [down]}
-  - id: undistort
-    type: undistort
-    params: {calibration: "${dataset}/calib/down.yaml", width: 320, height: 240}
-    inputs: {in: data.down}
-  # --- method ---
-  - id: flow
-    type: vo.phase_correlation
-    params: {subpixel: sinc}
-    inputs: {image: undistort.out}
-  - id: project
-    type: vo.ground_projection
-    params: {model: pinhole, calibration: "${dataset}/calib/down.yaml", height: "${down_height}", ahead: "${down_ahead}", lateral: "${down_lateral}", tilt: "${down_tilt}", yaw: "${down_yaw}"}
-    inputs: {flow: flow.flow}
-  - id: motion
-    type: vo.arc_motion
-    params: {intention_filter: false}
-    inputs: {flow: project.flow}
-  # --- end of method ---
-  - id: odom
-    type: vo.odometry
-    params: {model: se2}
-    inputs: {displacement: motion.displacement, start: data.groundtruth}
+  - id: down
+    include: chains/vo_phase_correlation_arc.yaml
+    vars: {dataset: "${dataset}"}
+    inputs: {image: data.down, start: data.groundtruth}
   - id: trajectory
     type: io.tum_sink
     params: {path: "${out}/trajectory.tum"}
-    inputs: {pose: odom.pose}
+    inputs: {pose: down.pose}

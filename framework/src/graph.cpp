@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -19,7 +20,10 @@ std::string SourceLocation::str() const {
   return s;
 }
 
-std::string Diagnostic::str() const { return where.str() + ": error: " + message; }
+std::string Diagnostic::str() const {
+  return where.str() + ": error: " + message +
+         (where.included_from.empty() ? "" : " [included from " + where.included_from + "]");
+}
 
 namespace {
 std::string join_diagnostics(const std::vector<Diagnostic>& d) {
@@ -91,39 +95,41 @@ std::vector<Diagnostic> duplicate_yaml_keys(const std::string& yaml, const std::
 
 namespace {
 
+// Parses a graph file and, recursively, the subgraph files it includes, into one flat GraphSpec.
+// Every file is parsed in its own Scope: its own variables (nothing leaks in or out; an include
+// passes values explicitly), its own file for locations, and an id prefix ("down.") for its nodes.
 class Parser {
  public:
   Parser(std::string file, const GraphOptions& options) : file_(std::move(file)), options_(options) {}
 
   SourceLocation at(const YAML::Node& n) const {
     const YAML::Mark m = n.Mark();
-    if (m.is_null()) return {file_, 0, 0};
-    return {file_, m.line + 1, m.column + 1};
+    SourceLocation loc{s_->file, 0, 0, s_->included_from};
+    if (m.is_null()) return loc;
+    loc.line = m.line + 1;
+    loc.column = m.column + 1;
+    return loc;
   }
   void error(const SourceLocation& where, std::string msg) { diags_.push_back({where, std::move(msg)}); }
 
   GraphSpec parse(const YAML::Node& root) {
     GraphSpec g;
     g.file = file_;
+    Scope top;
+    top.file = file_;
+    for (const auto& [k, v] : options_.vars) {
+      if (k.find('.') == std::string::npos) top.overrides[k] = {v, "--var"};
+    }
+    s_ = &top;
     collect_duplicate_keys(root, file_, diags_, 0);
     if (!root.IsMap()) {
       error(at(root), "a graph file must be a mapping with keys 'nodes' (required), 'name', "
                       "'description', 'vars'");
       throw GraphError(diags_);
     }
-    static const std::set<std::string> kTop = {"name", "description", "vars", "nodes",
-                                               "max_degraded"};
-    for (const auto& kv : root) {
-      const std::string name = key(kv.first);
-      if (!kTop.count(name)) {
-        error(at(kv.first), "unknown top-level key '" + name +
-                                "' (expected one of: name, description, vars, nodes, "
-                                "max_degraded)");
-      }
-    }
     if (root["name"]) g.name = scalar(root["name"], "name");
     if (root["description"]) g.description = scalar(root["description"], "description");
-    parse_vars(root["vars"], g);
+    parse_body(root, g);
     if (const YAML::Node m = root["max_degraded"]) {
       const std::string text = scalar(m, "max_degraded");
       char* end = nullptr;
@@ -134,6 +140,63 @@ class Parser {
         g.max_degraded = v;
       }
     }
+    resolve_edges(g);
+    apply_sets(g);
+    check_unused_vars();
+    if (!diags_.empty()) throw GraphError(diags_);
+    return g;
+  }
+
+ private:
+  struct Override {
+    std::string value;
+    std::string origin;  // "--var", or where the including graph set it
+  };
+  // A variable whose default is a value in a YAML file, e.g. the camera height in a dataset's
+  // dataset.yaml:  height: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.2}
+  struct FileVar {
+    std::string name, from, key, fallback;
+    bool has_fallback = false;
+    SourceLocation where;
+  };
+  struct Scope {
+    std::string file;           // for locations and relative paths
+    std::string prefix;         // "" for the top graph, "down." for the nodes of include 'down'
+    std::string included_from;  // "graphs/a.yaml:25:5", see SourceLocation
+    std::map<std::string, Override> overrides;  // --var and the include entry's vars:
+    std::map<std::string, std::string> vars, declared;
+    std::set<std::string> used;
+    std::vector<FileVar> file_vars;
+  };
+  struct Instance {  // one include, by its full id ("down", "a.b")
+    std::string file;
+    std::vector<std::string> inputs, outputs;
+    std::set<std::string> optional;  // inputs that may stay unconnected: their edges are left out
+  };
+
+  // The keys shared by a graph and a subgraph file; a subgraph may have `inputs` and `outputs`,
+  // the top graph `max_degraded`.
+  void parse_body(const YAML::Node& root, GraphSpec& g) {
+    const bool sub = !s_->prefix.empty();
+    static const std::set<std::string> kTop = {"name", "description", "vars", "nodes",
+                                               "max_degraded", "inputs", "outputs"};
+    for (const auto& kv : root) {
+      const std::string name = key(kv.first);
+      if (!kTop.count(name)) {
+        error(at(kv.first), "unknown top-level key '" + name +
+                                "' (expected one of: name, description, vars, nodes, " +
+                                (sub ? "inputs, outputs)" : "max_degraded)"));
+      } else if (sub && name == "max_degraded") {
+        error(at(kv.first), "'max_degraded' belongs to the top graph, not to a subgraph");
+      } else if (!sub && (name == "inputs" || name == "outputs")) {
+        error(at(kv.first), "this file is a subgraph (it declares '" + name +
+                                "'): include it from a graph with '- id: NAME' 'include: " +
+                                std::filesystem::path(s_->file).filename().string() +
+                                "' (docs/graph_yaml.md \"Subgraphs\")");
+      }
+    }
+    parse_vars(root["vars"], g);
+    if (sub) parse_interface(root);
     const YAML::Node nodes = root["nodes"];
     if (!nodes) {
       error(at(root), "missing key 'nodes': a graph needs a list of nodes");
@@ -142,13 +205,76 @@ class Parser {
     } else {
       for (const auto& n : nodes) parse_node(n, g);
     }
-    apply_sets(g);
-    check_unused_vars(g);
-    if (!diags_.empty()) throw GraphError(diags_);
-    return g;
+    if (sub) parse_outputs(root);
+    // Which --var this scope took: declared here, or used here as ${name} without a default.
+    for (const auto& [k, v] : options_.vars) {
+      if (k.size() <= s_->prefix.size() || k.compare(0, s_->prefix.size(), s_->prefix) != 0) continue;
+      const std::string local = k.substr(s_->prefix.size());
+      if (local.find('.') != std::string::npos) continue;
+      if (s_->declared.count(local) || s_->used.count(local)) consumed_vars_.insert(k);
+    }
+    for (const auto& [name, v] : s_->declared) {
+      all_vars_.push_back(s_->prefix + name);
+      declared_full_.insert(s_->prefix + name);
+    }
+    // As the nodes see them: a value that uses other variables is expanded (errors are the
+    // nodes' to report, where the variable is used).
+    const std::size_t reported = diags_.size();
+    const std::set<std::string> used = s_->used;
+    for (const auto& [name, v] : s_->vars) g.vars[s_->prefix + name] = substitute(v, {});
+    diags_.resize(reported);
+    s_->used = used;
   }
 
- private:
+  // A subgraph's `inputs:` (name: description) become the pseudo-node `inputs` of its edges.
+  void parse_interface(const YAML::Node& root) {
+    Instance& inst = instances_[instance_id()];
+    const YAML::Node in = root["inputs"];
+    if (!in || in.IsNull()) return;
+    if (!in.IsMap()) {
+      error(at(in), "'inputs' of a subgraph must be a mapping name: description");
+      return;
+    }
+    for (const auto& kv : in) {
+      const std::string name = key(kv.first);
+      inst.inputs.push_back(name);
+      if (kv.second.IsMap()) {  // {doc: ..., optional: true}
+        for (const auto& d : kv.second) {
+          const std::string k = key(d.first);
+          if (k == "optional") {
+            const std::string v = scalar(d.second, "optional");
+            if (v == "true") inst.optional.insert(name);
+            else if (v != "false") error(at(d.second), "optional must be true or false, got '" + v + "'");
+          } else if (k != "doc") {
+            error(at(d.first), "unknown key '" + k + "' in input '" + name + "' (expected: doc, optional)");
+          }
+        }
+      } else if (!kv.second.IsScalar() && !kv.second.IsNull()) {
+        error(at(kv.second), "input '" + name + "' is described by a text or {doc: ..., optional: true}");
+      }
+    }
+  }
+  void parse_outputs(const YAML::Node& root) {
+    Instance& inst = instances_[instance_id()];
+    const YAML::Node out = root["outputs"];
+    if (!out || out.IsNull()) return;
+    if (!out.IsMap()) {
+      error(at(out), "'outputs' of a subgraph must be a mapping name: node.port");
+      return;
+    }
+    for (const auto& kv : out) {
+      const std::string name = key(kv.first);
+      const std::string target = scalar(kv.second, "outputs." + name);
+      if (target.rfind('.') == std::string::npos) {
+        error(at(kv.second), "output '" + name + "': expected 'node.port', got '" + target + "'");
+        continue;
+      }
+      inst.outputs.push_back(name);
+      aliases_[s_->prefix + name] = s_->prefix + target;
+    }
+  }
+  std::string instance_id() const { return s_->prefix.substr(0, s_->prefix.size() - 1); }
+
   // A mapping key; anything but a plain scalar is reported here (and yields "").
   std::string key(const YAML::Node& k) {
     if (k.IsScalar()) return k.Scalar();
@@ -165,6 +291,7 @@ class Parser {
   }
 
   void parse_vars(const YAML::Node& vars, GraphSpec& g) {
+    Scope& s = *s_;
     if (vars) {
       if (!vars.IsMap()) {
         error(at(vars), "'vars' must be a mapping of name: default value");
@@ -179,28 +306,26 @@ class Parser {
                                      "' must be a single value or {from: FILE, key: a.b.0}");
             continue;
           }
-          vars_[key(kv.first)] = kv.second.Scalar();
+          s.vars[key(kv.first)] = kv.second.Scalar();
         }
       }
     }
-    for (const auto& fv : file_vars_) vars_.erase(fv.name);
-    declared_ = vars_;
-    for (const auto& fv : file_vars_) declared_[fv.name] = "";
-    for (const auto& [k, v] : options_.vars) vars_[k] = v;
-    // Variables read from a file, once the plain ones (and --var) are known: `from` may name them.
-    for (const auto& fv : file_vars_) {
-      if (!options_.vars.count(fv.name)) resolve_file_var(fv, g);
+    for (const auto& fv : s.file_vars) s.vars.erase(fv.name);
+    s.declared = s.vars;
+    for (const auto& fv : s.file_vars) s.declared[fv.name] = "";
+    for (const auto& [k, o] : s.overrides) s.vars[k] = o.value;
+    // Variables read from a file, once the plain ones (and overrides) are known: `from` may name
+    // them. An overridden one is still looked up, to say when it contradicts the file.
+    for (const auto& fv : s.file_vars) {
+      const auto o = s.overrides.find(fv.name);
+      if (o == s.overrides.end()) {
+        resolve_file_var(fv, g);
+      } else {
+        note_contradiction(fv, o->second, g);
+      }
     }
-    g.vars = vars_;
   }
 
-  // A variable whose default is a value in a YAML file, e.g. the camera height in a dataset's
-  // dataset.yaml:  down_height: {from: "${dataset}/dataset.yaml", key: cameras.down.position_body.2}
-  struct FileVar {
-    std::string name, from, key, fallback;
-    bool has_fallback = false;
-    SourceLocation where;
-  };
   void parse_file_var(const std::string& name, const YAML::Node& m) {
     FileVar fv;
     fv.name = name;
@@ -214,7 +339,7 @@ class Parser {
         error(at(kv.second), "'" + k + "' of variable '" + name + "' must be a single value");
       }
     }
-    vars_[name] = "";  // an error below is reported once, not again at every use
+    s_->vars[name] = "";  // an error below is reported once, not again at every use
     if (!m["from"] || !m["key"]) {
       error(fv.where, "variable '" + name + "' read from a file needs 'from' (a YAML file) and " +
                           "'key' (a dotted path, e.g. cameras.down.position_body.2)");
@@ -227,40 +352,35 @@ class Parser {
       fv.fallback = m["default"].Scalar();
       fv.has_fallback = true;
     }
-    file_vars_.push_back(fv);
+    s_->file_vars.push_back(fv);
   }
-  void resolve_file_var(const FileVar& fv, GraphSpec& g) {
-    vars_[fv.name] = "";  // an error below is reported once, not again at every use
+
+  // The value at `fv.key` in `fv.from`. Returns false with `problem` set ("" when the file does
+  // not exist).
+  bool lookup_file_var(const FileVar& fv, std::string& value, std::string& shown,
+                       std::string& problem) {
     const std::filesystem::path given(substitute(fv.from, fv.where));
-    // As Context::resolve_path: from the working directory if it is there, else the graph's folder.
+    shown = given.string();
+    // As Context::resolve_path: from the working directory if it is there, else the file's folder.
     std::filesystem::path path = given;
     std::error_code ec;
-    if (!given.is_absolute() && !std::filesystem::exists(given, ec) && !file_.empty()) {
-      path = std::filesystem::path(file_).parent_path() / given;
+    if (!given.is_absolute() && !std::filesystem::exists(given, ec) && !s_->file.empty()) {
+      path = std::filesystem::path(s_->file).parent_path() / given;
     }
-    const std::string hint = " (or give --var " + fv.name + "=VALUE)";
     if (!std::filesystem::exists(path, ec)) {
-      if (fv.has_fallback) {
-        vars_[fv.name] = fv.fallback;
-        g.notes.push_back(fv.where.str() + ": note: variable '" + fv.name + "': " +
-                          given.string() + " does not exist, using the default '" + fv.fallback +
-                          "'" + hint);
-        return;
-      }
-      error(fv.where, "variable '" + fv.name + "' is read from " + given.string() +
-                          ", which does not exist" + hint);
-      return;
+      problem = "";
+      return false;
     }
     YAML::Node node;
     try {
       node = YAML::LoadFile(path.string());
     } catch (const YAML::Exception& e) {
-      error(fv.where, "variable '" + fv.name + "': cannot read " + path.string() + ":" +
-                          std::to_string(e.mark.line + 1) + ": " + e.msg + hint);
-      return;
+      problem = "cannot read " + path.string() + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg;
+      return false;
     }
+    const std::string dotted = substitute(fv.key, fv.where);
     std::string walked;
-    std::stringstream parts(fv.key);
+    std::stringstream parts(dotted);
     for (std::string part; std::getline(parts, part, '.');) {
       walked += (walked.empty() ? "" : ".") + part;
       YAML::Node next;
@@ -274,29 +394,65 @@ class Parser {
         next = node[part];
       }
       if (!next || next.IsNull()) {
-        error(fv.where, "variable '" + fv.name + "': " + path.string() + " has no '" + walked +
-                            "'" + hint);
-        return;
+        problem = path.string() + " has no '" + walked + "'";
+        return false;
       }
       node.reset(next);  // rebinds; `node = next` would overwrite the document's node
     }
     if (!node.IsScalar()) {
-      error(fv.where, "variable '" + fv.name + "': '" + fv.key + "' in " + path.string() +
-                          " is not a single value" + hint);
-      return;
+      problem = "'" + dotted + "' in " + path.string() + " is not a single value";
+      return false;
     }
-    vars_[fv.name] = node.Scalar();
+    value = node.Scalar();
+    return true;
   }
 
-  void check_unused_vars(const GraphSpec& g) {
+  void resolve_file_var(const FileVar& fv, GraphSpec& g) {
+    s_->vars[fv.name] = "";  // an error below is reported once, not again at every use
+    const std::string full = s_->prefix + fv.name;
+    const std::string hint = " (or give --var " + full + "=VALUE)";
+    std::string value, shown, problem;
+    if (lookup_file_var(fv, value, shown, problem)) {
+      s_->vars[fv.name] = value;
+      return;
+    }
+    if (!problem.empty()) {
+      error(fv.where, "variable '" + fv.name + "': " + problem + hint);
+    } else if (fv.has_fallback) {
+      const std::string fallback = substitute(fv.fallback, fv.where);
+      s_->vars[fv.name] = fallback;
+      g.notes.push_back(fv.where.str() + ": note: variable '" + full + "': " + shown +
+                        " does not exist, using the default '" + fallback + "'" + hint);
+    } else {
+      error(fv.where, "variable '" + fv.name + "' is read from " + shown +
+                          ", which does not exist" + hint);
+    }
+  }
+
+  // An override of a value the dataset states (the camera mounting) is what the user asked for,
+  // but never silent: a different value is a note (`furrow run` and `furrow check` print it).
+  void note_contradiction(const FileVar& fv, const Override& o, GraphSpec& g) {
+    std::string value, shown, problem;
+    if (!lookup_file_var(fv, value, shown, problem)) return;
+    char* e1 = nullptr;
+    char* e2 = nullptr;
+    const double a = std::strtod(value.c_str(), &e1);
+    const double b = std::strtod(o.value.c_str(), &e2);
+    const bool numbers = !value.empty() && !o.value.empty() && *e1 == '\0' && *e2 == '\0';
+    if (numbers ? a == b : value == o.value) return;
+    g.notes.push_back(fv.where.str() + ": note: variable '" + s_->prefix + fv.name + "' is " +
+                      o.value + " (" + o.origin + "), but " + shown + " says " + value + " at " +
+                      substitute(fv.key, fv.where) + ": the file's value is overridden");
+  }
+
+  void check_unused_vars() {
     for (const auto& [k, v] : options_.vars) {
-      if (!declared_.count(k) && !used_.count(k)) {
-        std::string known;
-        for (const auto& [name, value] : declared_) known += (known.empty() ? "" : ", ") + name;
-        error({file_, 0, 0}, "--var '" + k + "' is not a variable of this graph" +
-                                 (known.empty() ? std::string(" (it has none)")
-                                                : " (variables: " + known + ")"));
-      }
+      if (consumed_vars_.count(k)) continue;
+      std::string known;
+      for (const auto& name : all_vars_) known += (known.empty() ? "" : ", ") + name;
+      error({file_, 0, 0}, "--var '" + k + "' is not a variable of this graph" +
+                               (known.empty() ? std::string(" (it has none)")
+                                              : " (variables: " + known + ")"));
     }
   }
 
@@ -312,11 +468,22 @@ class Parser {
           return text;
         }
         const std::string name = text.substr(i + 2, end - i - 2);
-        used_.insert(name);
-        auto it = vars_.find(name);
-        if (it == vars_.end()) {
-          error(where, "unknown variable '${" + name + "}': define it under 'vars:' or pass --var " +
-                           name + "=VALUE");
+        s_->used.insert(name);
+        auto it = s_->vars.find(name);
+        if (std::find(expanding_.begin(), expanding_.end(), name) != expanding_.end()) {
+          std::string chain;
+          for (const auto& v : expanding_) chain += v + " -> ";
+          error(where, "variable '" + name + "' refers to itself: " + chain + name);
+        } else if (it != s_->vars.end() && it->second.find("${") != std::string::npos) {
+          // A variable's value may use the others ("${dataset}/calib/${camera}.yaml").
+          expanding_.push_back(name);
+          out += substitute(it->second, where);
+          expanding_.pop_back();
+        } else if (it == s_->vars.end()) {
+          error(where, "unknown variable '${" + name + "}': define it under 'vars:'" +
+                           (s_->prefix.empty() ? " or pass --var " + name + "=VALUE"
+                                               : " of this subgraph, or pass it from the including "
+                                                 "graph ('vars:' of the include)"));
         } else {
           out += it->second;
         }
@@ -351,9 +518,39 @@ class Parser {
     return s;
   }
 
+  // The id of a node entry (or include), registered; "" after an error.
+  std::string parse_id(const YAML::Node& n) {
+    const std::string id = scalar(n["id"], "id");
+    static const std::regex kId("[A-Za-z_][A-Za-z0-9_]*");
+    // A frozen graph holds the dotted ids of expanded subgraphs ("down.flow"): they are plain
+    // names joined by '.', allowed in the top graph only.
+    static const std::regex kDotted("[A-Za-z_][A-Za-z0-9_]*(\\.[A-Za-z_][A-Za-z0-9_]*)*");
+    const bool ok = std::regex_match(id, s_->prefix.empty() && !n["include"] ? kDotted : kId);
+    if (!ok) {
+      error(at(n["id"]), "node id '" + id +
+                             "' must start with a letter or '_' and hold only letters, digits, '_'");
+      return "";
+    }
+    if (!s_->prefix.empty() && id == "inputs") {
+      error(at(n["id"]), "'inputs' names the subgraph's inputs ('from: inputs.NAME'); choose "
+                         "another node id");
+      return "";
+    }
+    const std::string full = s_->prefix + id;
+    // A map, not a scan of the nodes so far: validation stays n log n (40 000-node graphs).
+    if (const auto [it, inserted] = ids_.emplace(full, at(n["id"])); !inserted) {
+      error(at(n["id"]), "duplicate node id '" + id + "' (first defined at " + it->second.str() + ")");
+    }
+    return full;
+  }
+
   void parse_node(const YAML::Node& n, GraphSpec& g) {
     if (!n.IsMap()) {
-      error(at(n), "a node entry must be a mapping with 'id' and 'type'");
+      error(at(n), "a node entry must be a mapping with 'id' and 'type' (or 'include')");
+      return;
+    }
+    if (n["include"]) {
+      parse_include(n, g);
       return;
     }
     static const std::set<std::string> kKeys = {"id", "type", "params", "inputs", "input_policy",
@@ -362,7 +559,8 @@ class Parser {
       const std::string name = key(kv.first);
       if (!kKeys.count(name)) {
         error(at(kv.first), "unknown key '" + name +
-                                "' in node entry (expected: id, type, params, inputs, input_policy, doc)");
+                                "' in node entry (expected: id, type, params, inputs, "
+                                "input_policy, doc; or id, include, vars, inputs, params, doc)");
       }
     }
     NodeSpec spec;
@@ -371,18 +569,9 @@ class Parser {
       error(at(n), "node entry without 'id'");
       return;
     }
-    spec.id = scalar(n["id"], "id");
     spec.where = at(n["id"]);
-    static const std::regex kId("[A-Za-z_][A-Za-z0-9_]*");
-    if (!std::regex_match(spec.id, kId)) {
-      error(at(n["id"]), "node id '" + spec.id +
-                             "' must start with a letter or '_' and hold only letters, digits, '_'");
-    }
-    // A map, not a scan of the nodes so far: validation stays n log n (40 000-node graphs).
-    if (const auto [it, inserted] = ids_.emplace(spec.id, spec.where); !inserted) {
-      error(at(n["id"]), "duplicate node id '" + spec.id + "' (first defined at " +
-                             it->second.str() + ")");
-    }
+    spec.id = parse_id(n);
+    if (spec.id.empty()) spec.id = s_->prefix + (n["id"].IsScalar() ? n["id"].Scalar() : "");
     if (!n["type"]) {
       error(at(n), "node '" + spec.id + "' has no 'type'");
     } else {
@@ -416,7 +605,191 @@ class Parser {
         for (const auto& kv : inputs) parse_edge(spec.id, kv.first, kv.second, g);
       }
     }
+    node_index_[spec.id] = g.nodes.size();
     g.nodes.push_back(std::move(spec));
+  }
+
+  // `- id: down` `include: chains/camera.yaml` `vars: {...}` `inputs: {...}` `params: {...}`:
+  // the subgraph's nodes join the graph as down.<id>, its outputs are down.<output>.
+  void parse_include(const YAML::Node& n, GraphSpec& g) {
+    static const std::set<std::string> kKeys = {"id", "include", "vars", "inputs", "params", "doc"};
+    for (const auto& kv : n) {
+      const std::string name = key(kv.first);
+      if (!kKeys.count(name)) {
+        error(at(kv.first), "unknown key '" + name + "' in an include entry (expected: id, "
+                                "include, vars, inputs, params, doc)" +
+                                (name == "type" ? "; a node entry has either 'type' or 'include'"
+                                                : ""));
+      }
+    }
+    if (!n["id"]) {
+      error(at(n), "include entry without 'id' (its nodes are named ID.node)");
+      return;
+    }
+    const std::string id = parse_id(n);
+    if (id.empty()) return;
+    const SourceLocation here = at(n["include"]);
+    const std::string given = scalar(n["include"], "include");
+    // Relative to the including file, as a C #include or a ROS 2 launch include.
+    std::filesystem::path path(given);
+    if (path.is_relative() && !s_->file.empty() && std::filesystem::exists(s_->file)) {
+      path = std::filesystem::path(s_->file).parent_path() / path;
+    }
+    path = path.lexically_normal();
+    std::error_code ec;
+    const std::string canonical = std::filesystem::weakly_canonical(path, ec).string();
+    if (std::find(stack_.begin(), stack_.end(), canonical) != stack_.end() ||
+        (s_->prefix.empty() && !file_.empty() &&
+         std::filesystem::weakly_canonical(file_, ec).string() == canonical)) {
+      std::string chain;
+      for (const auto& f : stack_) chain += f + " -> ";
+      error(here, "include cycle: " + chain + canonical + " (a subgraph may not include itself)");
+      return;
+    }
+    if (stack_.size() >= 16) {
+      error(here, "includes nested more than 16 deep");
+      return;
+    }
+    std::ifstream in(path);
+    if (!in) {
+      error(here, "cannot open subgraph file " + path.string() + " (a relative path is taken "
+                  "from the including file's folder)");
+      return;
+    }
+    std::stringstream text;
+    text << in.rdbuf();
+    Scope child;
+    child.file = path.string();
+    child.prefix = id + ".";
+    child.included_from = here.str() + (s_->included_from.empty() ? "" : " <- " + s_->included_from);
+    YAML::Node root;
+    try {
+      root = YAML::Load(text.str());
+    } catch (const YAML::ParserException& ex) {
+      error({child.file, ex.mark.line + 1, ex.mark.column + 1, child.included_from},
+            "YAML syntax error: " + ex.msg);
+      return;
+    }
+    // The include entry's own keys are read in the including scope.
+    std::map<std::string, std::pair<std::string, SourceLocation>> bindings, values;
+    read_mapping(n["inputs"], "inputs", bindings);
+    read_mapping(n["vars"], "vars", values);
+    // `vars: {camera.height: ...}` reaches a subgraph that this one includes, as --var does.
+    for (const auto& [k, v] : values) {
+      const Override o{v.first, "set at " + v.second.str()};
+      if (k.find('.') == std::string::npos) {
+        child.overrides[k] = o;
+      } else {
+        nested_vars_[child.prefix + k] = {o, v.second, false};
+      }
+    }
+    for (auto& [k, nv] : nested_vars_) {
+      if (k.size() > child.prefix.size() && k.compare(0, child.prefix.size(), child.prefix) == 0 &&
+          k.find('.', child.prefix.size()) == std::string::npos) {
+        child.overrides[k.substr(child.prefix.size())] = nv.value;
+        nv.taken = true;
+      }
+    }
+    for (const auto& [k, v] : options_.vars) {
+      if (k.size() > child.prefix.size() && k.compare(0, child.prefix.size(), child.prefix) == 0 &&
+          k.find('.', child.prefix.size()) == std::string::npos) {
+        child.overrides[k.substr(child.prefix.size())] = {v, "--var"};
+      }
+    }
+    std::map<std::string, ParamSetting> params;
+    if (const YAML::Node p = n["params"]; p && !p.IsNull()) {
+      if (!p.IsMap()) {
+        error(at(p), "'params' of include '" + id + "' must be a mapping node.param: value");
+      } else {
+        for (const auto& kv : p) {
+          ParamSetting st = setting(kv.second);
+          st.where = at(kv.first);
+          params[key(kv.first)] = std::move(st);
+        }
+      }
+    }
+    const std::string parent_prefix = s_->prefix;
+    instances_[id].file = child.file;
+    g.subgraphs[id] = child.file;
+    Scope* parent = s_;
+    s_ = &child;
+    stack_.push_back(canonical);
+    collect_duplicate_keys(root, child.file, diags_, 0);
+    for (std::size_t i = diags_.size(); i-- > 0 && diags_[i].where.file == child.file;) {
+      diags_[i].where.included_from = child.included_from;
+    }
+    if (!root.IsMap()) {
+      error(at(root), "a subgraph file must be a mapping with 'nodes', and 'inputs', 'outputs', "
+                      "'vars' as needed");
+    } else {
+      parse_body(root, g);
+    }
+    stack_.pop_back();
+    s_ = parent;
+    const Instance& inst = instances_[id];
+    const std::string what = "subgraph '" + id + "' (" + child.file + ")";
+    for (const auto& [k, v] : values) {
+      if (k.find('.') != std::string::npos) {
+        const auto nv = nested_vars_.find(child.prefix + k);
+        if (nv != nested_vars_.end() && !(nv->second.taken && declared_full_.count(nv->first))) {
+          std::string known;
+          for (const auto& name : all_vars_) {
+            if (name.compare(0, child.prefix.size(), child.prefix) == 0 &&
+                name.find('.', child.prefix.size()) != std::string::npos) {
+              known += (known.empty() ? "" : ", ") + name.substr(child.prefix.size());
+            }
+          }
+          error(v.second, "'" + k + "' is not a variable of a subgraph included by " + what +
+                              (known.empty() ? "" : " (variables: " + known + ")"));
+        }
+        continue;
+      }
+      if (!child.declared.count(k)) {
+        std::string known;
+        for (const auto& [name, d] : child.declared) known += (known.empty() ? "" : ", ") + name;
+        error(v.second, what + " has no variable '" + k + "'" +
+                            (known.empty() ? " (it has none)" : " (variables: " + known + ")"));
+      }
+    }
+    for (const auto& [k, v] : bindings) {
+      if (std::find(inst.inputs.begin(), inst.inputs.end(), k) == inst.inputs.end()) {
+        error(v.second, what + " has no input '" + k + "' (inputs: " + join(inst.inputs) + ")");
+        continue;
+      }
+      aliases_[child.prefix + "inputs." + k] = parent_prefix + v.first;
+    }
+    for (const auto& name : inst.inputs) {
+      if (!bindings.count(name) && !inst.optional.count(name)) {
+        error(at(n["id"]), "input '" + name + "' of " + what + " is not connected: give it "
+                           "under 'inputs:' of the include");
+      }
+    }
+    for (auto& [k, st] : params) {
+      const std::size_t dot = k.rfind('.');
+      const auto it = dot == std::string::npos ? node_index_.end()
+                                               : node_index_.find(child.prefix + k.substr(0, dot));
+      if (it == node_index_.end()) {
+        error(st.where, "'" + k + "' is not node.param of a node in " + what);
+        continue;
+      }
+      g.nodes[it->second].params[k.substr(dot + 1)] = std::move(st);
+    }
+  }
+
+  void read_mapping(const YAML::Node& m, const std::string& what,
+                    std::map<std::string, std::pair<std::string, SourceLocation>>& out) {
+    if (!m || m.IsNull()) return;
+    if (!m.IsMap()) {
+      error(at(m), "'" + what + "' of an include must be a mapping name: value");
+      return;
+    }
+    for (const auto& kv : m) out[key(kv.first)] = {scalar(kv.second, what + "." + key(kv.first)), at(kv.second)};
+  }
+
+  static std::string join(const std::vector<std::string>& v) {
+    std::string s;
+    for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+    return s.empty() ? "none" : s;
   }
 
   void parse_edge(const std::string& to_node, const YAML::Node& key, const YAML::Node& value,
@@ -470,34 +843,73 @@ class Parser {
       error(at(value), "input '" + e.to_port + "' must be 'node.port' or a mapping with 'from'");
       return;
     }
-    const std::size_t dot = from.find('.');
-    if (dot == std::string::npos || dot == 0 || dot + 1 == from.size()) {
+    const std::size_t dot = from.rfind('.');
+    if (dot == std::string::npos || dot == 0 || dot + 1 == from.size() || from.front() == '.') {
       error(at(value), "input '" + e.to_port + "' of node '" + to_node + "': expected 'node.port', got '" +
                            from + "'");
       return;
     }
-    e.from_node = from.substr(0, dot);
-    e.from_port = from.substr(dot + 1);
+    // Split once every include is known (an output may be used before its include is listed).
+    e.from_node = s_->prefix + from;
     g.edges.push_back(std::move(e));
+  }
+
+  // Follows subgraph outputs and inputs to the node port they stand for, then splits node.port.
+  void resolve_edges(GraphSpec& g) {
+    std::vector<EdgeSpec> edges;
+    edges.reserve(g.edges.size());
+    for (EdgeSpec& e : g.edges) {
+      std::string from = std::move(e.from_node);
+      bool dropped = false;
+      for (int hops = 0; hops < 64; ++hops) {
+        const auto it = aliases_.find(from);
+        if (it == aliases_.end()) break;
+        from = it->second;
+      }
+      const std::size_t dot = from.rfind('.');
+      e.from_node = from.substr(0, dot);
+      e.from_port = from.substr(dot + 1);
+      if (const auto inst = instances_.find(e.from_node); inst != instances_.end()) {
+        error(e.where, "subgraph '" + e.from_node + "' (" + inst->second.file + ") has no output '" +
+                           e.from_port + "' (outputs: " + join(inst->second.outputs) + ")");
+        dropped = true;
+      } else if (e.from_node.size() > 7 &&
+                 e.from_node.compare(e.from_node.size() - 7, 7, ".inputs") == 0) {
+        const auto in = instances_.find(e.from_node.substr(0, e.from_node.size() - 7));
+        if (in != instances_.end()) {
+          // Declared but unbound inputs were reported at the include.
+          if (std::find(in->second.inputs.begin(), in->second.inputs.end(), e.from_port) ==
+              in->second.inputs.end()) {
+            error(e.where, "this subgraph has no input '" + e.from_port + "' (declared under "
+                           "'inputs:': " + join(in->second.inputs) + ")");
+          }
+          dropped = true;
+        }
+      }
+      if (!dropped) edges.push_back(std::move(e));
+    }
+    g.edges = std::move(edges);
   }
 
   void apply_sets(GraphSpec& g) {
     for (const std::string& s : options_.sets) {
       const SourceLocation where{"--set " + s, 0, 0};
       const std::size_t eq = s.find('=');
-      const std::size_t dot = s.find('.');
-      if (eq == std::string::npos || dot == std::string::npos || dot > eq || dot == 0 ||
-          dot + 1 == eq) {
+      const std::size_t dot = eq == std::string::npos ? std::string::npos : s.rfind('.', eq);
+      if (eq == std::string::npos || dot == std::string::npos || dot == 0 || dot + 1 == eq) {
         error(where, "expected --set node.param=value");
         continue;
       }
       const std::string node = s.substr(0, dot);
       const std::string param = s.substr(dot + 1, eq - dot - 1);
       const std::string value = s.substr(eq + 1);
-      auto it = std::find_if(g.nodes.begin(), g.nodes.end(),
-                             [&](const NodeSpec& n) { return n.id == node; });
-      if (it == g.nodes.end()) {
-        error(where, "no node '" + node + "' in this graph");
+      auto it = node_index_.find(node);
+      if (it == node_index_.end()) {
+        const auto inst = instances_.find(node);
+        error(where, inst == instances_.end()
+                         ? "no node '" + node + "' in this graph"
+                         : "'" + node + "' is a subgraph (" + inst->second.file +
+                               "): name one of its nodes, --set " + node + ".NODE." + param + "=...");
         continue;
       }
       YAML::Node parsed;
@@ -515,17 +927,29 @@ class Parser {
         st.raw = value;
       }
       st.where = where;
-      it->params[param] = st;
+      g.nodes[it->second].params[param] = st;
     }
   }
 
   std::string file_;
   const GraphOptions& options_;
+  Scope* s_ = nullptr;
   std::vector<Diagnostic> diags_;
-  std::map<std::string, std::string> vars_, declared_;
-  std::set<std::string> used_;
-  std::vector<FileVar> file_vars_;
+  std::set<std::string> consumed_vars_;
+  std::vector<std::string> all_vars_;
   std::map<std::string, SourceLocation> ids_;
+  std::map<std::string, std::size_t> node_index_;
+  std::map<std::string, Instance> instances_;
+  std::map<std::string, std::string> aliases_;  // "down.flow" -> "down.project.flow"
+  std::vector<std::string> stack_;  // canonical paths of the files being included
+  std::vector<std::string> expanding_;  // variables being substituted into each other
+  struct NestedVar {
+    Override value;
+    SourceLocation where;
+    bool taken = false;  // a subgraph of that name was included
+  };
+  std::map<std::string, NestedVar> nested_vars_;  // "down.camera.height" from an include's vars:
+  std::set<std::string> declared_full_;
 };
 
 GraphSpec parse_root(const std::string& text, const std::string& file, const GraphOptions& options) {
@@ -1054,12 +1478,37 @@ std::string to_dot(const ValidatedGraph& g) {
   std::ostringstream os;
   os << "digraph \"" << esc(g.spec.name.empty() ? "furrow" : g.spec.name) << "\" {\n";
   os << "  rankdir=LR;\n  node [shape=box, style=rounded, fontname=\"Helvetica\"];\n";
-  for (const auto& n : g.nodes) {
-    const ContractInfo& c = n.type->info->contract;
-    os << "  \"" << esc(n.id) << "\" [label=\"" << esc(n.id) << "\\n" << esc(c.type_name) << "\"";
-    if (c.kind == NodeKind::kSource) os << ", shape=cds";
-    os << "];\n";
-  }
+  // One cluster per subgraph, nested as the includes are; a node belongs to the include its id
+  // is prefixed with.
+  const auto owner = [&](const std::string& id) {
+    const std::size_t dot = id.rfind('.');
+    const std::string p = dot == std::string::npos ? "" : id.substr(0, dot);
+    return g.spec.subgraphs.count(p) ? p : std::string();
+  };
+  std::map<std::string, std::vector<std::string>> children;  // include -> includes inside it
+  for (const auto& [id, file] : g.spec.subgraphs) children[owner(id)].push_back(id);
+  std::map<std::string, std::vector<const ValidatedNode*>> members;
+  for (const auto& n : g.nodes) members[owner(n.id)].push_back(&n);
+  const std::function<void(const std::string&, const std::string&)> emit =
+      [&](const std::string& scope, const std::string& indent) {
+        for (const ValidatedNode* n : members[scope]) {
+          const ContractInfo& c = n->type->info->contract;
+          os << indent << "\"" << esc(n->id) << "\" [label=\""
+             << esc(scope.empty() ? n->id : n->id.substr(scope.size() + 1)) << "\\n"
+             << esc(c.type_name) << "\"";
+          if (c.kind == NodeKind::kSource) os << ", shape=cds";
+          os << "];\n";
+        }
+        for (const std::string& sub : children[scope]) {
+          os << indent << "subgraph \"cluster_" << esc(sub) << "\" {\n"
+             << indent << "  label=\"" << esc(sub) << " ("
+             << esc(std::filesystem::path(g.spec.subgraphs.at(sub)).filename().string())
+             << ")\"; style=dashed;\n";
+          emit(sub, indent + "  ");
+          os << indent << "}\n";
+        }
+      };
+  emit("", "  ");
   for (const auto& e : g.edges) {
     const ContractInfo& sc = g.nodes[e.from].type->info->contract;
     const ContractInfo& dc = g.nodes[e.to].type->info->contract;

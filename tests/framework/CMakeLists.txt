@@ -63,12 +63,11 @@ furrow_add_test(test_framework_typed_outputs SOURCES test_typed_outputs.cpp LIBS
 # Crash isolation and output durability through the real binary (fixture "faults" plugin).
 furrow_add_test(test_framework_faults SOURCES test_faults.cpp LIBS Furrow::furrow)
 furrow_add_test(test_framework_output_file SOURCES test_output_file.cpp LIBS Furrow::furrow)
-# graphs/field_test.yaml's copies (A/B variants, onboard, closed loop, tractor/station halves) keep
-# its chain's parameters; parser only, no plugin.
-furrow_add_test(test_framework_graph_chain_copies SOURCES test_graph_chain_copies.cpp LIBS Furrow::furrow)
+# Subgraphs (include:) and every ready graph in graphs/ validated against the plugins.
+furrow_add_test(test_framework_graph_include SOURCES test_graph_include.cpp LIBS Furrow::furrow)
 # Header-only helpers (furrow/angle.hpp, furrow/clock.hpp): no libfurrow.
 furrow_add_test(test_framework_headers SOURCES test_angle.cpp test_clock.cpp LIBS furrow_headers)
-foreach(_t loader graph harness executor cli typed_outputs faults output_file)
+foreach(_t loader graph graph_include harness executor cli typed_outputs faults output_file)
   target_compile_definitions(test_framework_${_t} PRIVATE ${_fw_defs})
   if(TARGET furrow_util)
     add_dependencies(test_framework_${_t} furrow_util)
@@ -76,6 +75,12 @@ foreach(_t loader graph harness executor cli typed_outputs faults output_file)
 endforeach()
 add_dependencies(test_framework_loader ${_fixture_targets})
 add_dependencies(test_framework_cli furrow)
+# ReadyGraphs.AllValidate loads every plugin the ready graphs use.
+foreach(_p actuation capture control fusion io sim stereo undistort vo python)
+  if(TARGET furrow_${_p})
+    add_dependencies(test_framework_graph_include furrow_${_p})
+  endif()
+endforeach()
 add_dependencies(test_framework_faults furrow furrow_plugin_scanner ${_fixture_targets})
 add_dependencies(test_framework_loader furrow_plugin_scanner)
 
@@ -96,5 +101,5 @@ endif()
 # the sanitizer build in setup.sh.
 set(_fw_tests test_framework_loader test_framework_graph test_framework_harness
     test_framework_executor test_framework_cli test_framework_typed_outputs test_framework_headers
-    test_framework_graph_chain_copies test_framework_faults test_framework_output_file)
+    test_framework_graph_include test_framework_faults test_framework_output_file)
 add_custom_target(furrow_framework_tests DEPENDS ${_fw_tests} furrow furrow_util ${_fixture_targets})

@@ -10,6 +10,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "furrow/node.hpp"
@@ -19,9 +20,15 @@
 namespace furrow {
 
 struct SourceLocation {
+  SourceLocation() = default;
+  SourceLocation(std::string file_, int line_ = 0, int column_ = 0, std::string included_from_ = {})
+      : file(std::move(file_)), line(line_), column(column_), included_from(std::move(included_from_)) {}
   std::string file;
   int line = 0;    // 1-based; 0 = unknown
   int column = 0;  // 1-based
+  // In a subgraph file: where it was included, "graphs/a.yaml:25:14" (nested: "inner <- outer").
+  // Diagnostic::str() appends it; str() does not.
+  std::string included_from;
   std::string str() const;  // "file:line:col"
 };
 
@@ -79,9 +86,11 @@ struct GraphSpec {
   std::filesystem::path file;  // "" for graphs from strings
   std::string name;
   std::string description;
-  std::map<std::string, std::string> vars;  // after --var overrides
-  std::vector<NodeSpec> nodes;
+  std::map<std::string, std::string> vars;  // after --var overrides; a subgraph's as down.height
+  std::vector<NodeSpec> nodes;  // subgraphs expanded: an included node's id is "down.flow"
   std::vector<EdgeSpec> edges;
+  // Every include by its full id ("down", "a.b" for one nested in a) -> its file. For `furrow dot`.
+  std::map<std::string, std::string> subgraphs;
   // Top-level `max_degraded`: the run fails when a node had no usable output (Context::degraded)
   // on more than this share of its calls; `furrow run --max-degraded` overrides it.
   std::optional<double> max_degraded;
@@ -92,8 +101,8 @@ struct GraphSpec {
 };
 
 struct GraphOptions {
-  std::map<std::string, std::string> vars;  // --var name=value
-  std::vector<std::string> sets;            // --set node.param=value
+  std::map<std::string, std::string> vars;  // --var name=value; down.name for include 'down'
+  std::vector<std::string> sets;            // --set node.param=value (down.flow.param)
 };
 
 // Parses YAML into a GraphSpec: syntax, structure, ${var} substitution, --set overrides.
