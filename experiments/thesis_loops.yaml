@@ -26,17 +26,14 @@ datasets:
     scenario: ../scenarios/thesis_loop_textured.yaml
     seed: 41
     seed_per_repeat: true
-    var: {down_height: "0.50", down_ahead: "-0.15"}
   - name: loop_cut_grass
     scenario: ../scenarios/thesis_loop_cut_grass.yaml
     seed: 43
     seed_per_repeat: true
-    var: {down_height: "0.50", down_ahead: "-0.15"}
   - name: cut_grass_no_wind
     scenario: ../scenarios/thesis_budget/grass_no_grass_motion.yaml
     seed: 43
     seed_per_repeat: true
-    var: {down_height: "0.50", down_ahead: "-0.15"}
 repeats: 2
 metrics: [final_percent, final_error_m, ate_unaligned_mean_m, ate_unaligned_max_m]
 compare: [thesis_vo_two_camera, ours_vo_two_camera]

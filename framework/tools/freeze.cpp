@@ -83,6 +83,10 @@ std::string freeze_graph(const ValidatedGraph& graph, const FreezeInfo& info) {
         n.type->plugin_path.empty() ? std::string("(built in)") : n.type->plugin_path;
   }
   for (const auto& [t, path] : types) header << "#   " << t << ": " << path << "\n";
+  if (!spec.subgraphs.empty()) {
+    header << "# Subgraphs expanded (their nodes are ID.node):\n";
+    for (const auto& [id, file] : spec.subgraphs) header << "#   " << id << ": " << file << "\n";
+  }
 
   YAML::Emitter out;
   out.SetDoublePrecision(17);

@@ -176,6 +176,46 @@ TEST_F(Cli, FreezePinsPathsRelativeToTheGraphFolder) {
   EXPECT_EQ(count_lines(slurp(gdir / "results" / "v.csv")), 4u);
 }
 
+// A graph with a subgraph freezes to the expanded graph (dotted ids, no include), which runs to
+// the same packets; --set and --var reach the included nodes and variables.
+TEST_F(Cli, FreezeExpandsSubgraphs) {
+  const fs::path gdir = dir_ / "graphs";
+  fs::create_directories(gdir / "chains");
+  std::ofstream(gdir / "chains" / "twice.yaml")
+      << "inputs: {in: x}\noutputs: {out: s2.out}\nvars: {gain: \"2\"}\nnodes:\n"
+         "  - id: s1\n    type: util.scale\n    params: {gain: \"${gain}\"}\n    inputs: {in: inputs.in}\n"
+         "  - id: s2\n    type: util.scale\n    inputs: {in: s1.out}\n";
+  std::ofstream(gdir / "g.yaml") << "vars: {out: o}\nnodes:\n  - id: counter\n    type: util.counter\n"
+                                    "    params: {count: 5}\n"
+                                    "  - id: a\n    include: chains/twice.yaml\n    inputs: {in: counter.out}\n"
+                                    "  - id: sink\n    type: util.csv_sink\n"
+                                    "    params: {path: \"${out}/v.csv\"}\n    inputs: {in: a.out}\n";
+  const fs::path frozen = dir_ / "frozen.yaml";
+  const std::vector<std::string> opts = {"--var", "a.gain=3", "--set", "a.s2.offset=1"};
+  std::vector<std::string> args = {"freeze", (gdir / "g.yaml").string()};
+  args.insert(args.end(), opts.begin(), opts.end());
+  args.insert(args.end(), {"--var", "out=" + (dir_ / "b").string(), "-o", frozen.string()});
+  Child f = spawn(args, dir_);
+  ASSERT_EQ(wait_for(f.pid, 60), 0) << slurp(f.err_file);
+  const std::string text = slurp(frozen);
+  EXPECT_EQ(text.find("include:"), std::string::npos) << text;
+  EXPECT_NE(text.find("#   a: " + (gdir / "chains" / "twice.yaml").string()), std::string::npos) << text;
+  EXPECT_NE(text.find("id: a.s1"), std::string::npos) << text;
+  EXPECT_NE(text.find("in: a.s1.out"), std::string::npos) << text;
+  EXPECT_NE(text.find("gain: 3"), std::string::npos) << text;
+  args = {"run", (gdir / "g.yaml").string()};
+  args.insert(args.end(), opts.begin(), opts.end());
+  args.insert(args.end(), {"--var", "out=" + (dir_ / "a").string()});
+  Child a = spawn(args, dir_);
+  ASSERT_EQ(wait_for(a.pid, 60), 0) << slurp(a.err_file);
+  Child b = spawn({"run", frozen.string()}, dir_);
+  ASSERT_EQ(wait_for(b.pid, 60), 0) << slurp(b.err_file);
+  const std::string csv = slurp(dir_ / "a" / "v.csv");
+  EXPECT_EQ(count_lines(csv), 6u);
+  EXPECT_NE(csv.find(",Scalar,7"), std::string::npos) << csv;  // s2(s1(2)) = 1 * (3 * 2) + 1
+  EXPECT_EQ(csv, slurp(dir_ / "b" / "v.csv"));
+}
+
 TEST_F(Cli, FreezeOfAnInvalidGraphExits2AndWritesNothing) {
   const fs::path frozen = dir_ / "never.yaml";
   Child f = spawn({"freeze", "graphs/hello.yaml", "--set", "scale.gian=2", "-o", frozen.string()},

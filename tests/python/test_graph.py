@@ -35,7 +35,7 @@ class Graphs(unittest.TestCase):
     def test_invalid_graph_lists_every_problem_with_its_place(self):
         with self.assertRaises(furrow.GraphError) as e:
             furrow.Graph(graph("vo_klt_icr.yaml"), vars={"dataset": DATASET, "out": out_dir("bad")},
-                         set={"flow.max_featurez": 1, "project.height": -1})
+                         set={"flow.max_featurez": 1, "camera.project.height": -1})
         diags = e.exception.diagnostics
         self.assertEqual(len(diags), 2, diags)
         self.assertTrue(any("did you mean 'max_features'" in d for d in diags), diags)

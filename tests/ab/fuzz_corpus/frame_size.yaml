@@ -17,17 +17,17 @@ datasets:
     scenario: ../scenarios/frame_size_640.yaml
     seed: 12
     seed_per_repeat: true
-    set: {undistort.width: 640, undistort.height: 480}
+    set: {camera.undistort.width: 640, camera.undistort.height: 480}
   - name: px320
     scenario: ../scenarios/frame_size_320.yaml
     seed: 12
     seed_per_repeat: true
-    set: {undistort.width: 320, undistort.height: 240}
+    set: {camera.undistort.width: 320, camera.undistort.height: 240}
   - name: px160
     scenario: ../scenarios/frame_size_160.yaml
     seed: 12
     seed_per_repeat: true
-    set: {undistort.width: 160, undistort.height: 120}
+    set: {camera.undistort.width: 160, camera.undistort.height: 120}
 repeats: 3
 metrics: [final_error_m, ate_unaligned_mean_m, rpe_percent, heading_unaligned_rmse_deg]
 compare: [fft, klt_icr]

@@ -240,8 +240,8 @@ TEST(VoNodesIntegration, TheMountingComesFromTheDataset) {
   opt.vars["dataset"] = data.string();
   const GraphSpec spec = parse_graph_file(
       fs::path(::furrow::test::source_dir()) / "graphs" / "vo_klt_icr.yaml", opt);
-  EXPECT_DOUBLE_EQ(std::stod(spec.vars.at("down_height")), 0.5);
-  EXPECT_DOUBLE_EQ(std::stod(spec.vars.at("down_ahead")), -0.15);
+  EXPECT_DOUBLE_EQ(std::stod(spec.vars.at("camera.height")), 0.5);
+  EXPECT_DOUBLE_EQ(std::stod(spec.vars.at("camera.ahead")), -0.15);
   EXPECT_TRUE(spec.notes.empty());
   for (const char* graph : {"vo_klt_icr", "vo_klt_rigid"}) {
     const Result r = run_vo(graph, data, "rover");
@@ -254,11 +254,11 @@ TEST(VoNodesIntegration, TheMountingComesFromTheDataset) {
   }
   // A --var still overrides the dataset (and so shows what ignoring the mounting costs).
   GraphOptions wrong = opt;
-  wrong.vars["down_height"] = "0.60";
+  wrong.vars["camera.height"] = "0.60";
   EXPECT_DOUBLE_EQ(std::stod(parse_graph_file(fs::path(::furrow::test::source_dir()) / "graphs" /
                                                   "vo_klt_icr.yaml",
                                               wrong)
-                                 .vars.at("down_height")),
+                                 .vars.at("camera.height")),
                    0.6);
 }
 
