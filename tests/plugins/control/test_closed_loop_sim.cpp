@@ -72,7 +72,7 @@ TEST(ClosedLoopSim, ThreePassesOnTheEstimatedPose) {
   for (const EdgeSpec& e : spec.edges) {
     if (e.to_node == "controller" && e.to_port == "pose")
       controller_on_ekf = e.from_node == "ekf" && e.from_port == "pose";
-    for (const char* est : {"controller", "ekf", "odometry", "range_bearing", "motion", "flow"}) {
+    for (const char* est : {"controller", "ekf", "down.odometry", "stereo.range_bearing", "down.motion", "down.flow"}) {
       if (e.to_node == est) {
         EXPECT_NE(e.from_node, "tiller") << est << " reads the simulator's " << e.from_port;
       }
@@ -90,7 +90,7 @@ TEST(ClosedLoopSim, ThreePassesOnTheEstimatedPose) {
   // (the station sees the ball only where the tracker has turned it).
   std::int64_t pairs = 0, not_found = 0;
   for (const NodeStats& n : rr.nodes) {
-    if (n.id != "detect") continue;
+    if (n.id != "stereo.detect") continue;
     pairs = n.calls;
     const auto it = n.counters.find("not_found");
     not_found = it == n.counters.end() ? 0 : it->second;

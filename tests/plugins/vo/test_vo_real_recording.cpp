@@ -90,9 +90,15 @@ Figures run(const std::string& graph, const std::string& motion_node = "motion")
     f.error = rr.status.message();
     return f;
   }
+  // A node by its id in the graph's own chain or inside an included one (camera.undistort,
+  // down.motion: graphs/chains/).
+  const auto is = [](const std::string& id, const std::string& name) {
+    return id == name || (id.size() > name.size() &&
+                          id.compare(id.size() - name.size() - 1, std::string::npos, "." + name) == 0);
+  };
   for (const NodeStats& n : rr.nodes) {
-    if (n.id == "undistort") f.frames_in = n.calls;
-    if (n.id == motion_node) {
+    if (is(n.id, "undistort")) f.frames_in = n.calls;
+    if (is(n.id, motion_node)) {
       f.motion_calls = n.calls;
       f.no_motion = n.degraded;
       f.reasons = n.degraded_reasons;
