@@ -7,29 +7,23 @@ description: KLT feature tracking + a rigid fit in Python (examples/python_vo/ri
 vars:
   dataset: out/datasets/small_default
   out: out/vo_klt_python
-  down_height: "0.60"
-  down_ahead: "0.75"
 nodes:
   - id: data
     type: capture.dataset
     params: {path: "${dataset}", require: [down]}
-  - id: undistort
-    type: undistort
-    params: {calibration: "${dataset}/calib/down.yaml", width: 320, height: 240}
-    inputs: {in: data.down}
+  - id: camera
+    include: ../../graphs/chains/camera.yaml
+    vars: {dataset: "${dataset}"}
+    inputs: {image: data.down, flow: flow.flow}
   # --- method ---
   - id: flow
     type: vo.klt
     params: {max_features: 200}
-    inputs: {image: undistort.out}
-  - id: project
-    type: vo.ground_projection
-    params: {model: pinhole, calibration: "${dataset}/calib/down.yaml", height: "${down_height}", ahead: "${down_ahead}"}
-    inputs: {flow: flow.flow}
+    inputs: {image: camera.image}
   - id: motion
     type: python.node          # was: vo.icr, params {heading: bisector}
     params: {module: rigid_vo.py, class: RigidVo, trim: 0.25}
-    inputs: {flow: project.flow}
+    inputs: {flow: camera.flow}
   # --- end of method ---
   - id: odom
     type: vo.odometry

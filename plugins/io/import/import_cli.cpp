@@ -903,7 +903,7 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
     info.cameras[io::kDown] = mount;
   } else {
     plan.notes.push_back("no --height: dataset.yaml has no camera mounting, so the VO graphs "
-                         "will ask for it (--var down_height=...)");
+                         "will ask for it (--var camera.height=..., down.camera.height=...)");
   }
   fail(w.finish(info));
 
