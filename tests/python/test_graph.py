@@ -14,7 +14,7 @@ class Graphs(unittest.TestCase):
         self.assertEqual(nodes["flow"]["params"]["max_features"], 120)
         self.assertEqual(nodes["motion"]["params"]["heading"], "thesis")
         self.assertEqual(g.vars["out"], out)
-        self.assertIn(("flow.flow", "project.flow", "FlowField"), g.edges)
+        self.assertIn(("flow.flow", "camera.project.flow", "FlowField"), g.edges)
         r = g.run(threads=2)
         self.assertTrue(r.ok, r.error)
         stats = {s["id"]: s for s in r.stats}

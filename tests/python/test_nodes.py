@@ -209,7 +209,7 @@ class ExampleVo(unittest.TestCase):
         self.assertLess(cpp["aligned_se2"]["ate_m"]["rmse"], 0.05 * dist)
         stats = {s["id"]: s for s in r.stats}
         self.assertEqual(stats["motion"]["type"], "python.node")
-        self.assertEqual(stats["motion"]["calls"], stats["project"]["calls"])
+        self.assertEqual(stats["motion"]["calls"], stats["camera.project"]["calls"])
 
 
 if __name__ == "__main__":
