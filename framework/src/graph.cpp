@@ -448,9 +448,17 @@ class Parser {
   void check_unused_vars() {
     for (const auto& [k, v] : options_.vars) {
       if (consumed_vars_.count(k)) continue;
-      std::string known;
-      for (const auto& name : all_vars_) known += (known.empty() ? "" : ", ") + name;
+      std::string known, near;
+      // `--var down_height` from before the chains were shared: did you mean down.camera.height?
+      const std::string tail = k.substr(k.find_last_of("._") == std::string::npos ? 0 : k.find_last_of("._") + 1);
+      for (const auto& name : all_vars_) {
+        known += (known.empty() ? "" : ", ") + name;
+        if (name.size() > tail.size() && name.compare(name.size() - tail.size() - 1, std::string::npos, "." + tail) == 0) {
+          near += (near.empty() ? "" : ", ") + name;
+        }
+      }
       error({file_, 0, 0}, "--var '" + k + "' is not a variable of this graph" +
+                               (near.empty() ? "" : "; did you mean " + near + "?") +
                                (known.empty() ? std::string(" (it has none)")
                                               : " (variables: " + known + ")"));
     }

@@ -172,6 +172,11 @@ TEST_F(GraphInclude, VariablesAreScopedAndOverriddenInOrder) {
   ASSERT_EQ(d.size(), 1u) << dump(d);
   EXPECT_NE(d[0].message.find("--var 'a.gian' is not a variable of this graph (variables: a.gain, g)"),
             std::string::npos) << d[0].str();
+  // A name from before the subgraph (a_gain, as down_height was) gets the include's variable.
+  o.vars = {{"a_gain", "1"}};
+  d = errors(top(), o);
+  ASSERT_EQ(d.size(), 1u) << dump(d);
+  EXPECT_NE(d[0].message.find("did you mean a.gain?"), std::string::npos) << d[0].str();
 }
 
 TEST_F(GraphInclude, NestedIncludesAndTheirVariables) {
