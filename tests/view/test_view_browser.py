@@ -50,7 +50,7 @@ def main():
         fail("furrow run --view failed:\n" + r.stderr)
     if "view at http://127.0.0.1:" not in r.stderr:
         fail("furrow run --view did not say where it serves:\n" + r.stderr)
-    for tap in ("pose <- ekf.pose", "truth <- data.groundtruth", "fix <- range_bearing.range",
+    for tap in ("pose <- ekf.pose", "truth <- data.groundtruth", "fix <- station.range_bearing.range",
                 "image <- undistort.out", "flow <- flow.flow"):
         if tap not in r.stderr:
             fail(f"the view did not tap '{tap}':\n" + r.stderr)

@@ -7,7 +7,7 @@
 // The graph runs in this process on the first 12 s of scenarios/field_test.yaml (the test writes
 // that scenario with `duration_s: 12` and simulates it once into the build folder: 361 downward
 // frames, 61 stereo pairs, from the start near the station along the first pass), with
-// collectors on ekf.pose (mean and covariance), ekf.nis, range_bearing.range and
+// collectors on ekf.pose (mean and covariance), ekf.nis, station.range_bearing.range and
 // odometry.increment. It prints the figures of docs/fusion.md "Noise model": the NIS and NEES
 // means against their bands, and the station's and the odometry's errors alone against their
 // covariances. FURROW_CONSISTENCY_DATASET=DIR measures another dataset (the whole field test);
@@ -174,8 +174,8 @@ TEST(FieldConsistency, DefaultNoiseModelIsConsistentOnTheSimulatedFieldTest) {
   };
   add_log("log_poses", "test.poses", "ekf", "pose");
   add_log("log_nis", "test.nis", "ekf", "nis");
-  add_log("log_fixes", "test.fixes", "range_bearing", "range");
-  add_log("log_increments", "test.increments", "odometry", "increment");
+  add_log("log_fixes", "test.fixes", "station.range_bearing", "range");
+  add_log("log_increments", "test.increments", "down.odometry", "increment");
   const ValidatedGraph g = validate_graph(spec, reg);
   Log<msg::Pose2D>::items().clear();
   Log<msg::Scalar>::items().clear();
