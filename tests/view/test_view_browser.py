@@ -51,7 +51,7 @@ def main():
     if "view at http://127.0.0.1:" not in r.stderr:
         fail("furrow run --view did not say where it serves:\n" + r.stderr)
     for tap in ("pose <- ekf.pose", "truth <- data.groundtruth", "fix <- station.range_bearing.range",
-                "image <- undistort.out", "flow <- flow.flow"):
+                "image <- down.camera.undistort.out", "flow <- down.flow.flow"):
         if tap not in r.stderr:
             fail(f"the view did not tap '{tap}':\n" + r.stderr)
     if not os.path.exists(os.path.join(out, "view.json")):
