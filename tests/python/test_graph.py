@@ -14,7 +14,7 @@ class Graphs(unittest.TestCase):
         self.assertEqual(nodes["flow"]["params"]["max_features"], 120)
         self.assertEqual(nodes["motion"]["params"]["heading"], "thesis")
         self.assertEqual(g.vars["out"], out)
-        self.assertIn(("flow.flow", "project.flow", "FlowField"), g.edges)
+        self.assertIn(("flow.flow", "camera.project.flow", "FlowField"), g.edges)
         r = g.run(threads=2)
         self.assertTrue(r.ok, r.error)
         stats = {s["id"]: s for s in r.stats}
@@ -35,7 +35,7 @@ class Graphs(unittest.TestCase):
     def test_invalid_graph_lists_every_problem_with_its_place(self):
         with self.assertRaises(furrow.GraphError) as e:
             furrow.Graph(graph("vo_klt_icr.yaml"), vars={"dataset": DATASET, "out": out_dir("bad")},
-                         set={"flow.max_featurez": 1, "project.height": -1})
+                         set={"flow.max_featurez": 1, "camera.project.height": -1})
         diags = e.exception.diagnostics
         self.assertEqual(len(diags), 2, diags)
         self.assertTrue(any("did you mean 'max_features'" in d for d in diags), diags)
