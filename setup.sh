@@ -119,9 +119,10 @@ test_asan_framework() {
   cmake --build build-asan-framework -j"$JOBS" --target furrow_framework_tests
   # Left out here, run by the Release ctest stage: the tests that crash or exit() a furrow child
   # on purpose to check Furrow's own crash handler (ASan/UBSan install their own SIGSEGV handler
-  # and report first; LeakSanitizer turns a node's exit(0) into exit status 23), and one that
-  # needs `furrow sim` (the sim plugin is not in this util-only build).
-  local exclude='^(Faults\.(CheckSurvivesAnUnusedPluginWhoseConstructorCrashes|SegfaultInProcessNamesTheNodeAndKeepsTheRows|ExitInProcessIsAFailureNamingTheNode)|Cli\.ScenarioWithADuplicateKeyOrHugeSecondsIsRefused)$'
+  # and report first - the scanner then sees exit(1), not the signal -; LeakSanitizer turns a
+  # node's exit(0) into exit status 23), and the ones that need other plugins (`furrow sim`, every
+  # node type of graphs/), which this util-only build does not have.
+  local exclude='^(Faults\.(CheckSurvivesAnUnusedPluginWhoseConstructorCrashes|SegfaultInProcessNamesTheNodeAndKeepsTheRows|ExitInProcessIsAFailureNamingTheNode|ScanCacheRescansAPluginThatChanged|ScanCacheStillReportsAPluginThatCrashes|UnwritableScanCacheIsNoError)|Cli\.ScenarioWithADuplicateKeyOrHugeSecondsIsRefused|ReadyGraphs\.AllValidate)$'
   (cd build-asan-framework && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest -L framework -E "$exclude" --output-on-failure -j"$JOBS")
 }
