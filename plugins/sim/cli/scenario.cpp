@@ -407,7 +407,8 @@ ScenarioLoad parse_scenario(const std::string& text, const std::string& source,
     // A chain of bases is followed at most 8 deep (this also stops a cycle).
     static thread_local int depth = 0;
     if (depth >= 8) {
-      r.errors.push_back(bp.string() + ": 'base' nested deeper than 8 files (a cycle?)");
+      c.error(b, "'base' nested deeper than 8 files (a cycle?)");
+      r.errors = std::move(c.errors);
       return r;
     }
     ++depth;
@@ -415,6 +416,9 @@ ScenarioLoad parse_scenario(const std::string& text, const std::string& source,
     const bool ok = load_base_scenario(bp.string(), base_root, r.errors);
     --depth;
     if (!ok) {
+      // This file's line first (the base file's own errors follow), so every error list starts
+      // with the scenario the user named.
+      c.error(b, "base scenario '" + b.Scalar() + "' cannot be used (" + bp.string() + ")");
       r.errors.insert(r.errors.begin(), c.errors.begin(), c.errors.end());
       return r;
     }

@@ -156,8 +156,13 @@ TEST(ErrorBudget, BaseScenarioIsMergedKeyByKey) {
   std::ofstream(root / "child2.yaml") << "base: broken.yaml\n";
   const ScenarioLoad e = load_scenario((root / "child2.yaml").string());
   ASSERT_FALSE(e.ok());
-  EXPECT_NE(e.errors[0].find("broken.yaml:10:1: unknown key 'colour'"), std::string::npos)
+  // The first error names the file the user gave, at its `base` line; the base's own follow.
+  ASSERT_GE(e.errors.size(), 2u);
+  EXPECT_NE(e.errors[0].find("child2.yaml:1:7: base scenario 'broken.yaml' cannot be used"),
+            std::string::npos)
       << e.errors[0];
+  EXPECT_NE(e.errors[1].find("broken.yaml:10:1: unknown key 'colour'"), std::string::npos)
+      << e.errors[1];
   std::ofstream(root / "a.yaml") << "base: b.yaml\n";
   std::ofstream(root / "b.yaml") << "base: a.yaml\n";
   const ScenarioLoad cyc = load_scenario((root / "a.yaml").string());
@@ -166,7 +171,10 @@ TEST(ErrorBudget, BaseScenarioIsMergedKeyByKey) {
   std::ofstream(root / "missing.yaml") << "base: nowhere.yaml\n";
   const ScenarioLoad m = load_scenario((root / "missing.yaml").string());
   ASSERT_FALSE(m.ok());
-  EXPECT_NE(m.errors[0].find("nowhere.yaml: cannot read base scenario file"), std::string::npos);
+  ASSERT_GE(m.errors.size(), 2u);
+  EXPECT_NE(m.errors[0].find("missing.yaml:1:7: base scenario 'nowhere.yaml'"), std::string::npos)
+      << m.errors[0];
+  EXPECT_NE(m.errors[1].find("nowhere.yaml: cannot read base scenario file"), std::string::npos);
   fs::remove_all(root);
 }
 
