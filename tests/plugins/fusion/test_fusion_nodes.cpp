@@ -584,7 +584,7 @@ TEST(GateNode, ZeroRangeNearTheStationIsSkipped) {
                                      Eigen::Vector3d(0.0025, 0.0025, 4e-4).asDiagonal(), NoGate(),
                                      EkfNode::Params{}.ekf.min_range);
     EXPECT_FALSE(d.judged) << x;
-    EXPECT_EQ(d.reason, "small_range") << x;
+    EXPECT_STREQ(d.reason, "small_range") << x;  // text, not the literal's address
   }
 }
 

@@ -624,6 +624,10 @@ class BareContext : public furrow::Context {
 }  // namespace
 
 TEST(IoDataset, ReplayMemoryStaysFlat) {
+#if defined(__SANITIZE_ADDRESS__)
+  // AddressSanitizer keeps freed blocks in quarantine (256 MB by default), so RSS grows by design.
+  GTEST_SKIP() << "resident memory is not meaningful under AddressSanitizer";
+#endif
   const fs::path root = temp_dir("memory");
   const int n = 150;
   {
