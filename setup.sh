@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # Furrow: one script, two jobs (see README.md).
 #   ./setup.sh run    install Debian packages, build, make the default dataset, run the main job
 #   ./setup.sh test [STAGE...]  install Debian packages, build, run the default test stages (or the

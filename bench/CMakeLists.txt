@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/fusion.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/executor.cmake OPTIONAL)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Per-hop overhead of the Furrow executor against a hand-written raw oneTBB chain.
 //
 // Both run the same chain of 10 pass-through nodes over the same Packets, single-threaded and

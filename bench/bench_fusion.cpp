@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Cost of the fusion core (plugins/fusion): EKF predict (eq. 6.11), update (eq. 6.9-6.14 with the
 // chi-square gate), one predict + update step, and a lagged fix that forces a replay of N
 // odometry steps. Run: ./build-fusion/bin/bench_fusion

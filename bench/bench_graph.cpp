@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // `furrow check` cost against graph size: parse + validate a chain graph of N nodes (a source and
 // N - 1 pass-through nodes, each wired to the previous one), N from 5 000 to 40 000. Google
 // Benchmark fits the complexity over the sizes: validation must stay linear or n log n (it was

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Onboard latency (issue 9): from a camera frame entering the tractor graph to the actuator frame
 // that answers it leaving actuation.sink, in live mode, on graphs/field_test_onboard.yaml (the
 // field-test chain: undistort, KLT + ICR VO, stereo station, gated EKF, then the path follower and

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A Python node's per-packet overhead (docs/python.md): the same graph, source -> node -> sink,
 // over 320x240 grey ImageFrames, with the node a C++ pass-through or python.node running
 //

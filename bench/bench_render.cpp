@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Rendering speed of the synthetic cameras (goal: 640x480 downward frame under 2 ms median on one
 // core). Run: ./build/bin/bench_render --benchmark_repetitions=5
 //

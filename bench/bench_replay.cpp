@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Dataset replay against plain image decoding (issue 4: replay must not be slower than decoding
 // its images). Writes a 60-frame 640x480 grey dataset once with the dataset writer, then measures
 // per frame, in the same run:

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Stereo station cost per 640x480 pair on one core: tag detection (HSV filter, smoothing, blobs
 // on the right image), scan-line matching (NCC + sub-pixel + centroid refinement) and range /
 // bearing, separately and chained. Pairs are rendered once by furrow_sim_render (ball at 3, 7,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Per-frame cost of undistortion (thesis 4.4.5 step 1) on one core, 640x480 input:
 //  (a) the undistort node's path: remap tables built once (CV_16SC2 fixed point), one remap
 //      straight to 320x240 (resize folded into the map) / to 640x480;

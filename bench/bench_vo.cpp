@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Benchmarks for plugins/vo (see docs/vo.md for the measured numbers).
 //  (a) KltTracker (pyramid reuse, carried features, masked replenish, forward-backward check) vs
 //      the naive loop: goodFeaturesToTrack + calcOpticalFlowPyrLK on every frame pair, 320x240.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Frames per second of the visual odometry chain at 320x240 on one thread (docs/vo.md):
 //   vo.klt -> vo.ground_projection -> vo.icr (or vo.rigid_motion) -> vo.odometry
 // The node objects are called directly (the same process() the runtime calls, without the TBB

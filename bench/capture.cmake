@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Undistortion benchmark (plugins/undistort): precomputed CV_16SC2 remap with the resize folded
 # in vs plain cv::undistort per frame. Run: ./bin/bench_undistort (numbers in docs/capture.md).
 if(TARGET furrow_undistort_core)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Side-by-side timing for a shared, noisy machine.
 //
 // Google Benchmark runs all repetitions of one benchmark before the next, so when another

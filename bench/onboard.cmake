@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Frame-to-actuator latency of the onboard chain, live (bench_onboard_latency.cpp). Runs the
 # plugins through the build's plugin folder, so it needs them and `furrow` built.
 if(TARGET furrow_actuation AND TARGET furrow_control AND TARGET furrow_io AND TARGET furrow)

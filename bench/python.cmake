@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # bench_python_node: a Python node's per-packet overhead against a C++ pass-through (docs/python.md).
 if(TARGET furrow_python AND TARGET furrow_pymodule)
   add_executable(bench_python_node ${CMAKE_CURRENT_SOURCE_DIR}/bench_python_node.cpp)

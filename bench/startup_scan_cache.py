@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: Apache-2.0
 """Start-up time of `furrow` with and without the plugin scan cache (docs/plugin_abi.md, "Crashes").
 
 Runs `furrow nodes` and `furrow check graphs/field_test.yaml` with FURROW_PLUGIN_CACHE=0 (every

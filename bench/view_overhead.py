@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: Apache-2.0
 """The live view's cost on the field-test replay (docs/view.md), side by side in one run:
 
   none     furrow run graphs/field_test.yaml                       (no view)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Visual odometry benchmarks (plugins/vo): KltTracker vs a naive per-frame detect + track loop,
 # PhaseCorrelator vs cv::phaseCorrelate. Run: ./bin/bench_vo
 if(TARGET furrow_vo_core)

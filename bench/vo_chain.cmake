@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # The whole KLT + ground projection + ICR chain through the vo node objects (plugins/vo), 320x240,
 # one thread. Run: ./bin/bench_vo_chain
 if(TARGET furrow_vo_nodes)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # furrow_add_plugin(<name> SOURCES <src>... [LIBS <lib>...] [OUTPUT_DIR <dir>] [NO_INSTALL])
 #
 # Builds one node plugin: a MODULE library `furrow_<name>` (file libfurrow_<name>.so) that the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 include(GoogleTest)
 # furrow_add_test(NAME SOURCES src... [LIBS lib...] [LABELS label...])
 # One GoogleTest executable; its tests are registered with CTest one by one, labelled by the folder

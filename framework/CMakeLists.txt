@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # libfurrow: the runtime (packets, contracts, graph parser/validator, plugin loader, executor,
 # test harness). Shared, so plugins and the `furrow` binary use one copy of it.
 add_library(furrow_core SHARED

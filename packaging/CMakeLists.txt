@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Install layout and the Debian package (docs/deploy.md).
 #
 #   <prefix>/bin/furrow                      the CLI; finds ../lib/furrow/plugins by itself

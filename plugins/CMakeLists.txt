@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Every folder here with a CMakeLists.txt is one plugin area (capture, undistort, vo, ...).
 # FURROW_PLUGINS selects areas (e.g. -DFURROW_PLUGINS="util;vo"); "all" builds every one.
 set(FURROW_PLUGINS "all" CACHE STRING "Plugin areas to build (semicolon list, or all)")

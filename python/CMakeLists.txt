@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # The `furrow` Python module (docs/python.md): pybind11 (Debian pybind11-dev, BSD-3) over
 # Debian's python3 (python3-dev) and numpy (python3-numpy). The package is laid out in the build
 # tree as it is installed, so `PYTHONPATH=build/python python3 -c "import furrow"` works, and the

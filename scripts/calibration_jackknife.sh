@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: Apache-2.0
 # How well does a chessboard calibration of two web cameras know the rig? Leave-one-out
 # (jackknife) over the 13 real pairs of ../shared/data/calibration/chessboard_stereo with
 # `furrow calibrate stereo`: the spread of the 13 estimates, times sqrt(n - 1), is the standard

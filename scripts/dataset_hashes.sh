@@ -1,4 +1,5 @@
 #!/bin/sh
+# SPDX-License-Identifier: Apache-2.0
 # Simulates every scenario given (default: the clean reference scenarios scenarios/*.yaml) into
 # OUTDIR and prints one sha256 per dataset file, so two builds can be compared byte for byte:
 #   scripts/dataset_hashes.sh build/bin/furrow /tmp/h_new > new.txt

@@ -1,4 +1,5 @@
 #!/usr/bin/python3
+# SPDX-License-Identifier: Apache-2.0
 """Kss, Kstheta, Kthetatheta of the EKF's process noise (thesis eq. 6.8, "experimentally
 estimated") from one visual-odometry run against its ground truth (TUM files).
 

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: Apache-2.0
 """Plot the thesis 3.3.5.2 validation manoeuvre simulated by the power-tiller model.
 
 Reads the CSV written by `sim_validation_dump` (columns t,x,y,theta,v) and draws the path in the

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # The figures of docs/vo.md "Real recording", in one command: imports the real downward-camera
 # recording ../shared/data/real/opticflow_direct_dev with `furrow import` and its spec
 # experiments/real_opticflow_direct_dev/import.yaml, runs every downward VO graph and the plain

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: Apache-2.0
 # Runs a command while freezing it (SIGSTOP, every thread at once) for STALL_S seconds (default
 # 0.8) at random intervals of 0.1-0.5 s: scheduling delays far longer than a heartbeat period or
 # a link timeout, as a machine whose cores are busy with other work (or ThreadSanitizer) gives.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 add_library(furrow_test_support INTERFACE)
 target_include_directories(furrow_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_compile_definitions(furrow_test_support INTERFACE

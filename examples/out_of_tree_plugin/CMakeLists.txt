@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # An out-of-tree Furrow plugin, built against an installed Furrow:
 #   cmake -S . -B build -DCMAKE_PREFIX_PATH=/path/to/furrow/prefix && cmake --build build
 #   FURROW_PLUGIN_PATH=$PWD/build furrow run graph.yaml

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // example.threshold: passes Scalars at or above a threshold, counts the others.
 // Shows everything a plugin needs: contract, Params, process(), registration.
 #include <furrow/messages.hpp>

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: Apache-2.0
 """A/B from Python: the C++ graph (graphs/vo_klt_icr.yaml) against its Python-prototype twin
 (vo_klt_python.yaml) on the same dataset, scored by furrow.eval (the numbers of `furrow eval`),
 plotted with matplotlib.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A visual-odometry prototype in Python: the vehicle's motion from the ground flow field by a
 trimmed least-squares rigid fit, in place of vo.icr's ICR bisectors (thesis 4.2.2).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # furrow_ab_cli: the `furrow ab` verb (experiments: variants x datasets x repeats -> report).
 # Cells run as `furrow run` subprocesses; evaluation is furrow_eval, in process.
 add_library(furrow_ab_cli STATIC

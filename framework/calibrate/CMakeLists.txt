@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # furrow_calibrate_cli: chessboard camera / stereo calibration and the disparity -> range curve fit
 # (thesis 5.5), behind the `furrow calibrate` verb (framework/tools links this target by name).
 # Plain OpenCV + C++: no framework types, so tests call the library functions directly.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # furrow_eval: trajectory evaluation (TUM io, association, SE(2) alignment, ATE / relative /
 # final-position / heading errors, JSON + text reports) and the `furrow eval` verb.
 add_library(furrow_eval STATIC

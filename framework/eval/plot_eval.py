@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: Apache-2.0
 """Plots for `furrow eval` (thesis Fig. 7.3-7.8 style), from the associated.csv it writes.
 
 usage: plot_eval.py --csv associated.csv --out DIR [--align se2|none]

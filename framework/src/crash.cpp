@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Fatal signals and exit() inside plugin code: say which node (or plugin library) it was, keep
 // what the output files buffer, and end the process with a failure status. See
 // install_crash_handlers() in furrow/executor.hpp and docs/plugin_abi.md ("Crashes").

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // What the current thread is doing inside the runtime, for the fatal-signal handler
 // (install_crash_handlers in furrow/executor.hpp): which node, in which call, at which stamp, or

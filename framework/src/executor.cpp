@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The executor: a validated graph on a oneTBB flow graph. Design in docs/threading.md.
 //
 // Every Furrow node becomes a tbb::flow::function_node<Token> (sources: a broadcast_node, connected

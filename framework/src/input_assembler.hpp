@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Turns packets arriving on a node's inputs into process() calls, per input policy.
 // Internal to the runtime; shared by the executor and the test harness so both behave the same.

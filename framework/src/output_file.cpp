@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // OutputFile: see furrow/output_file.hpp for what it guarantees. Here: how.
 //
 // Each open file has a buffer of whole lines guarded by a spin flag (an atomic_flag, so that the

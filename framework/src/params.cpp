@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "furrow/params.hpp"
 
 #include "furrow/packet.hpp"

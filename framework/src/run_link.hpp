@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Between the executor and the output files (internal to libfurrow): what an OutputFile needs
 // to know about the run of the node that owns it. Implemented in executor.cpp.

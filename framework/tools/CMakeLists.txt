@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 add_executable(furrow furrow_main.cpp cli_common.cpp freeze.cpp)
 target_link_libraries(furrow PRIVATE furrow_core yaml-cpp furrow_warnings)
 # Verbs implemented by libraries elsewhere in the tree, each exposing

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // `furrow freeze`: writes a validated graph back out as a standalone YAML file for deployment.
 //

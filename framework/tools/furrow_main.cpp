@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // furrow: the command-line front end. `furrow --help` lists the verbs.
 #include <atomic>
 #include <chrono>

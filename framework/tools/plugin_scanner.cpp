@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // furrow-plugin-scanner: loads plugin libraries on behalf of a `furrow` process (or any host of
 // NodeRegistry), so that a library that crashes, calls exit() or hangs in its static constructors
 // takes down this helper instead of the host. The host reads, on the file descriptor given with

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # furrow_view: the live view (docs/view.md) and the `furrow view` verb. HTTP + WebSocket by
 # Boost.Beast (Debian libboost-dev, BSL-1.0, header-only with Boost.Asio): a maintained server
 # instead of our own; the page (web/index.html, hand-written, no third-party script) is compiled

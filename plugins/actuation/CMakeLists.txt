@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Actuation (thesis 3.1-3.2): actuator frames to the power tiller's XBee serial link with a
 # fail-safe. furrow_actuation_core (frame encoder/decoders, the sender's fail-safe state machine,
 # the receiver's rules; no framework types) is shared by the node, the tests, the tools and the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // actuation.sink (thesis 3.1-3.2): sends the power tiller's actuator commands (left, right and
 // main clutch, disc brake, throttle, gear) as binary frames (actuation/frame.hpp,

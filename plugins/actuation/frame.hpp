@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The frames of the power tiller's command link (docs/actuation.md): what actuation.sink writes
 // to the serial port (XBee Pro in transparent mode, thesis 3.2), what the tractor's control board

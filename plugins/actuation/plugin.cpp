@@ -1,2 +1,3 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "furrow/plugin.hpp"
 FURROW_PLUGIN("actuation")

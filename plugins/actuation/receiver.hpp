@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The vehicle's end of the command link: the rules the tractor's control board applies to the
 // frames of actuation.sink (docs/actuation.md, "What the receiver must do"), as plain code on an

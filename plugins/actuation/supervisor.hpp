@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The fail-safe rule of actuation.sink (docs/actuation.md, "Fail-safe"), as a plain state machine
 // on one clock: nanoseconds of steady_clock in live mode, packet stamps in replay. The node feeds

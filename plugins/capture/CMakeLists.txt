@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # capture: camera (V4L2 through OpenCV), stereo camera pair, video file and image-sequence
 # sources (thesis 4.3, 5.2, 7.1). Timestamp files, frame-gap counting and live pacing are plain
 # C++ in capture_common so the tests call them directly.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // capture.camera: a V4L2 camera (USB web camera, thesis 4.3.1, 7.1: 640x480) through
 // cv::VideoCapture with the CAP_V4L2 backend.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Pieces shared by the capture sources: timestamp files, image lists,
 // frame-gap (drop) counting and live pacing. Path parameters use Context::resolve_path.

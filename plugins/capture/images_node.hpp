@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // capture.images: an image sequence (a folder or a glob, sorted by name) with a timestamp file,
 // the lossless recording format of the datasets.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "capture/stereo_camera_node.hpp"
 
 #include <algorithm>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // capture.stereo_camera: the two web cameras of the stereo station (thesis 5.2: 640x480, 40 cm
 // baseline; 7.1: 5 Hz) as one source of ImagePair.

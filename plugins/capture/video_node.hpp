@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // capture.video: frames of a video file (the ground videos of thesis 4.3.3 and 7.1) through
 // cv::VideoCapture with the FFmpeg backend.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Code shared by several plugin areas; not a plugin (no FURROW_PLUGIN, nothing dlopen'ed).
 # plugins/CMakeLists.txt adds this folder first, whatever FURROW_PLUGINS selects.
 #

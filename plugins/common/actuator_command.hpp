@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The power tiller's actuator command (thesis 3.2) as a plain struct, for code without framework
 // types (actuation's frame codec and fail-safe; other cores may share it): the same fields and

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // A byte sink for command frames: a raw POSIX serial port (termios, 8N1, no flow control) or a
 // plain file (dry run). Shared by stereo.servo_tracker (Maestro frames) and actuation.sink

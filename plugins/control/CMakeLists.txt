@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Field control (issue #9): the tilling-pattern planner and the clutch-and-brake path follower
 # (thesis 3.1-3.2, 7.1). The math is plain C++ in furrow_control_core (no framework types), so the
 # nodes and the tests share exactly the same code; the nodes are thin wrappers.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "control/cross_track_node.hpp"
 
 #include <cmath>

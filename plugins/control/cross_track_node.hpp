@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // control.cross_track: scores how well a pose stream keeps to the planned passes (thesis 7.1's
 // tilling pattern; issue #9): the cross-track error of each pose against the pass the controller

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Path following by clutch-and-brake steering (thesis 3.1-3.2): the power tiller has no steering
 // wheel, only two on/off steering clutches and a brake. To turn towards a side the operator

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Planned paths of the field controller: straight lines and circular arcs, each tagged as a
 // working pass or as part of a headland turn, and the tilling pattern planner (thesis 7.1: parallel

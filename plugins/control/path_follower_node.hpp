@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // control.path_follower: drives the power tiller along a tilling pattern (thesis 7.1: parallel
 // passes with headland U-turns in the 10 m x 10 m field) from the EKF pose (fusion.ekf, thesis

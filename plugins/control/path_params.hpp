@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The path parameters shared by control.path_follower and control.cross_track (same names, same
 // defaults), so a graph gives both nodes the same pattern from the same ${vars}.

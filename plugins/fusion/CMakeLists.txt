@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Fusion math (thesis chapter 6): EKF, validation gates, chi-square, NIS monitor, lagged-fix
 # history. Plain C++ with fixed-size Eigen, no framework types; node wrappers link this library.
 add_library(furrow_fusion_core STATIC

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Chi-square distribution: CDF and quantile (inverse CDF) for any number of degrees of freedom.
 // Used by the validation gate (thesis 6.0.4, eq. 6.10) and by the NIS consistency band.

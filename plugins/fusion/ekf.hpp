@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Extended Kalman filter for the planar pose of the power tiller (thesis chapter 6).
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // fusion.ekf: the thesis's localization filter (chapter 6) as a graph node.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // fusion.fix_position: a range-bearing fix as a world position, the stereo station's absolute
 // localization alone (thesis 5.5, eq. 5.13; Figure 7.5 plots these against the ground truth).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Measurement validation gates (thesis 6.0.4, eq. 6.10).
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // fusion.gate: the chi-square validation gate of thesis 6.0.4 (eq. 6.9-6.10) as its own node.
 //

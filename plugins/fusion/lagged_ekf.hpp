@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // EKF with a bounded history for delayed (lagged) measurements.
 //

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # io: dataset folders (docs/dataset.md) and the network bridge (docs/network.md).
 # `furrow_dataset` is the streaming reader/writer library that the nodes, the `furrow sim` verb
 # and the tests share; the plugin holds capture.dataset, io.tum_sink, io.record, and

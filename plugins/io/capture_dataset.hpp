@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // capture.dataset: replays a Furrow dataset folder (docs/dataset.md) as a source.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Peer trust for io.publish / io.subscribe (docs/network.md, docs/deploy.md): ZeroMQ CURVE keys,
 // which endpoints stay on this machine, and the ZAP handler through which a publisher admits only

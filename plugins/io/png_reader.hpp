@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Fast decoding of the PNGs Furrow writes (8-bit grey or RGB, not interlaced): chunks parsed and
 // CRC-checked here, the zlib stream inflated by libdeflate (about twice zlib's speed), the row

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Writes the dataset PNGs (8-bit grey or BGR, the only kinds a dataset stores) with libdeflate
 // and the "Up" row filter: any PNG reader opens them, and decoding them is cheap (Up undoes with

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // io.publish: sends every packet of its input, of any message type with a wire codec, to the
 // io.subscribe nodes of other graphs (other machines) over ZeroMQ. docs/network.md.

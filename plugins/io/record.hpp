@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // io.record: writes whichever streams are connected to a dataset folder (docs/dataset.md).
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // io.subscribe: a source that receives the packets an io.publish node of another graph (another
 // machine) sends, as a concretely typed output: `type` names the message type, so the graph

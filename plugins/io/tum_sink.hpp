@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // io.tum_sink: writes poses as TUM trajectory lines `t x y z qx qy qz qw` (t in seconds with 9
 // decimals, z = 0, yaw quaternion) so evo and `furrow eval` read them. Creates folders. Written

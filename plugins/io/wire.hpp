@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The wire format of io.publish / io.subscribe (docs/network.md): one ZeroMQ message per frame,
 // little-endian, versioned, with the message type name spelled out in every data frame.

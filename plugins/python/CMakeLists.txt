@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # python.node: nodes written in Python (docs/python.md). The plugin links libpython (Debian
 # python3-dev) and starts the interpreter when the process has none (the `furrow` CLI); in a
 # Python process (a notebook) it uses that one. Everything else is in the `furrow` module

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // python.node: runs a Python class named in the graph (docs/python.md).
 //
 //   - id: vo

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Simulator: vehicle model (this folder) and synthetic sensors (render/).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/model.cmake)
   include(${CMAKE_CURRENT_SOURCE_DIR}/model.cmake)

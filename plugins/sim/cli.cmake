@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # `furrow sim` verb: scenario files -> dataset folders. The furrow CLI links furrow_sim_cli when
 # this target exists (framework/tools/CMakeLists.txt) and includes "sim_cli.hpp".
 if(TARGET furrow_sim_scene AND TARGET furrow_dataset AND TARGET furrow_calibrate_cli)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 
 // Scripted manoeuvres for the power-tiller model: a timeline of piecewise-constant actuator

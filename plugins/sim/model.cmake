@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Power-tiller vehicle model (thesis 3.3): plain C++ library, no framework types. The
 # sim.power_tiller node and the `furrow sim` verb link it; tests use it directly.
 add_library(furrow_sim_model STATIC

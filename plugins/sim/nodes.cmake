@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Simulator nodes (plugin `sim`): sim.power_tiller, sim.camera, sim.stereo_station.
 # furrow_sim_scene holds the pieces the nodes share with the `furrow sim` verb (plugins/sim/cli).
 if(TARGET furrow_sim_model AND TARGET furrow_sim_render)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 
 // Power-tiller (two-wheel walking tractor) vehicle model, thesis section 3.3.

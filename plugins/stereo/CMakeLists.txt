@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Stereo station (thesis chapter 5): tag detection, scan-line matching, range and bearing, pan
 # servo tracking. The math is plain C++ in furrow_stereo_core (no framework types), so the nodes,
 # the tests and the benchmark share exactly the same code; the nodes are thin wrappers. The serial

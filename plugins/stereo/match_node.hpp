@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // stereo.match (thesis 5.3, eq. 5.7-5.12): matches the template around the detected tag (right
 // image) along the same scan line of the left image with normalized cross-correlation (on the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "stereo/range_bearing_node.hpp"
 
 #include <algorithm>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // stereo.range_bearing (thesis 5.1, 5.4, 5.5; eq. 5.12-5.13): turns the tag's disparity into
 // the range and bearing of the vehicle from the station, with a 2x2 covariance, and the world

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Template matching along the scan line of a rectified stereo pair (thesis 5.3, eq. 5.7-5.12).
 //

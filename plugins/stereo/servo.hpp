@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Pan servo of the stereo station (thesis 5.2): the tracking control law, a model of the servo's
 // motion and the Pololu Maestro "compact protocol" frame. The serial port / dry-run file the

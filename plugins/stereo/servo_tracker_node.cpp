@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "stereo/servo_tracker_node.hpp"
 
 #include <algorithm>

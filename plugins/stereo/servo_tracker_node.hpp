@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // stereo.servo_tracker (thesis 5.2): keeps the tag near the image centre by commanding the pan
 // servo of the stereo station over a serial link (Pololu Maestro compact protocol).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Range and bearing of the tag from its disparity (thesis 5.1, 5.4, 5.5; eq. 5.12-5.13).
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "stereo/tag_detect_node.hpp"
 
 #include "furrow/plugin.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // stereo.tag_detect (thesis 5.3): finds the colour tag (red ball) in the right image of a stereo
 // pair: HSV colour filter (hue range wraps through 0 for red), box smoothing, connected blobs, the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Colour-tag detection for the stereo station (thesis 5.3): colour filter for the tag colour in
 // HSV, smoothing, the strongest blob of the smoothed mask, and the template window around it.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # undistort: lens undistortion (thesis 4.4.5 step 1) and stereo rectification (5.5) by
 # precomputed fixed-point remap tables, optionally resizing to the working resolution in the same
 # remap. The map building and calibration-file code is plain C++ (furrow_undistort_core) so the

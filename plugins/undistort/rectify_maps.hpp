@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Calibration files and remap tables for undistortion and stereo rectification. No framework
 // types: the nodes, the calibration tests and bench_undistort share this.

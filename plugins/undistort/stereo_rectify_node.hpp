@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // stereo.rectify: undistorts and rectifies both images of an ImagePair from a stereo
 // calibration (thesis 5.5), so corresponding points lie on the same image row (eq. 5.8) and

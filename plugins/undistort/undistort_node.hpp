@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // undistort: removes lens distortion from every ImageFrame (thesis 4.4.5 step 1), optionally
 // resizing to the working resolution (the thesis compares 640x480, 320x240, 160x120) in the same

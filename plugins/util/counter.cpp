@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // util.counter: a source of Scalar packets at a fixed rate. Emits `count` values
 // value_start, value_start + step, ... stamped start_s + i / rate_hz. In live mode it paces
 // itself to the stamps (scaled by --realtime).

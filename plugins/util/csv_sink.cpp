@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // util.csv_sink: writes every packet it receives as a CSV line `stamp_ns,type,values...`.
 // Scalar: value. Pose2D: x,y,theta. RangeBearing: valid,range,bearing,cov_rr,cov_rb,cov_bb,
 // world_x,world_y. MotionIncrement: d_distance,d_theta,confidence. GroundDisplacement:

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // util.pass: forwards every Scalar packet unchanged (no copy). The unit of per-hop overhead in
 // bench/bench_executor.cpp.
 #include "furrow/messages.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // util.scale: out = gain * in + offset.
 #include "furrow/messages.hpp"
 #include "furrow/plugin.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // util.sleep: forwards Scalars after busy-waiting or sleeping a fixed time: a stand-in for a slow
 // node when testing queue policies and back-pressure.
 #include <chrono>

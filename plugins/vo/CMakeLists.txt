@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Visual odometry algorithms (thesis chapter 4) as plain C++: no framework types, so node wrappers,
 # tools and benchmarks reuse them and tests call them directly.
 # The phase correlator's DFTs are cv::dft by default (OpenCV, Apache-2.0), so the default build and

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "vo/arc_motion_node.hpp"
 
 #include <algorithm>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Inverse-variance (static Kalman) fusion of two cameras' displacement measurements
 // (thesis 4.4.4, eq. 4.10; statistics of each flow field: 4.4.5 step 4).

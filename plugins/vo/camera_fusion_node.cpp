@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "vo/camera_fusion_node.hpp"
 
 #include <algorithm>

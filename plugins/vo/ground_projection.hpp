@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Pixels -> ground metres in the vehicle body frame (thesis 4.3.1, 4.4.3, eq. 4.7-4.9), and a pixel
 // flow field -> vehicle motion (dx, dy, dtheta) in the body frame.

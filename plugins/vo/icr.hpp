@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Instantaneous centre of rotation (ICR) from the perpendicular bisectors of flow vectors
 // (thesis 4.2.2, fig. 4.6): every flow vector p -> q of a rigid planar motion has the ICR on its

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Shi-Tomasi corners tracked with pyramidal Lucas-Kanade (thesis 4.2, 4.2.1) -> sparse flow field.
 #include <cstdint>

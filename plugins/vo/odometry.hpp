@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Dead reckoning from (dD, dtheta) increments (thesis 4.3.2, eq. 4.6) with first-order covariance
 // propagation: P' = F P F^T + G Q G^T.

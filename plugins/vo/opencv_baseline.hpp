@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The plain OpenCV visual odometry a newcomer writes first, kept as the measuring stick for the
 // Furrow VO chains (docs/vo.md "Real recording"): per frame pair, Shi-Tomasi corners in the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "vo/phase_correlation.hpp"
 
 #include <algorithm>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // FFT phase correlation of consecutive frames (thesis 4.1, eq. 4.1-4.5) and heading from the
 // lateral shift of a camera mounted ahead of the axle (4.1.1), with the driving-intention filter

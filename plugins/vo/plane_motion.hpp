@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Camera motion over flat ground from one frame pair: the ground-plane homography of the tracked
 // pixels, decomposed with the ground's normal into the camera's rotation and its translation over

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "vo/real_fft2d.hpp"
 
 #include <cmath>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // 2-D DFT of a real image and back, for the phase correlator (thesis 4.1). Three back ends,
 // chosen at build time (CMake FURROW_FFT):

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Robust 2-D rigid motion (rotation + translation) between point correspondences: seeded RANSAC on
 // two-point samples, then least-squares (Procrustes) refinement on the inliers.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Furrow in Python (docs/python.md).
 
     import furrow

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Nodes written in Python (docs/python.md): the base class, the port and parameter declarations,
 and the loader the python.node type calls when a graph is validated.
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The core math on numpy arrays: the very functions the nodes call (plugins/*/ *_core), so a
 // notebook computes exactly what a graph does. furrow.vo, furrow.fusion, furrow.stereo.
 #include "math_bindings.hpp"

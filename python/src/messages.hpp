@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Furrow's message types in Python (docs/python.md): one class per message, read-only fields,
 // built with keyword arguments. A packet that arrives from C++ is wrapped, not copied: the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // furrow._furrow: Furrow in Python (docs/python.md). Graphs (load, validate, run, stats),
 // datasets, `furrow eval`, the core math, the message types and python.node's implementation.
 // The GIL is released wherever C++ works without Python: a graph run, a dataset read, the math.

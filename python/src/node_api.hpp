@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // What the `furrow` Python module hands the python.node plugin (plugins/python), through the
 // capsule `furrow._furrow._node_api`. Both sides are built from this tree with the same compiler

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // python.node: a graph node that runs a Python class (docs/python.md). The plugin
 // (plugins/python) registers the type and starts the interpreter when the process has none;
 // everything that touches Python is here, in the module, so there is one copy of it.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // python.node's implementation inside the module (docs/python.md).
 #include <pybind11/pybind11.h>

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # furrow ab: a toy experiment that really runs (fixture plugin: circle source + TUM sink).
 set(_fixture_dir ${CMAKE_BINARY_DIR}/tests/ab_fixture_plugins)
 furrow_add_plugin(ab_fixture SOURCES fixture_nodes.cpp OUTPUT_DIR ${_fixture_dir} NO_INSTALL)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Test nodes for tests/ab: a circle trajectory source with seeded noise, and a TUM sink.
 //
 //   - id: src

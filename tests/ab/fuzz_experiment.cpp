@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: arbitrary text through the `furrow ab` experiment parser
 // (framework/ab/src/experiment.cpp, instrumented in the fuzz build). Besides crashes and sanitizer
 // reports: only ExperimentError comes out, starting "file:line:column: error: ..."; an

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // furrow ab end to end: a two-variant, two-dataset toy experiment run through run_ab_cli with
 // the real furrow binary and a fixture plugin (tests/ab/fixture_nodes.cpp).
 #include <gtest/gtest.h>

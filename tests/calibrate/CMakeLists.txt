@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # `furrow calibrate` library: chessboard calibration on the real OpenCV stereo sample set
 # (skipped without ../shared/data), the range-curve fit, the CLI, and undistort / stereo.rectify
 # reading what it writes.

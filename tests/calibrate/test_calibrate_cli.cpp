@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // `furrow calibrate` end to end: mono and stereo on the OpenCV sample set, the files read back by
 // undistort and stereo.rectify, range-curve, and the usage / data error exits.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Mono and stereo calibration on the OpenCV stereo sample set (13 pairs, 9x6 inner corners,
 // 25 mm squares, 640x480), and stereo.rectify aligning the board corners to the same row.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Disparity -> range curve fit of thesis 5.5.
 #include <gtest/gtest.h>
 

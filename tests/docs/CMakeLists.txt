@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Every example in docs/ and README.md, and every contract's `Example:`, passes `furrow check`
 # (tests/docs/check_docs.py says what exactly is checked). Runs with the build tree's plugins.
 add_test(NAME docs.examples_check
@@ -16,3 +17,8 @@ add_test(NAME docs.param_tables
           ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/param_tables.py
           ${CMAKE_BINARY_DIR}/bin/furrow ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs.param_tables PROPERTIES LABELS docs)
+
+# Every source file states its licence in an SPDX line (scripts/spdx_headers.py --fix adds it).
+add_test(NAME licence.spdx_headers
+  COMMAND ${Python_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/spdx_headers.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(licence.spdx_headers PROPERTIES LABELS docs)

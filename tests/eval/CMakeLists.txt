@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 furrow_add_test(test_eval
   SOURCES
     test_trajectory.cpp

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Small trajectory builders and a temp folder for the evaluation tests.
 #include <unistd.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: arbitrary text through the TUM trajectory reader of `furrow eval`
 // (framework/eval/src/trajectory.cpp, instrumented in the fuzz build). Besides crashes and
 // sanitizer reports (signed overflow included): only EvalError comes out, naming the file; an

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Framework tests: loader, parser/validator, harness, executor, CLI; and the graph-loader fuzzer.
 
 # ---- loader fixtures: tiny real plugins, each case in its own folder so that none of them lands in

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The real `furrow` binary as a child process, for the CLI tests (test_cli.cpp, test_faults.cpp):
 // start it with stdout/stderr in files, wait for it with a guard, read what it wrote.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: arbitrary bytes as a graph file through parse_graph_string + validate_graph
 // (+ to_dot when valid). Only GraphError may come out; any other exception, a crash or a sanitizer
 // report is a bug. Types are added in-process (no dlopen: plugins built by another compiler

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The real `furrow` binary as a subprocess: run, check, and SIGINT.
 #include <fcntl.h>
 #include <gtest/gtest.h>

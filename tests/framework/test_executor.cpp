@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Executor: determinism across thread counts, merge ordering, `latest` drops, back-pressure,
 // clean stops on node failures and on the stop flag. Nodes: the real util plugin and the
 // in-process test types of test_nodes.hpp. Assertions are about orders and counts, never speeds.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Crash isolation and output durability, through the real `furrow` binary: plugin libraries that
 // crash or exit in their constructors, nodes that segfault, abort, exit, hang or throw what is not
 // a std::exception, SIGKILL, a double Ctrl-C, a failing re-run into the folder of a good result.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Graph parser and validator: one test per error class, each asserting the reported line and a key
 // phrase. Types: the real util plugin plus in-process test types (test_nodes.hpp).
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Subgraphs (docs/graph_yaml.md "Subgraphs"): a node entry `include: FILE` expands the file's
 // nodes with the include's id as prefix, wires its `inputs:`/`outputs:`, scopes its variables,
 // and reports errors at the file and line they are in, with where it was included. The last test

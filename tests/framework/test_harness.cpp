@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // furrow::testing::NodeHarness on node classes defined in the tests.
 #include <gtest/gtest.h>
 

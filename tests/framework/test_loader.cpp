@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Plugin loader: tiny real plugins built by tests/framework/CMakeLists.txt into
 // <build>/tests/plugins_fixture/<case>/.
 #include <dlfcn.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Node types defined in the test binaries (registered in-process with NodeRegistry::add), and a
 // process-wide store where they record what they saw. Each test uses its own store keys.

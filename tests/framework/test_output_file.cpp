@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // furrow::OutputFile, the writer every sink uses: lines reach the disk while the file is open
 // (without close or a flush call), only whole lines; the final name changes only at close, a
 // failed run keeps its .partial and the earlier result; in replay a failed run's lines are cut

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Outputs typed by a parameter (Contract::output_typed_by, used by io.subscribe): the validator
 // resolves the port's type from the node's parameter, type-checks its edges with it, reports a bad
 // name at the parameter's file:line:col, and `furrow dot` shows the resolved type; packets flow

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # packaging/: the systemd unit's stop semantics against the real `furrow` binary (skips when the
 # binary or the util plugin is missing).
 furrow_add_test(test_packaging

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // packaging/systemd/furrow@.service against the real `furrow` binary: what `systemctl stop`
 // does to the process (the unit's KillSignal, sent to a live graph that runs until stopped) must
 // end in an exit status the unit counts as success (0 or SuccessExitStatus=), or every clean stop

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # The furrow Python module and python.node (docs/python.md), driven by Debian's python3 with the
 # module from the build tree. One small dataset (scenarios/small_default.yaml, 4 s) is simulated
 # once for all of them (fixture python_dataset).

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Simulates scenarios/small_default.yaml (4 s, downward camera + stereo station + ground truth)
 once into the build tree for the Python and view tests (a ctest fixture)."""
 import os

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Paths and helpers shared by the Python tests (set by tests/python/CMakeLists.txt)."""
 import os
 import subprocess

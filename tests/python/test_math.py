@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The core math on numpy arrays: the nodes' own code."""
 import math
 import unittest

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """python.node: a Python class as a node in a C++ graph, validated like any node."""
 import os
 import unittest

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Where the tests find real data that this project did not make (../shared/data, see its README).
 // A user's clone does not have that folder: tests that need it skip with a message.

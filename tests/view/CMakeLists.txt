@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # The live view (docs/view.md): a real headless browser (Debian chromium) against a replayed run.
 # The screenshot stays in the build folder: build/tests/view/field_test_view.png.
 # Without chromium the test fails with a message (setup.sh installs it): it never passes silently.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The live view in a real browser (Debian chromium, headless) against a replayed run.
 
 1. `furrow run graphs/field_test.yaml --view 0` replays the small dataset (no browser connected)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The live view's server: HTTP routes, the WebSocket stream a browser gets, and the tap's
 // reading of the EKF's decisions. A Beast client on loopback plays the browser; every wait is for
 // a message, bounded only as a guard against a hang.

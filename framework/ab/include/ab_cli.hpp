@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // `furrow ab`: the verb's implementation, called by the `furrow` CLI with the arguments after
 // "ab". Not reentrant with itself on one output folder; it starts worker threads and child

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // `furrow calibrate`: chessboard calibration of one camera or a stereo pair, and the
 // disparity -> range curve fit of thesis 5.5. See docs/calibration.md.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The disparity -> range calibration curve of thesis 5.5: instead of a full geometric
 // calibration, range is measured at several distances, the tag disparity recorded, and a trend
 // line fitted (the thesis reports R^2 = 0.98 and usable accuracy to 15 m).

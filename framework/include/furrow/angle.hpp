@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Angle helpers shared by the framework and the plugins. Header-only and free of framework types,
 // so the plain-C++ libraries (eval, the plugins' *_core libraries) use it through the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The clock of live stamps: CLOCK_MONOTONIC. Cameras stamp frames with it (capture.camera,
 // capture.stereo_camera, io.capture_dataset's monotonic restamp), io.publish / io.subscribe use it

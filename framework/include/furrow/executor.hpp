@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Running a validated graph on a oneTBB flow graph. See docs/threading.md.
 #include <atomic>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Allocator settings for streaming processes (the furrow CLI, benchmarks that should measure what
 // a graph run sees).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The message types that nodes exchange. Their names (second argument of FURROW_MESSAGE_TYPE) are
 // stable: they appear in YAML error messages, `furrow nodes` and recorded datasets. Units are SI

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // OutputFile: how every Furrow sink writes a result file (util.csv_sink, io.tum_sink, io.record's
 // CSVs, ...). One mechanism, so that every output behaves the same way when a run ends badly:

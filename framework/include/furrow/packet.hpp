@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Packet: an immutable, timestamped, type-erased message shared between consumers without copies.
 //

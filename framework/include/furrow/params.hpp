@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Node parameters: declared once in the node's contract (name, type, default, range, unit, doc),
 // bound to a member of the node's Params struct, or of a core options struct the node uses as its

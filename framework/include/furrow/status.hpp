@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Status: the result of a node lifecycle call or a framework operation that can fail in an
 // expected way (bad config, I/O, a node failing). Programmer errors are preconditions instead.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Single-node test harness: build one node from a YAML params snippet, push packets, run, read
 // what it emitted. No TBB, no dlopen, same input policies as the runtime.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Framework version and plugin ABI version (see docs/plugin_abi.md for the policy).
 //

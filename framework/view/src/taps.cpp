@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Which ports of a graph the live view taps (docs/view.md): chosen from the graph's structure,
 // so `furrow run G --view PORT` needs no edit of G.
 #include <algorithm>

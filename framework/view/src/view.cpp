@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The live view's server and tap (docs/view.md). HTTP and WebSocket by Boost.Beast (Debian
 // libboost-dev, BSL-1.0) on one Asio thread of its own.
 #include "furrow/view/view.hpp"

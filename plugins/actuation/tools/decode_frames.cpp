@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // furrow-actuation-decode: actuator frames (a dry-run file of actuation.sink, or a capture of the
 // serial line) -> CSV on stdout, one line per valid frame; the decoder's counts on stderr.
 //

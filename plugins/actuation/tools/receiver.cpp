@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // furrow-actuation-receiver: the reference receiver of the actuator link (docs/actuation.md,
 // "What the receiver must do"). It runs the vehicle's rules (actuation/receiver.hpp) on a serial
 // port or on a pseudo-terminal it creates, acknowledges every intact frame on the same line, and

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Camera intrinsics from the files calibration tools write, into Furrow's OpenCV calibration
 // (docs/dataset.md "Calibration files"):

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "io/import/groundtruth.hpp"
 
 #include <algorithm>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Ground truth of outside recordings -> the planar body poses Furrow's datasets hold
 // (docs/dataset.md "Conventions": world_T_body of the axle centre, x y 0 + a yaw quaternion).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Where the frames of an outside recording come from: a folder of images (sorted the way a person
 // numbers them: test2.png before test10.png), an explicit list file, or a video file.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # `furrow import` verb: outside recordings -> dataset folders (docs/dataset.md "Importing a
 # recording"). The furrow CLI links furrow_import_cli when this target exists
 # (framework/tools/CMakeLists.txt) and includes "import_cli.hpp". The time-offset estimate runs the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // `furrow import`: turn an outside recording (an image folder, a list of images, a video, an
 // EuRoC/ASL folder or a TUM RGB-D sequence, with its stamps, ground truth and calibration) into

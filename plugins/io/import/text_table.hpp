@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Reading the text tables outside recordings come with: CSV (EuRoC, motion-capture logs, stamp
 // files) and whitespace-separated lists (TUM `t x y z qx qy qz qw`, TUM RGB-D `rgb.txt`).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The time offset between a recording's images and its ground truth, estimated from the data:
 // the heading the images show (a quick visual odometry pass, or a trajectory the user gives)

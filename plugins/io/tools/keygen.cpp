@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // furrow-keygen: a ZeroMQ CURVE key pair for one end of the station-tractor link (docs/deploy.md).
 //
 //   furrow-keygen station --dir /etc/furrow/keys     # station.key (secret, 0600) + station.pub

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // `furrow sim`: a scenario -> a dataset folder (docs/simulator.md, "Scenarios and furrow sim").
 //
 // One event loop over the union of every stream's stamps, the controller's ticks and the

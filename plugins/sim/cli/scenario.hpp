@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Scenario files for `furrow sim` (docs/simulator.md, "Scenarios and furrow sim") and the
 // generator that turns one into a dataset folder (docs/dataset.md).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The error budget of the thesis's hardware (docs/simulator.md, "Error budget"): the sources of
 // error a real field run with web cameras has and an ideal simulator lacks, each a named switch

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // `furrow sim SCENARIO.yaml --out DIR [--seed N] [--force] [--quiet]`: simulate a scenario into a
 // dataset folder (docs/simulator.md "Scenarios and furrow sim", docs/dataset.md).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // sim.camera: synthetic downward or forward-tilted camera over a ground texture (thesis 4.3.1,
 // 4.4.1, 7.1; renderer in sim/render/renderer.hpp, docs/sim_render.md).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "sim/nodes/power_tiller_node.hpp"
 
 #include <cmath>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // sim.power_tiller: the power-tiller model of thesis 3.3 (eq. 3.1-3.20, Table 3.1) as a source.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Shared pieces of the simulator nodes and the `furrow sim` verb: conversions between the model
 // and the message types, camera presets scaled to a frame size, ground textures by name, and the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #include "sim/nodes/stereo_station_node.hpp"
 
 #include <algorithm>

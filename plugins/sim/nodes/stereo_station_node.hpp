@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // sim.stereo_station: synthetic views of the rotatable stereo station at the field corner (thesis
 // 5.1-5.2, 7.1; renderer in sim/render/stereo_station.hpp).

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Synthetic sensors: ground texture, downward/forward camera renderer, stereo station.
 # A plain C++ library (no framework types); the sim.render node wraps it.
 add_library(furrow_sim_render STATIC

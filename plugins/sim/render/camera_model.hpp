@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Pinhole camera with OpenCV's five-coefficient lens distortion, its mounting on the vehicle, and
 // the exact mapping between image pixels and points on the ground plane z = 0.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Ground albedo over the whole field, evaluated lazily at any world point (x, y on z = 0, metres)
 // and prefiltered for the footprint of one camera pixel, so a 20 m x 20 m field at 1 mm detail

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Synthetic downward and forward-tilted camera images of the ground (thesis 4.3.1, 4.4.1, 7.1).
 //

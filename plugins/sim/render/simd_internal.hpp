@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Private to plugins/sim/render: how the AVX2 kernels are compiled. Each kernel is a function with
 // the AVX2 target attribute next to a scalar twin; callers pick one with detail::simd_enabled()

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Synthetic views of the rotatable stereo station (thesis 5.1-5.2, 7.1): two rectified 640x480
 // cameras, 40 cm baseline, on a pan axis at the field corner (world origin), looking at the red

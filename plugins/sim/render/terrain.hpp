@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Uneven field surface for the synthetic cameras and the vehicle (thesis 4.4.4: "the flow field is
 // perturbed by unmodeled effects such as tracking error, variations in the height of the ground

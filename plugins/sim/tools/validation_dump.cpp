@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Writes the thesis 3.3.5.2 validation manoeuvre (20 s straight in third gear, right clutch out
 // for 5 s, 25 s straight) simulated by the power-tiller model as CSV on stdout:
 //   t [s], x [m], y [m], theta [rad], v [m/s forward body velocity u]

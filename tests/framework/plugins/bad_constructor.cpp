@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A plugin library whose static constructor misbehaves before furrow ever calls it: built twice,
 // BAD_CONSTRUCTOR_EXIT=1 calls exit(0), otherwise it dereferences a null pointer. The tests put
 // it in a plugin folder that a graph does not use (tests/framework/test_faults.cpp).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Fixture plugin "faults" for the crash-isolation tests (tests/framework/test_faults.cpp): node
 // types that misbehave on purpose, the way broken plugin code does.
 //   fault.fail   Scalar in -> out; at call `at` (0-based) does `how`: segv, abort, exit, hang,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // A node type for the loader tests: out = 2 * in. Built into several fixture plugins (good, other
 // ABI major, newer ABI minor, duplicate type name), each with its own compile definitions.
 #include "furrow/messages.hpp"

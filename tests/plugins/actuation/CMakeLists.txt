@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Actuation (plugins/actuation): frame encoder/decoders, the sender's fail-safe rule and the
 # receiver's rules as plain code, the node through the harness (replay stamps exactly; live
 # sender thread against a pseudo-terminal running the receiver rules), the node in real live

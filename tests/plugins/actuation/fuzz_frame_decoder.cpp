@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: arbitrary bytes through the actuator link's decoders
 // (plugins/actuation/frame.cpp, compiled into the fuzzer for coverage and sanitizers): command
 // frames (the vehicle's side) and acknowledgements (the computer's side). Checks, besides crashes

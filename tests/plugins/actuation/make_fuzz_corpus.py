@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: Apache-2.0
 """Writes the seed frames of fuzz_corpus/ with an encoder independent of plugins/actuation/frame.cpp
 (docs/actuation.md, frame format version 2); test_frame.cpp checks one_frame.bin and one_ack.bin
 byte for byte against the C++ encoder.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The tractor's end of the serial link in the tests: a pseudo-terminal whose master side a thread
 // reads, decodes and hands to the reference receiver rules (actuation/receiver.hpp) on

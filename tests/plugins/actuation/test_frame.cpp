@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Actuator frames (plugins/actuation/frame.hpp, version 2): byte layout of the command frame and
 // of the acknowledgement (against seeds an independent Python encoder wrote), CRC-16/CCITT-FALSE
 // check value, round trips, the streaming decoders on chunked input, garbage, truncation, every

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The vehicle's rules (plugins/actuation/receiver.hpp) on an injected clock: fresh frames drive
 // until exactly their validity runs out; frames that waited in a stalled line (issue 17: 20 s, 558
 // frames) are never applied; a receiver starting into a backlog waits for fresh frames; safe

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Issue 17: whatever kills `furrow` while it drives (SIGKILL, a segfault), the receiver falls back
 // to the safe state by itself within the frames' validity. A real `furrow run` of
 // graphs/actuation_dry_run.yaml in live mode (the simulated tiller commanding main clutch 1,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // actuation.sink in a real graph run by furrow::run_graph in live mode (sender thread on
 // steady_clock, the framework's close() at the end), against a pseudo-terminal: a node failing
 // elsewhere in the graph, and the stop flag (what Ctrl-C sets), both end in the safe state with

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // actuation.sink through the harness: parameter errors, the replay (stamp clock) frames exactly,
 // bit-identical across runs, and the live sender thread (clock: wall) against a pseudo-terminal:
 // frames decode as sent, the watchdog fires within watchdog + one period + slack and the safe

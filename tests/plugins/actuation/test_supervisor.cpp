@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The fail-safe rule (plugins/actuation/supervisor.hpp) on a synthetic clock: start-up latch,
 // watchdog at exactly watchdog_ns, clearing after clear_commands fresh commands, neutral re-arm,
 // degraded pose, invalid commands, link loss, a gap breaking the chain, shutdown is final.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 furrow_add_test(test_capture
   SOURCES
     test_capture_common.cpp

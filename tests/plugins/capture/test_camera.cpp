@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // capture.camera / capture.stereo_camera without a camera (CI): open() fails naming the device.
 #include <gtest/gtest.h>
 

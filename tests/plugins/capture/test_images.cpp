@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // capture.images: a folder/glob of images + timestamp file, and its error cases.
 #include <gtest/gtest.h>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The chain a user runs to turn a folder of camera images into a replayable dataset:
 // capture.images -> io.record -> (dataset folder) -> capture.dataset, through real graphs and the
 // real plugins. Pixels and stamps must come back exactly (lossless PNG, exact int64 stamps): the

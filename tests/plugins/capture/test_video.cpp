@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // capture.video: a small lossless video (FFV1 in .avi) written here, read back with stamps from
 // a CSV and from the frame rate; missing, unreadable and truncated files give clear errors.
 #include <gtest/gtest.h>

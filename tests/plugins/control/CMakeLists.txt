@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Field control (plugins/control): the planner and the steering law on synthetic poses
 # (test_control), the law closing the loop on the vehicle model (test_control_model_loop), and the
 # whole system in graphs/closed_loop_sim.yaml (test_control_closed_loop, LABELS slow).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The whole system in a closed loop (issue #9): graphs/closed_loop_sim.yaml at a smaller size
 // (3 passes of 8 m, 1.5 m apart; the stereo station at 2.5 Hz instead of 5 to halve the ray-traced
 // renders, the dominant cost). The power-tiller model is steered by control.path_follower from the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The follower closing the loop on the power-tiller model itself (plugins/sim, thesis 3.3), no
 // sensors: the true axle pose plus seeded white noise (2 cm, 0.5 deg) stands in for the EKF. Fast
 // (a few hundred ms), so the law's behaviour on the real dynamics is checked on every build; the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // control.path_follower and control.cross_track through the node harness: messages, the safe
 // state, `done` once, parameter errors naming the parameter, the cross-track summary.
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The tilling-pattern planner and path files (plugins/control/path.hpp).
 #include <gtest/gtest.h>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The clutch-and-brake steering law (plugins/control/follower.hpp) on synthetic poses: near
 // straight, lateral offset, hysteresis and minimum on/off times (no chatter), overshoot, brake on
 // large errors, the headland pivot sequence, the end-of-pattern stop and degraded poses.

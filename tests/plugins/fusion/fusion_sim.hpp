@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Data drawn from the exact filter model (eq. 6.1, 6.4, 6.8, 6.11) for the fusion tests.
 #include <Eigen/Cholesky>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Counts heap allocations during filter steps: there must be none after construction.
 #include <gtest/gtest.h>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Issue 17: the filter's default noise model must be consistent on the simulated field test
 // chain (graphs/field_test.yaml: KLT + ICR visual odometry, stereo station, gated EKF, every
 // parameter at its default): the mean NIS of the fixes and the mean NEES of the poses against

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // fusion.ekf and fusion.gate driven through the single-node harness (no TBB, no dlopen).
 #include <gtest/gtest.h>
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Dataset reader/writer and the io nodes (capture.dataset, io.tum_sink, io.record), and the
 # network bridge (io.publish / io.subscribe, wire codec; docs/network.md).
 if(TARGET furrow_io_nodes)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: the dataset readers (plugins/io/dataset.cpp, instrumented in the fuzz build) on
 // arbitrary files. The first byte picks the file, the rest is its content, written into a
 // scratch dataset folder that holds one real 2x2 PNG (down/000000.png):

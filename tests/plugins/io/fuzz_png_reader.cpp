@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: PngReader::decode_fast (plugins/io/png_reader.cpp, instrumented in the fuzz
 // build) on three kinds of input made from the fuzzer's bytes:
 //   - a file that starts with the PNG signature, as it is;

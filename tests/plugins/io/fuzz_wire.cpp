@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: arbitrary bytes through the io.subscribe wire decoder (plugins/io/wire.cpp,
 // instrumented in the fuzz build): decode_frame, the clock-sync replies and ClockSync as the
 // subscriber feeds them (every field of a reply comes from the peer). Besides crashes and

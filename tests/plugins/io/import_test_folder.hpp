@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // A fresh folder per test for the `furrow import` tests (test_import.cpp, test_import_cli.cpp),
 // removed afterwards, and a helper that writes a small input file into it.

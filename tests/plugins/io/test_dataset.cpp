@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Dataset folders: record -> capture.dataset round trip (bit-exact images and stamps), every bad
 // input case with its error, skip_corrupt, the TUM sink, atomic folder creation, flat replay
 // memory.

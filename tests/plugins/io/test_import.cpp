@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The pieces of `furrow import` (plugins/io/import/): natural sort, tables, stamps, ground truth and
 // its frames, calibrations, the time-offset estimate. Inputs are small files written here; every
 // malformed one must give an ImportError naming the file and the line.

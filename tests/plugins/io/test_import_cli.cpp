@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // `furrow import` end to end (furrow::importer::run_import_cli in-process) on small recordings made
 // here with known motion: a downward camera over a texture, frames named test9.png, test10.png
 // (natural order), a motion-capture log of the camera that records the frame being taken, a TUM

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // io.publish -> io.subscribe on loopback (tcp://127.0.0.1 with ports the OS picks, or ipc:// in
 // a per-process folder, so parallel test runs never collide):
 //  - order, content and stamps preserved (1000 RangeBearing, lossless in replay mode);

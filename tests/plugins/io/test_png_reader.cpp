@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // PngReader (plugins/io/png_reader.hpp): the fast path must give exactly what cv::imread gives, and
 // everything it does not handle must still decode through OpenCV.
 #include <gtest/gtest.h>

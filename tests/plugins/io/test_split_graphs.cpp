@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The split system of thesis 7.1 as two `furrow` processes: graphs/station.yaml (stereo chain ->
 // io.publish) and graphs/tractor.yaml (VO -> EKF <- io.subscribe), on a small simulated dataset
 // (scenarios/small_default.yaml: 4 s, 121 downward frames, 21 stereo pairs), against

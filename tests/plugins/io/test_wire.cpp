@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The wire codec of io.publish / io.subscribe (plugins/io/wire.hpp): every message type of
 // furrow/messages.hpp round-trips bit-exactly (images of several depths, Eigen covariances,
 // stamps), and corrupted frames (every truncation, random byte flips, random garbage, lying

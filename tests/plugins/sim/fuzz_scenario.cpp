@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // libFuzzer target: arbitrary text through the `furrow sim` scenario parser
 // (plugins/sim/cli/scenario.cpp, instrumented in the fuzz build). Besides crashes, sanitizer
 // reports (signed overflow and float-to-int overflow included), hangs and huge allocations (a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Simulator nodes (sim.power_tiller, sim.camera, sim.stereo_station) and the `furrow sim` verb.
 if(TARGET furrow_sim_nodes)
   furrow_add_test(test_sim_nodes

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Helpers shared by the `furrow sim` tests: a fresh temporary folder, a file's bytes, the verb run
 // in process.

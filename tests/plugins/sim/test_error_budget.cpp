@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The error budget of the thesis's hardware (plugins/sim/cli/sensor_errors.hpp, docs/simulator.md
 // "Error budget"): clean datasets unchanged, the preset and the switches, `base:` scenarios, the
 // models outside the renderers (servo, camera clocks, calibrations) and what a thesis-conditions

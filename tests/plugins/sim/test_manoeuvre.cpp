@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Manoeuvre YAML loading: values, carry-over, and diagnostics naming file:line:column.
 #include <gtest/gtest.h>
 

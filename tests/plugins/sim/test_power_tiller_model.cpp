@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Behaviour of the power-tiller model (thesis 3.3): kinematics, drive train, steering clutch
 // logic of 3.1/3.2, the 3.3.5.2 validation manoeuvre, dissipation, brakes, determinism and exact
 // resampling.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Synthetic sensors: projection, calibration files, rendered motion checked by an independent
 // brute-force correlation search, stereo disparity (eq. 5.12), determinism, texture properties.
 #include <gtest/gtest.h>

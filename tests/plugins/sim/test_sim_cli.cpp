@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // `furrow sim`: determinism (same scenario + seed => identical files) and bad scenarios (file:line,
 // nothing left behind).
 #include <gtest/gtest.h>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // sim.power_tiller, sim.camera and sim.stereo_station driven through the node harness.
 #include <gtest/gtest.h>
 #include <unistd.h>

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 # Stereo station (plugins/stereo): core math on real Middlebury pairs and unit cases, the nodes on
 # bad input and the servo protocol (test_stereo), and the whole station on rendered views of the
 # red ball (test_stereo_sim: renders ~150 stereo pairs, about a minute on one core).

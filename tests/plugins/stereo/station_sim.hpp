@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Helpers for the simulated stereo station tests: renders of the red ball (furrow_sim_render) as
 // ImagePair packets, and the stereo nodes chained through single-node harnesses.

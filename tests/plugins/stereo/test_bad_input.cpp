@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Bad input through the nodes: no tag, two red objects, saturated images, a pair of different
 // sizes, disparity <= 0, NaN pixels. Never a crash, never a range with false confidence.
 #include <cmath>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Range and bearing geometry (eq. 5.12-5.13), its covariance, calibration and range-curve files.
 #include <cmath>
 #include <filesystem>

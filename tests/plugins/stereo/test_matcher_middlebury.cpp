@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The scan-line matcher (the same core function stereo.match uses) on real rectified pairs with
 // ground-truth disparity: Middlebury 2014 Motorcycle (Scharstein et al., GCPR 2014) and the
 // 2001/2003 sets Tsukuba, Venus, Teddy, Cones (Scharstein & Szeliski, IJCV 2002 / CVPR 2003).

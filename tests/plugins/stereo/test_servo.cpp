@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Pan servo: Maestro compact-protocol frames (byte exact), the pulse mapping, the tracking law,
 // the servo model, and the serial link failing or missing without stopping anything.
 #include <cmath>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The stereo station end to end on rendered views (furrow_sim_render): the red ball at ranges
 // 2..15 m and bearings across the field, the station at the field corner (world origin), through
 // stereo.tag_detect -> stereo.match -> stereo.range_bearing with the single-node harness.

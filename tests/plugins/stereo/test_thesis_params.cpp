@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // The parameters that give the thesis's own stereo processing (graphs/thesis_method_field_test.yaml):
 // the tag at Pmax, a fixed 20x20 template, the pan angle as commanded.
 #include <gtest/gtest.h>

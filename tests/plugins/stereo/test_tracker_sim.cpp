@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // stereo.servo_tracker in a closed loop with a simulated pan servo: the renderer takes the pan
 // angle the simulated servo has reached, stereo.tag_detect finds the ball, the tracker commands
 // the servo. The ball drives along a path across the field: it must stay in view; then it is

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // undistort: a synthetic dot grid pushed through a known distortion (cv::projectPoints) and
 // drawn comes back on the ideal pinhole positions (and straight rows) within 0.1 px, at the
 // calibrated size and resized in the same remap; plus the error paths.

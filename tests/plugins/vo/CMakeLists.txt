@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 furrow_add_test(test_vo_core
   SOURCES
     test_phase_correlation.cpp

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Ground-plane homography motion (plane_motion.hpp): a camera over flat ground, tilted (roll and
 // pitch up to 25 deg, as the lab-floor recording) and changing height, seen through known
 // geometry. The heading change is the rotation about the vertical; the height ratio and the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Harness tests of the vo.* nodes: synthetic downward-camera frames rendered from a real ground
 // texture (../shared/data/textures, or a procedural pattern when absent) with a known body motion,
 // pushed through the node chain image -> flow (px) -> flow (m) -> displacement -> pose.

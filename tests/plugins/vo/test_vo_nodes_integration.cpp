@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // End to end: `furrow sim` makes small straight and square-loop datasets (downward camera,
 // 320x240, 30 fps), graphs/vo_klt_icr.yaml (and the other single-camera graphs) run on them
 // through validate_graph / run_graph with the plugins of this build (FURROW_PLUGIN_PATH), and the

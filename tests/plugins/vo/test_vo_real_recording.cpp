@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 // Real data: the downward-camera recording ../shared/data/real/opticflow_direct_dev (a lab floor
 // under a flying camera, 1366 frames 320x240 at about 60 fps, 500 Hz motion capture; see its
 // README) imported with `furrow import` and its spec experiments/real_opticflow_direct_dev/import.yaml,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Shared helpers for the VO tests: real textures from ../shared/data and known warps of them.
 #include <cmath>

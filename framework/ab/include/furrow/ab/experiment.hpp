@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // A/B experiments: the experiment file (variants x datasets x repeats, metrics) parsed into an
 // immutable Experiment, and its stable list of cells. The format is in docs/experiments.md.

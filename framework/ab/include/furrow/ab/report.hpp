@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The experiment report: results.csv, results.json and a self-contained report.html (tables per
 // metric with mean and spread over repeats, best variant marked, paired comparison, per-node

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Running an experiment's cells as `furrow run` subprocesses, and the per-cell records they leave
 // (DIR/runs/<variant>/<dataset>/<repeat>/cell.json is the done marker, next to eval.json and the

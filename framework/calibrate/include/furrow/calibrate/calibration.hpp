@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Chessboard calibration of one camera or a stereo pair, and the disparity -> range curve of
 // thesis 5.5. Plain OpenCV: no framework types, so the CLI, tests and tools share it.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // `furrow eval`: the verb's implementation, called by the `furrow` CLI with the arguments after
 // "eval". Thread safety: reentrant except that it starts python3 as a child process for --plots.

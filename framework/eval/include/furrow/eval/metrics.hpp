@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Trajectory metrics: association by timestamp, SE(2) alignment, absolute (ATE) and relative
 // (KITTI-style, % of distance) errors, final-position (loop-closure) error, heading error, error

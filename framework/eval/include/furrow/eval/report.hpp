@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // One evaluation of an estimate against ground truth, and its reports: JSON (for tools, `furrow
 // ab`) and a text table (for people). Thread safety: reentrant, no global state.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // Trajectories for evaluation: 2-D stamped poses read from and written to TUM files.
 //

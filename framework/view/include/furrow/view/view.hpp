@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: Apache-2.0
 #pragma once
 // The live view (docs/view.md): a page served over HTTP + WebSocket (Boost.Beast) that shows a
 // running graph, or replays a finished run's output folder.
