@@ -24,7 +24,7 @@ BUILD_DIR=${BUILD_DIR:-build}
 export CCACHE_BASEDIR="$ROOT" CCACHE_NOHASHDIR=1
 
 PACKAGES=(build-essential cmake ccache pkg-config git dpkg-dev file
-  libopencv-dev libeigen3-dev libtbb-dev libyaml-cpp-dev
+  libopencv-dev libeigen3-dev libtbb-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libzmq3-dev cppzmq-dev libdeflate-dev
   python3 python3-matplotlib python3-numpy python3-dev pybind11-dev libboost-dev

@@ -35,6 +35,13 @@ target_compile_features(furrow_headers INTERFACE cxx_std_17)
 target_include_directories(furrow_headers INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 
+# furrow_cli_parse: <furrow/cli_parse.hpp>, the CLI11 front every verb's parser goes through (same
+# --help, same usage errors). Build tree only, like furrow_headers.
+add_library(furrow_cli_parse INTERFACE)
+target_include_directories(furrow_cli_parse INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cli>)
+target_link_libraries(furrow_cli_parse INTERFACE CLI11::CLI11)
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/CMakeLists.txt)
   add_subdirectory(eval)
 endif()

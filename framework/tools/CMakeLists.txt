@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 add_executable(furrow furrow_main.cpp cli_common.cpp freeze.cpp)
-target_link_libraries(furrow PRIVATE furrow_core yaml-cpp furrow_warnings)
+target_link_libraries(furrow PRIVATE furrow_core furrow_cli_parse yaml-cpp furrow_warnings)
 # Verbs implemented by libraries elsewhere in the tree, each exposing
 #   int furrow::<verb>::run_<verb>_cli(const std::vector<std::string>&, std::ostream&, std::ostream&)
 # in the header <verb>_cli.hpp of its include path (see furrow_main.cpp); `import` is in

@@ -2,6 +2,7 @@
 // furrow: the command-line front end. `furrow --help` lists the verbs.
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "cli_common.hpp"
+#include "furrow/cli_parse.hpp"
 #include "freeze.hpp"
 #include "furrow/executor.hpp"
 #include "furrow/graph.hpp"
@@ -56,7 +58,7 @@ extern "C" void on_signal(int sig) {
   std::raise(sig);
 }
 
-constexpr const char* kUsage = R"(usage: furrow <verb> [options]
+constexpr const char* kUsage = R"(usage: furrow <verb> [options]   (furrow <verb> --help: its options)
 
 Verbs:
   run GRAPH      run a graph (replay a dataset, or live onboard)
@@ -74,27 +76,8 @@ Verbs:
   view OUT       replay a finished run's output folder in the browser (furrow view --help)
   import         turn an outside recording into a dataset (furrow import --help)
 
-Graph options (run, check, dot, freeze):
-  --var NAME=VALUE        set ${NAME} in the graph file (repeatable)
-  --set NODE.PARAM=VALUE  override a node parameter (repeatable)
-  --plugin-path DIR       also load plugins from DIR (before FURROW_PLUGIN_PATH)
-Run options:
-  --mode replay|live      replay: every packet, deterministic (default); live: sensor-paced
-  --threads N             worker threads (default: one per core)
-  --realtime F            live mode: replay recorded sources at F x recorded speed (default 1)
-  --stats                 print per-node calls, latency p50/p99, queue depth, drops
-  --trace FILE            write a Chrome trace-event JSON (open it in Perfetto)
-  --view PORT             serve the live view at http://127.0.0.1:PORT/ (0: any free port);
-                          writes ${out}/view.json at the end for `furrow view` (docs/view.md)
-  --view-bind ADDR        address the view listens on (default 127.0.0.1, loopback only)
-  --view-wait             start the run once a browser has connected to the view
-  --drain-timeout S       after Ctrl-C or a failure, wait at most S seconds (default 5) for
-                          queued work; a node still stuck then is named and the run exits 1
-  --allow-insecure-plugins  load plugin folders/files that every user may write (refused by
-                          default; also FURROW_ALLOW_INSECURE_PLUGINS=1)
-  --max-degraded F        fail (exit 1) when a node had no usable output on more than this share
-                          of its calls, e.g. 0.05 (overrides the graph's `max_degraded`). Every
-                          run warns once per node above 5 % and ends with a summary of them.
+Every verb lists its options with `furrow VERB --help`. run, check, dot and freeze take
+--var NAME=VALUE (set ${NAME} in the graph) and --set NODE.PARAM=VALUE, both repeatable.
 
 Plugins are searched in FURROW_PLUGIN_PATH (colon-separated) and next to this binary.
 Ctrl-C (SIGINT) or SIGTERM drains and stops (exit 130); a second one stops without draining.
@@ -112,7 +95,6 @@ struct Args {
   std::vector<std::string> plugin_dirs;
   std::string output;  // freeze -o
   std::vector<std::string> graph_args;  // the --var/--set given, as typed (freeze header)
-  bool help = false;
   int view_port = -1;  // --view: -1 = no view
   bool view_wait = false;
   std::string view_bind = "127.0.0.1";
@@ -125,133 +107,158 @@ int usage_error(const std::string& msg) {
   return 2;
 }
 
-std::optional<Args> parse_args(int argc, char** argv, int& status) {
-  Args a;
-  std::vector<std::string> v(argv + 1, argv + argc);
-  if (v.empty()) {
-    std::cerr << kUsage;
-    status = 2;
-    return std::nullopt;
-  }
-  a.verb = v[0];
-  for (std::size_t i = 1; i < v.size(); ++i) {
-    const std::string& s = v[i];
-    auto value = [&](const char* name) -> std::optional<std::string> {
-      if (i + 1 >= v.size()) {
-        status = usage_error(std::string(name) + " needs a value");
-        return std::nullopt;
-      }
-      return v[++i];
-    };
-    if (s == "--help" || s == "-h") {
-      a.help = true;
-    } else if (s == "--var") {
-      auto x = value("--var");
-      if (!x) return std::nullopt;
-      const auto eq = x->find('=');
-      if (eq == std::string::npos || eq == 0) {
-        status = usage_error("--var expects NAME=VALUE, got '" + *x + "'");
-        return std::nullopt;
-      }
-      a.graph.vars[x->substr(0, eq)] = x->substr(eq + 1);
-      a.graph_args.push_back("--var " + *x);
-    } else if (s == "--set") {
-      auto x = value("--set");
-      if (!x) return std::nullopt;
-      a.graph.sets.push_back(*x);
-      a.graph_args.push_back("--set " + *x);
-    } else if (s == "-o" || s == "--output") {
-      auto x = value("-o");
-      if (!x) return std::nullopt;
-      a.output = *x;
-    } else if (s == "--plugin-path") {
-      auto x = value("--plugin-path");
-      if (!x) return std::nullopt;
-      a.plugin_dirs.push_back(*x);
-    } else if (s == "--threads") {
-      auto x = value("--threads");
-      if (!x) return std::nullopt;
-      char* end = nullptr;
-      const long n = std::strtol(x->c_str(), &end, 10);
-      if (*end != '\0' || n < 1 || n > 256) {
-        status = usage_error("--threads expects a number from 1 to 256, got '" + *x + "'");
-        return std::nullopt;
-      }
-      a.run.threads = static_cast<int>(n);
-    } else if (s == "--realtime") {
-      auto x = value("--realtime");
-      if (!x) return std::nullopt;
-      char* end = nullptr;
-      const double f = std::strtod(x->c_str(), &end);
-      if (*end != '\0' || f < 0) {
-        status = usage_error("--realtime expects a factor >= 0, got '" + *x + "'");
-        return std::nullopt;
-      }
-      a.run.realtime_factor = f;
-    } else if (s == "--view-wait") {
-      a.view_wait = true;
-    } else if (s == "--view" || s == "--view-bind") {
-      auto x = value(s.c_str());
-      if (!x) return std::nullopt;
-      if (s == "--view-bind") {
-        a.view_bind = *x;
-      } else {
-        char* end = nullptr;
-        const long p = std::strtol(x->c_str(), &end, 10);
-        if (*end != '\0' || p < 0 || p > 65535) {
-          status = usage_error("--view expects a port 0..65535, got '" + *x + "'");
-          return std::nullopt;
-        }
-        a.view_port = static_cast<int>(p);
-      }
-    } else if (s == "--drain-timeout") {
-      auto x = value("--drain-timeout");
-      if (!x) return std::nullopt;
-      char* end = nullptr;
-      const double t = std::strtod(x->c_str(), &end);
-      if (*end != '\0' || !(t >= 0) || t > 3600) {
-        status = usage_error("--drain-timeout expects seconds in [0, 3600], got '" + *x + "'");
-        return std::nullopt;
-      }
-      a.run.drain_timeout_s = t;
-    } else if (s == "--markdown" && a.verb == "nodes") {
-      a.markdown = true;
-    } else if (s == "--allow-insecure-plugins") {
-      a.allow_insecure_plugins = true;
-    } else if (s == "--stats") {
-      a.run.collect_stats = true;
-    } else if (s == "--max-degraded") {
-      auto x = value("--max-degraded");
-      if (!x) return std::nullopt;
-      char* end = nullptr;
-      const double f = std::strtod(x->c_str(), &end);
-      if (x->empty() || *end != '\0' || !(f >= 0.0 && f <= 1.0)) {
-        status = usage_error("--max-degraded expects a share from 0 to 1 (e.g. 0.05), got '" + *x +
-                             "'");
-        return std::nullopt;
-      }
-      a.run.max_degraded = f;
-    } else if (s == "--trace") {
-      auto x = value("--trace");
-      if (!x) return std::nullopt;
-      a.run.trace_file = *x;
-    } else if (s == "--mode") {
-      auto x = value("--mode");
-      if (!x) return std::nullopt;
-      if (*x == "replay") a.run.mode = furrow::RunMode::kReplay;
-      else if (*x == "live") a.run.mode = furrow::RunMode::kLive;
-      else {
-        status = usage_error("--mode expects replay or live, got '" + *x + "'");
-        return std::nullopt;
-      }
-    } else if (!s.empty() && s[0] == '-') {
-      status = usage_error("unknown option '" + s + "'");
-      return std::nullopt;
-    } else {
-      a.positional.push_back(s);
+// A number option's check: `ok(value)` on a finite number, else "expects WHAT, got 'text'".
+CLI::Validator number_check(const std::string& what, std::function<bool(double)> ok) {
+  return furrow::cli::check([what, ok](const std::string& text) -> std::string {
+    char* end = nullptr;
+    const double v = std::strtod(text.c_str(), &end);
+    if (!text.empty() && *end == '\0' && std::isfinite(v) && ok(v)) return "";
+    return "expects " + what + ", got '" + text + "'";
+  });
+}
+
+void add_plugin_options(CLI::App& app, Args& a) {
+  app.add_option("--plugin-path", a.plugin_dirs,
+                 "also load plugins from DIR (before FURROW_PLUGIN_PATH; repeatable)")
+      ->type_name("DIR")
+      ->default_str("")
+      ->allow_extra_args(false);
+  app.add_flag("--allow-insecure-plugins", a.allow_insecure_plugins,
+               "load plugin folders/files that every user may write (refused by default; also "
+               "FURROW_ALLOW_INSECURE_PLUGINS=1)");
+}
+
+// --var, --set and the plugin options of run, check, dot and freeze.
+void add_graph_options(CLI::App& app, Args& a) {
+  app.add_option("GRAPH", a.positional, "the graph file (YAML, docs/graph_yaml.md)")
+      ->default_str("");
+  app.add_option_function<std::vector<std::string>>(
+         "--var",
+         [&a](const std::vector<std::string>& vs) {
+           for (const auto& v : vs) {
+             const auto eq = v.find('=');
+             a.graph.vars[v.substr(0, eq)] = v.substr(eq + 1);
+             a.graph_args.push_back("--var " + v);
+           }
+         },
+         "set ${NAME} in the graph file (repeatable)")
+      ->type_name("NAME=VALUE")
+      ->allow_extra_args(false)
+      ->check(furrow::cli::check([](const std::string& v) -> std::string {
+        const auto eq = v.find('=');
+        return eq == std::string::npos || eq == 0 ? "expects NAME=VALUE, got '" + v + "'" : "";
+      }));
+  app.add_option_function<std::vector<std::string>>(
+         "--set",
+         [&a](const std::vector<std::string>& vs) {
+           for (const auto& v : vs) {
+             a.graph.sets.push_back(v);
+             a.graph_args.push_back("--set " + v);
+           }
+         },
+         "override a node parameter (repeatable)")
+      ->type_name("NODE.PARAM=VALUE")
+      ->allow_extra_args(false);
+  add_plugin_options(app, a);
+}
+
+void add_run_options(CLI::App& app, Args& a) {
+  app.add_option_function<std::string>(
+         "--mode",
+         [&a](const std::string& m) {
+           a.run.mode = m == "live" ? furrow::RunMode::kLive : furrow::RunMode::kReplay;
+         },
+         "replay: every packet, deterministic (default); live: sensor-paced")
+      ->type_name("replay|live")
+      ->check(furrow::cli::check([](const std::string& m) -> std::string {
+        return m == "replay" || m == "live" ? "" : "expects replay or live, got '" + m + "'";
+      }));
+  app.add_option("--threads", a.run.threads, "worker threads (default: one per core)")
+      ->check(CLI::Range(1, 256))
+      ->type_name("N")
+      ->default_str("");
+  app.add_option("--realtime", a.run.realtime_factor,
+                 "live mode: replay recorded sources at F x recorded speed")
+      ->check(number_check("a factor >= 0", [](double f) { return f >= 0; }))
+      ->type_name("F");
+  app.add_flag("--stats", a.run.collect_stats,
+               "print per-node calls, latency p50/p99, queue depth, drops");
+  app.add_option("--trace", a.run.trace_file,
+                 "write a Chrome trace-event JSON (open it in Perfetto)")
+      ->type_name("FILE");
+  app.add_option("--view", a.view_port,
+                 "serve the live view at http://127.0.0.1:PORT/ (0: any free port); writes "
+                 "${out}/view.json at the end for `furrow view` (docs/view.md)")
+      ->check(CLI::Range(0, 65535))
+      ->type_name("PORT")
+      ->default_str("");
+  app.add_option("--view-bind", a.view_bind, "address the view listens on (loopback only by default)")
+      ->type_name("ADDR");
+  app.add_flag("--view-wait", a.view_wait, "start the run once a browser has connected to the view");
+  app.add_option("--drain-timeout", a.run.drain_timeout_s,
+                 "after Ctrl-C or a failure, wait at most S seconds for queued work; a node still "
+                 "stuck then is named and the run exits 1")
+      ->check(number_check("seconds in [0, 3600]", [](double t) { return t >= 0 && t <= 3600; }))
+      ->type_name("S");
+  app.add_option_function<double>(
+         "--max-degraded", [&a](double f) { a.run.max_degraded = f; },
+         "fail (exit 1) when a node had no usable output on more than this share of its calls, "
+         "e.g. 0.05 (overrides the graph's `max_degraded`); every run warns once per node above "
+         "5 % and ends with a summary of them")
+      ->check(number_check("a share from 0 to 1 (e.g. 0.05)",
+                           [](double f) { return f >= 0.0 && f <= 1.0; }))
+      ->type_name("F");
+}
+
+constexpr const char* kExitStatus =
+    "Exit status: 0 success, 1 the run failed (a node error, a crash, a stuck node), 2 bad usage "
+    "or an invalid graph, 130 stopped by a signal.";
+
+// Parses a verb's options into `a`; nullopt: go on, else the exit status (after --help or a
+// usage error).
+std::optional<int> parse_verb(const std::string& verb, const std::vector<std::string>& rest,
+                              Args& a) {
+  a.verb = verb;
+  furrow::cli::App app("furrow " + verb, "");
+  if (verb == "run") {
+    app.description("Runs a graph: replays a dataset (every packet, deterministic) or runs live.");
+    add_graph_options(app, a);
+    add_run_options(app, a);
+    app.footer(
+        "Ctrl-C (SIGINT) or SIGTERM drains and stops (exit 130); a second one stops without "
+        "draining.\nOutput files are written as <file>.partial while running and renamed when the "
+        "run ends well;\na failed run keeps its .partial and leaves an earlier result alone "
+        "(docs/graph_yaml.md).\n" + std::string(kExitStatus));
+  } else if (verb == "check" || verb == "dot" || verb == "freeze") {
+    app.description(verb == "check" ? "Validates a graph without running it."
+                    : verb == "dot" ? "Prints the graph as Graphviz DOT (furrow dot G.yaml | dot -Tsvg)."
+                                    : "Writes the graph with every ${var}, --set and default "
+                                      "pinned, for deployment (docs/deploy.md).");
+    add_graph_options(app, a);
+    if (verb == "freeze") {
+      app.add_option("-o,--output", a.output,
+                     "write the frozen graph to FILE (whole, or not at all) instead of stdout")
+          ->type_name("FILE");
     }
+    app.footer("Exit status: 0 success, 1 cannot write the output, 2 bad usage or an invalid graph.");
+  } else if (verb == "nodes") {
+    app.description(
+        "Lists the node types found on the plugin path, or describes the TYPEs given.");
+    app.add_option("TYPE", a.positional, "node types to describe")->default_str("");
+    app.add_option("--set", a.graph.sets,
+                   "a parameter of a type whose ports come from its parameters (python.node: "
+                   "--set module=F.py --set class=C; repeatable)")
+        ->type_name("PARAM=VALUE")
+        ->default_str("")
+        ->allow_extra_args(false);
+    app.add_flag("--markdown", a.markdown,
+                 "the parameter tables of docs/ (every type when no TYPE is given)");
+    add_plugin_options(app, a);
+    app.footer("Exit status: 0 success, 1 a plugin failed to load, 2 an unknown type.");
+  } else {
+    return usage_error("unknown verb '" + verb + "'");
   }
-  return a;
+  return furrow::cli::parse(app, rest, std::cout, std::cerr);
 }
 
 void load_plugins(furrow::NodeRegistry& registry, const Args& a) {
@@ -474,11 +481,13 @@ int main(int argc, char** argv) {
   furrow::keep_freed_memory();
   // A crash or an exit() inside plugin code says where it happened and keeps the outputs.
   furrow::install_crash_handlers();
-  int status = 0;
-  // Verbs with their own options, implemented in their own libraries.
-  if (argc >= 2) {
-    const std::string verb = argv[1];
-    const std::vector<std::string> rest(argv + 2, argv + argc);
+  if (argc < 2) {
+    std::cerr << kUsage;
+    return 2;
+  }
+  const std::string verb = argv[1];
+  const std::vector<std::string> rest(argv + 2, argv + argc);
+  {  // Verbs with their own options, implemented in their own libraries.
 #ifdef FURROW_HAVE_EVAL_CLI
     if (verb == "eval") return furrow::eval::run_eval_cli(rest, std::cout, std::cerr);
 #endif
@@ -498,29 +507,21 @@ int main(int argc, char** argv) {
     if (verb == "import") return furrow::importer::run_import_cli(rest, std::cout, std::cerr);
 #endif
   }
-  auto args = parse_args(argc, argv, status);
-  if (!args) return status;
-  if (args->verb == "--help" || args->verb == "-h" || args->verb == "help") {
+  if (verb == "--help" || verb == "-h" || verb == "help") {
     std::cout << kUsage;
     return 0;
   }
-  if (args->verb == "--version") {
+  if (verb == "--version") {
     std::cout << "furrow " << furrow::kVersion << " (plugin ABI " << furrow::kAbiMajor << "."
               << furrow::kAbiMinor << ")\n";
     return 0;
   }
-  if (args->help) {
-    std::cout << kUsage;
-    return 0;
-  }
+  Args args;
+  if (const auto done = parse_verb(verb, rest, args)) return *done;
   try {
-    if (args->verb == "nodes") return cmd_nodes(*args);
-    if (args->verb == "run" || args->verb == "check" || args->verb == "dot" || args->verb == "freeze") {
-      return cmd_graph(*args);
-    }
+    return verb == "nodes" ? cmd_nodes(args) : cmd_graph(args);
   } catch (const std::exception& e) {
     std::cerr << "furrow: " << e.what() << "\n";
     return 1;
   }
-  return usage_error("unknown verb '" + args->verb + "'");
 }

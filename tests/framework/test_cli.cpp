@@ -225,3 +225,100 @@ TEST_F(Cli, FreezeOfAnInvalidGraphExits2AndWritesNothing) {
   EXPECT_NE(slurp(f.err_file).find("gian"), std::string::npos) << slurp(f.err_file);
   EXPECT_FALSE(fs::exists(frozen));
 }
+
+namespace {
+
+// One verb's command line: an option it has, one that takes a value, and the exit status of a
+// run missing only that value (2 everywhere: every verb parses through CLI11, cli_parse.hpp).
+struct VerbCase {
+  std::vector<std::string> verb;  // "calibrate mono" is two words
+  std::vector<std::string> options;  // some of the options --help must list
+  std::string value_option;          // given last, without its value
+};
+
+const std::vector<VerbCase>& verb_cases() {
+  static const std::vector<VerbCase> cases = {
+      {{"run"}, {"--var", "--set", "--mode", "--threads", "--stats", "--max-degraded"}, "--trace"},
+      {{"check"}, {"--var", "--set", "--plugin-path", "--allow-insecure-plugins"}, "--var"},
+      {{"dot"}, {"--var", "--set", "--plugin-path"}, "--set"},
+      {{"freeze"}, {"--var", "--set", "-o,--output"}, "--output"},
+      {{"nodes"}, {"--markdown", "--set", "--plugin-path"}, "--plugin-path"},
+  };
+  return cases;
+}
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& w : v) s += (s.empty() ? "" : " ") + w;
+  return s;
+}
+
+}  // namespace
+
+// Every verb has its own --help (exit 0, its options listed), and the same usage errors: an
+// unknown option exits 2 naming it (with a did-you-mean when one is close), a missing value
+// exits 2 naming the option.
+TEST_F(Cli, EveryVerbHasHelpAndTheSameUsageErrors) {
+  for (const VerbCase& c : verb_cases()) {
+    const std::string name = "furrow " + joined(c.verb);
+    auto args = [&](std::vector<std::string> more) {
+      std::vector<std::string> a = c.verb;
+      a.insert(a.end(), more.begin(), more.end());
+      return a;
+    };
+    Child h = spawn(args({"--help"}), dir_);
+    const int rc = wait_for(h.pid, 60);
+    const std::string err = slurp(h.err_file);
+    if (rc == 2 && err.find("unknown verb") != std::string::npos) continue;  // not built here
+    ASSERT_EQ(rc, 0) << name << " --help\n" << err;
+    const std::string help = slurp(h.out_file);
+    for (const auto& o : c.options) EXPECT_NE(help.find(o), std::string::npos) << name << ": " << o << "\n" << help;
+
+    Child u = spawn(args({"--frobnicate"}), dir_);
+    EXPECT_EQ(wait_for(u.pid, 60), 2) << name;
+    const std::string uerr = slurp(u.err_file);
+    EXPECT_NE(uerr.find(name + ": unknown option '--frobnicate'"), std::string::npos) << uerr;
+    EXPECT_NE(uerr.find("(see " + name + " --help)"), std::string::npos) << uerr;
+
+    Child m = spawn(args({c.value_option}), dir_);
+    EXPECT_EQ(wait_for(m.pid, 60), 2) << name << " " << c.value_option;
+    const std::string merr = slurp(m.err_file);
+    EXPECT_NE(merr.find(c.value_option + " needs a value"), std::string::npos) << name << "\n" << merr;
+  }
+}
+
+TEST_F(Cli, AMistypedOptionGetsADidYouMean) {
+  Child c = spawn({"run", "graphs/hello.yaml", "--stat"}, dir_);
+  EXPECT_EQ(wait_for(c.pid, 60), 2);
+  EXPECT_NE(slurp(c.err_file).find("unknown option '--stat'; did you mean --stats?"),
+            std::string::npos)
+      << slurp(c.err_file);
+  Child v = spawn({"check", "graphs/hello.yaml", "--vars", "out=x"}, dir_);
+  EXPECT_EQ(wait_for(v.pid, 60), 2);
+  EXPECT_NE(slurp(v.err_file).find("did you mean --var?"), std::string::npos) << slurp(v.err_file);
+}
+
+TEST_F(Cli, BadValuesNameTheOptionAndRepeatedVarsAllCount) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> bad = {
+      {{"run", "graphs/hello.yaml", "--threads", "0"}, "--threads"},
+      {{"run", "graphs/hello.yaml", "--mode", "fast"}, "--mode expects replay or live, got 'fast'"},
+      {{"run", "graphs/hello.yaml", "--max-degraded", "2"}, "--max-degraded expects a share"},
+      {{"run", "graphs/hello.yaml", "--drain-timeout", "x"}, "--drain-timeout expects seconds"},
+      {{"check", "graphs/hello.yaml", "--var", "=1"}, "--var expects NAME=VALUE, got '=1'"},
+      {{"check", "graphs/hello.yaml", "graphs/hello.yaml"}, "expects one graph file"},
+  };
+  for (const auto& [args, piece] : bad) {
+    Child c = spawn(args, dir_);
+    EXPECT_EQ(wait_for(c.pid, 60), 2) << piece;
+    EXPECT_NE(slurp(c.err_file).find(piece), std::string::npos) << slurp(c.err_file);
+  }
+  // --var and --set are repeatable, before or after the graph, and each takes one value.
+  const fs::path out = dir_ / "out.csv";
+  Child f = spawn({"freeze", "--var", "out=" + out.string(), "graphs/hello.yaml", "--set",
+                   "scale.gain=3", "--set", "scale.offset=0.5"},
+                  dir_);
+  ASSERT_EQ(wait_for(f.pid, 60), 0) << slurp(f.err_file);
+  const std::string text = slurp(f.out_file);
+  EXPECT_NE(text.find("gain: 3"), std::string::npos) << text;
+  EXPECT_NE(text.find(out.string()), std::string::npos) << text;
+}
