@@ -13,4 +13,5 @@ target_include_directories(furrow_ab_cli PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(furrow_ab_cli
   PUBLIC furrow_eval
-  PRIVATE Furrow::furrow yaml-cpp Threads::Threads furrow_warnings)
+  PRIVATE Furrow::furrow furrow_cli_parse nlohmann_json::nlohmann_json yaml-cpp Threads::Threads
+          furrow_warnings)

@@ -13,4 +13,4 @@ target_include_directories(furrow_calibrate_cli PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(furrow_calibrate_cli
   PUBLIC opencv_core
-  PRIVATE opencv_calib3d opencv_imgproc opencv_imgcodecs yaml-cpp furrow_warnings)
+  PRIVATE opencv_calib3d opencv_imgproc opencv_imgcodecs furrow_cli_parse yaml-cpp furrow_warnings)

@@ -13,7 +13,7 @@ target_compile_features(furrow_eval PUBLIC cxx_std_17)
 target_include_directories(furrow_eval PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(furrow_eval PUBLIC Eigen3::Eigen furrow_headers PRIVATE furrow_warnings)
+target_link_libraries(furrow_eval PUBLIC Eigen3::Eigen furrow_headers PRIVATE furrow_cli_parse nlohmann_json::nlohmann_json furrow_warnings)
 # Last-resort location of the plot script: the source tree (FURROW_SCRIPTS_DIR and
 # <exe>/../share/furrow/scripts are searched first).
 target_compile_definitions(furrow_eval PRIVATE

@@ -17,4 +17,4 @@ set_target_properties(furrow_view PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(furrow_view PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(furrow_view
   PUBLIC furrow_core
-  PRIVATE Boost::headers furrow_eval opencv_imgcodecs opencv_imgproc Threads::Threads furrow_warnings)
+  PRIVATE Boost::headers furrow_eval furrow_cli_parse opencv_imgcodecs opencv_imgproc Threads::Threads furrow_warnings)

@@ -16,13 +16,13 @@ furrow_add_plugin(actuation SOURCES
 # Dry-run file / serial capture -> CSV.
 add_executable(furrow_actuation_decode tools/decode_frames.cpp)
 set_target_properties(furrow_actuation_decode PROPERTIES OUTPUT_NAME furrow-actuation-decode)
-target_link_libraries(furrow_actuation_decode PRIVATE furrow_actuation_core furrow_warnings)
+target_link_libraries(furrow_actuation_decode PRIVATE furrow_actuation_core furrow_cli_parse furrow_warnings)
 install(TARGETS furrow_actuation_decode RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # The reference receiver: the vehicle's rules (receiver.hpp) on a serial port or a pseudo-terminal,
 # acknowledging every frame; logs what the vehicle would apply (docs/actuation.md).
 add_executable(furrow_actuation_receiver tools/receiver.cpp)
 set_target_properties(furrow_actuation_receiver PROPERTIES OUTPUT_NAME furrow-actuation-receiver)
-target_link_libraries(furrow_actuation_receiver PRIVATE furrow_actuation_core furrow_serial
+target_link_libraries(furrow_actuation_receiver PRIVATE furrow_actuation_core furrow_serial furrow_cli_parse
   furrow_warnings util)
 install(TARGETS furrow_actuation_receiver RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -49,6 +49,6 @@ furrow_add_plugin(io SOURCES
 # `furrow-keygen NAME`: a CURVE key pair for a station or a tractor (docs/deploy.md).
 add_executable(furrow_keygen tools/keygen.cpp)
 set_target_properties(furrow_keygen PROPERTIES OUTPUT_NAME furrow-keygen)
-target_link_libraries(furrow_keygen PRIVATE furrow_curve furrow_warnings)
+target_link_libraries(furrow_keygen PRIVATE furrow_curve furrow_cli_parse furrow_warnings)
 install(TARGETS furrow_keygen RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 include(${CMAKE_CURRENT_SOURCE_DIR}/import/import.cmake OPTIONAL)

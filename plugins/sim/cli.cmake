@@ -11,5 +11,5 @@ if(TARGET furrow_sim_scene AND TARGET furrow_dataset AND TARGET furrow_calibrate
   target_include_directories(furrow_sim_cli PUBLIC ${CMAKE_CURRENT_LIST_DIR}/cli)
   target_link_libraries(furrow_sim_cli
     PUBLIC furrow_sim_scene furrow_dataset
-    PRIVATE yaml-cpp opencv_calib3d Furrow::calibrate furrow_warnings)
+    PRIVATE yaml-cpp opencv_calib3d Furrow::calibrate furrow_cli_parse furrow_warnings)
 endif()

@@ -15,4 +15,4 @@ target_link_libraries(furrow_sim_model
 # Writes the thesis 3.3.5.2 validation manoeuvre as CSV (t,x,y,theta,v) to stdout;
 # scripts/plot_validation_manoeuvre.py turns it into docs/img/validation_manoeuvre.png.
 add_executable(sim_validation_dump ${CMAKE_CURRENT_LIST_DIR}/tools/validation_dump.cpp)
-target_link_libraries(sim_validation_dump PRIVATE furrow_sim_model furrow_warnings)
+target_link_libraries(sim_validation_dump PRIVATE furrow_sim_model furrow_cli_parse furrow_warnings)

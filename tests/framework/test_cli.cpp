@@ -243,6 +243,13 @@ const std::vector<VerbCase>& verb_cases() {
       {{"dot"}, {"--var", "--set", "--plugin-path"}, "--set"},
       {{"freeze"}, {"--var", "--set", "-o,--output"}, "--output"},
       {{"nodes"}, {"--markdown", "--set", "--plugin-path"}, "--plugin-path"},
+      {{"eval"}, {"--est", "--gt", "--align", "--segments", "--json", "--plots"}, "--gt"},
+      {{"sim"}, {"--out", "--seed", "--force", "--quiet"}, "--seed"},
+      {{"calibrate", "mono"}, {"--images", "--pattern", "--square", "--out"}, "--square"},
+      {{"calibrate", "range-curve"}, {"--csv", "--model", "--out"}, "--model"},
+      {{"ab"}, {"--out", "--jobs", "--shard", "--dry-run", "--furrow"}, "--shard"},
+      {{"view"}, {"--dataset", "--port", "--bind"}, "--port"},
+      {{"import"}, {"--images", "--fps", "--gt", "--focal", "--out"}, "--fps"},
   };
   return cases;
 }
@@ -322,3 +329,4 @@ TEST_F(Cli, BadValuesNameTheOptionAndRepeatedVarsAllCount) {
   EXPECT_NE(text.find("gain: 3"), std::string::npos) << text;
   EXPECT_NE(text.find(out.string()), std::string::npos) << text;
 }
+

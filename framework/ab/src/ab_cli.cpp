@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "furrow/ab/experiment.hpp"
+#include "furrow/cli_parse.hpp"
 #include "furrow/ab/report.hpp"
 #include "furrow/ab/runner.hpp"
 
@@ -16,15 +17,11 @@ namespace furrow::ab {
 namespace {
 
 namespace fs = std::filesystem;
+namespace cli = furrow::cli;
 
 constexpr int kExitOk = 0;
 constexpr int kExitFailed = 1;
 constexpr int kExitUsage = 2;
-
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct CliArgs {
   bool merge = false;
@@ -36,79 +33,72 @@ struct CliArgs {
   bool no_plots = false;
   bool quiet = false;
   std::string furrow;
-  bool help = false;
 };
 
-int parse_int(const std::string& opt, const std::string& text, int lo, int hi) {
+// "K/N" with 1 <= K <= N.
+bool parse_shard(const std::string& s, int* k, int* n) {
+  const auto slash = s.find('/');
+  if (slash == std::string::npos) return false;
   char* end = nullptr;
-  const long v = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || v < lo || v > hi) {
-    throw UsageError(opt + " expects a number from " + std::to_string(lo) + " to " +
-                     std::to_string(hi) + ", got '" + text + "'");
+  const long kk = std::strtol(s.c_str(), &end, 10);
+  if (end != s.c_str() + slash || slash == 0) return false;
+  const long nn = std::strtol(s.c_str() + slash + 1, &end, 10);
+  if (*end != '\0' || slash + 1 == s.size() || nn < 1 || nn > 1000000 || kk < 1 || kk > nn) {
+    return false;
   }
-  return static_cast<int>(v);
+  *k = static_cast<int>(kk);
+  *n = static_cast<int>(nn);
+  return true;
 }
 
-CliArgs parse_args(const std::vector<std::string>& args) {
-  CliArgs a;
-  std::size_t i = 0;
+// Fills `a`; nullopt: run, else the exit status (after --help or a usage error).
+std::optional<int> parse_args(std::vector<std::string> args, CliArgs& a, std::ostream& out,
+                              std::ostream& err) {
   if (!args.empty() && args[0] == "merge") {
     a.merge = true;
-    i = 1;
+    args.erase(args.begin());
   }
-  for (; i < args.size(); ++i) {
-    std::string opt = args[i];
-    std::string value;
-    bool inline_value = false;
-    if (opt.rfind("--", 0) == 0 && opt.find('=') != std::string::npos) {
-      value = opt.substr(opt.find('=') + 1);
-      opt.resize(opt.find('='));
-      inline_value = true;
-    }
-    auto take = [&]() -> std::string {
-      if (inline_value) return value;
-      if (i + 1 >= args.size()) throw UsageError(opt + " needs a value");
-      return args[++i];
-    };
-    if (opt == "--help" || opt == "-h") {
-      a.help = true;
-    } else if (opt == "--out" || opt == "-o") {
-      a.out = take();
-    } else if (opt == "--jobs" || opt == "-j") {
-      a.jobs = parse_int("--jobs", take(), 1, 256);
-    } else if (opt == "--shard") {
-      const std::string s = take();
-      const auto slash = s.find('/');
-      if (slash == std::string::npos)
-        throw UsageError("--shard expects K/N (e.g. 2/8), got '" + s + "'");
-      a.shard_n = parse_int("--shard N", s.substr(slash + 1), 1, 1000000);
-      a.shard_k = parse_int("--shard K", s.substr(0, slash), 1, a.shard_n);
-    } else if (opt == "--dry-run" || opt == "-n") {
-      a.dry_run = true;
-    } else if (opt == "--no-plots") {
-      a.no_plots = true;
-    } else if (opt == "--quiet" || opt == "-q") {
-      a.quiet = true;
-    } else if (opt == "--furrow") {
-      a.furrow = take();
-    } else if (!opt.empty() && opt[0] == '-') {
-      throw UsageError("unknown option '" + opt + "'");
-    } else {
-      a.positional.push_back(opt);
-    }
-  }
-  if (a.help) return a;
+  cli::App app(a.merge ? "furrow ab merge" : "furrow ab", ab_usage());
+  app.add_option(a.merge ? "DIR" : "EXPERIMENT", a.positional,
+                 a.merge ? "the shard folders to merge" : "the experiment file (YAML)")
+      ->default_str("");
+  app.add_option("-o,--out", a.out,
+                 "output folder (runs/<variant>/<dataset>/<repeat>/, datasets/, report)")
+      ->type_name("DIR");
+  app.add_option("-j,--jobs", a.jobs,
+                 "cells run in parallel (default: the experiment's 'jobs', else cores)")
+      ->check(CLI::Range(1, 256))
+      ->type_name("N")
+      ->default_str("");
+  app.add_option_function<std::string>(
+         "--shard", [&a](const std::string& s) { parse_shard(s, &a.shard_k, &a.shard_n); },
+         "run only the cells with index % N == K-1 (then `furrow ab merge`)")
+      ->type_name("K/N")
+      ->check(cli::check([](const std::string& s) -> std::string {
+        int k = 0, n = 0;
+        return parse_shard(s, &k, &n) ? "" : "expects K/N with 1 <= K <= N (e.g. 2/8), got '" + s + "'";
+      }));
+  app.add_flag("-n,--dry-run", a.dry_run, "list the cells and their commands, run nothing");
+  app.add_flag("--no-plots", a.no_plots, "skip the per-dataset eval plots (python3 + matplotlib)");
+  app.add_option("--furrow", a.furrow,
+                 "the furrow binary to run cells with (default: this executable)")
+      ->type_name("PATH");
+  app.add_flag("-q,--quiet", a.quiet, "no progress bar");
+  app.footer(
+      "exit status: 0 every cell ok, 1 a cell failed (or is missing after merge),\n"
+      "2 usage error or bad experiment file. See docs/experiments.md.");
+  if (auto done = cli::parse(app, args, out, err)) return done;
+  auto refuse = [&](const std::string& m) { return cli::usage_error(app, m, err); };
   if (a.merge) {
     if (a.positional.empty())
-      throw UsageError("merge needs the shard folders: furrow ab merge DIR1 DIR2 ... --out DIR");
-    if (a.out.empty()) throw UsageError("merge needs --out DIR");
-    if (a.dry_run || a.shard_n != 1)
-      throw UsageError("--dry-run and --shard do not apply to merge");
+      return refuse("merge needs the shard folders: furrow ab merge DIR1 DIR2 ... --out DIR");
+    if (a.out.empty()) return refuse("merge needs --out DIR");
+    if (a.dry_run || a.shard_n != 1) return refuse("--dry-run and --shard do not apply to merge");
   } else {
-    if (a.positional.size() != 1) throw UsageError("expected one experiment file");
-    if (a.out.empty() && !a.dry_run) throw UsageError("--out DIR is required");
+    if (a.positional.size() != 1) return refuse("expected one experiment file");
+    if (a.out.empty() && !a.dry_run) return refuse("--out DIR is required");
   }
-  return a;
+  return std::nullopt;
 }
 
 std::string command_text(const std::vector<std::string>& args) {
@@ -324,35 +314,12 @@ std::string ab_usage() {
          "Runs every variant of an experiment on every dataset (and repeat) as a `furrow run`\n"
          "subprocess, evaluates each trajectory.tum against the dataset's groundtruth.tum and\n"
          "writes DIR/report.html, DIR/results.csv and DIR/results.json. Cells already done in\n"
-         "DIR are not rerun.\n"
-         "\n"
-         "options:\n"
-         "  --out DIR        output folder (runs/<variant>/<dataset>/<repeat>/, datasets/, "
-         "report)\n"
-         "  --jobs N         cells run in parallel (default: the experiment's 'jobs', else cores)\n"
-         "  --shard K/N      run only the cells with index % N == K-1 (then `furrow ab merge`)\n"
-         "  --dry-run        list the cells and their commands, run nothing\n"
-         "  --no-plots       skip the per-dataset eval plots (python3 + matplotlib)\n"
-         "  --furrow PATH    the furrow binary to run cells with (default: this executable)\n"
-         "  --quiet          no progress bar\n"
-         "  -h, --help       this text\n"
-         "\n"
-         "exit status: 0 every cell ok, 1 a cell failed (or is missing after merge),\n"
-         "2 usage error or bad experiment file. See docs/experiments.md.\n";
+         "DIR are not rerun.\n";
 }
 
 int run_ab_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   CliArgs a;
-  try {
-    a = parse_args(args);
-  } catch (const UsageError& ex) {
-    err << "furrow ab: " << ex.what() << "\n\n" << ab_usage();
-    return kExitUsage;
-  }
-  if (a.help) {
-    out << ab_usage();
-    return kExitOk;
-  }
+  if (const auto done = parse_args(args, a, out, err)) return *done;
   try {
     return a.merge ? merge(a, args, out, err) : run_experiment(a, args, out, err);
   } catch (const std::exception& ex) {

@@ -9,118 +9,59 @@
 #include <sstream>
 
 #include "furrow/calibrate/calibration.hpp"
+#include "furrow/cli_parse.hpp"
 
 namespace furrow::calibrate {
 
 namespace {
 
+namespace cli = furrow::cli;
+
 constexpr const char* kUsage = R"(usage:
   furrow calibrate mono   --images GLOB --pattern COLSxROWS --square M --out FILE
   furrow calibrate stereo --left GLOB --right GLOB --pattern COLSxROWS --square M --out FILE
   furrow calibrate range-curve --csv FILE --out FILE [--model inverse|poly2]
+(furrow calibrate MODE --help: its options))";
 
-mono         calibrate one camera from chessboard images; writes image_width, image_height,
-             camera_matrix, distortion_coefficients (the file `undistort` reads)
-stereo       calibrate a stereo pair (images paired by sorted order); writes both cameras'
-             intrinsics, R, T, E, F, the rectification R1, R2, P1, P2, Q and the baseline (the
-             file `stereo.rectify` reads)
-range-curve  fit range = f(disparity) to measured (disparity px, range m) pairs (thesis 5.5) and
-             report R^2; writes model, coefficients, disparity_min/max, r_squared, rmse (the
-             file stereo.range_bearing reads)
-
-options:
-  --images GLOB      image files: a glob ('calib/left*.png', quote it) or a folder
-  --left, --right    the two cameras' images; the n-th left goes with the n-th right
-  --pattern WxH      inner corners per row x per column, e.g. 9x6 (default 9x6)
-  --square M         side of one square in metres (default 0.025)
-  --out FILE         output YAML (OpenCV FileStorage)
-  --csv FILE         range-curve input: lines 'disparity,range' (optional header, '#' comments)
-  --model NAME       range-curve model: inverse (range = a / (d - d0), eq. 5.12, default)
-                     or poly2 (c0 + c1 d + c2 d^2)
-  -h, --help         this text
-
-Images where the board is not found are listed and left out. Every used image is listed with
+constexpr const char* kFooter = R"(Images where the board is not found are listed and left out. Every used image is listed with
 its RMS reprojection error.
 exit status: 0 success, 1 data error, 2 usage error
-See docs/calibration.md.
-)";
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+See docs/calibration.md.)";
 
 struct Args {
-  std::string mode;
-  std::map<std::string, std::string> opts;
-  bool help = false;
+  std::string images, left, right, out, csv;
+  BoardSpec board;
+  CurveModel model = CurveModel::kInverse;
 };
 
-Args parse(const std::vector<std::string>& args) {
-  static const char* kKnown[] = {"--images", "--left", "--right", "--pattern",
-                                 "--square", "--out",  "--csv",   "--model"};
-  Args a;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    std::string opt = args[i];
-    if (opt == "-h" || opt == "--help") {
-      a.help = true;
-      continue;
-    }
-    if (opt.rfind("--", 0) != 0) {
-      if (!a.mode.empty()) throw UsageError("unexpected argument '" + opt + "'");
-      a.mode = opt;
-      continue;
-    }
-    std::string value;
-    bool inline_value = false;
-    if (const auto eq = opt.find('='); eq != std::string::npos) {
-      value = opt.substr(eq + 1);
-      opt.resize(eq);
-      inline_value = true;
-    }
-    bool known = false;
-    for (const char* k : kKnown) known = known || opt == k;
-    if (!known) throw UsageError("unknown option '" + opt + "'");
-    if (!inline_value) {
-      if (i + 1 >= args.size()) throw UsageError(opt + " needs a value");
-      value = args[++i];
-    }
-    a.opts[opt] = value;
-  }
-  return a;
+void add_board(CLI::App& mode, Args& a) {
+  mode.add_option_function<std::string>(
+          "--pattern",
+          [&a](const std::string& v) {
+            int w = 0, h = 0;
+            char x = 0;
+            std::istringstream(v) >> w >> x >> h;
+            a.board.inner_corners = cv::Size(w, h);
+          },
+          "inner corners per row x per column (default 9x6)")
+      ->type_name("COLSxROWS")
+      ->check(cli::check([](const std::string& v) -> std::string {
+        int w = 0, h = 0;
+        char x = 0, rest = 0;
+        std::istringstream in(v);
+        if (!(in >> w >> x >> h) || (x != 'x' && x != 'X') || (in >> rest) || w < 2 || h < 2) {
+          return "must be COLSxROWS of inner corners (both >= 2), e.g. 9x6; got '" + v + "'";
+        }
+        return "";
+      }));
+  mode.add_option("--square", a.board.square_m, "side of one square in metres")
+      ->type_name("M")
+      ->check(CLI::PositiveNumber);
 }
 
-std::string need(const Args& a, const std::string& opt) {
-  auto it = a.opts.find(opt);
-  if (it == a.opts.end() || it->second.empty()) throw UsageError(a.mode + " needs " + opt);
-  return it->second;
-}
-
-BoardSpec board_from(const Args& a) {
-  BoardSpec b;
-  if (auto it = a.opts.find("--pattern"); it != a.opts.end()) {
-    int w = 0, h = 0;
-    char x = 0, rest = 0;
-    std::istringstream in(it->second);
-    if (!(in >> w >> x >> h) || (x != 'x' && x != 'X') || (in >> rest) || w < 2 || h < 2) {
-      throw UsageError("--pattern must be COLSxROWS of inner corners (both >= 2), e.g. 9x6; got '" +
-                       it->second + "'");
-    }
-    b.inner_corners = cv::Size(w, h);
-  }
-  if (auto it = a.opts.find("--square"); it != a.opts.end()) {
-    std::size_t pos = 0;
-    double s = 0;
-    try {
-      s = std::stod(it->second, &pos);
-    } catch (const std::exception&) {
-      pos = 0;
-    }
-    if (pos != it->second.size() || !(s > 0) || !std::isfinite(s)) {
-      throw UsageError("--square must be a positive length in metres, got '" + it->second + "'");
-    }
-    b.square_m = s;
-  }
-  return b;
+CLI::Option* add_glob(CLI::App& mode, const std::string& name, std::string& to,
+                      const std::string& doc) {
+  return mode.add_option(name, to, doc)->type_name("GLOB")->required();
 }
 
 std::vector<std::string> images_for(const std::string& opt, const std::string& pattern) {
@@ -150,9 +91,9 @@ void print_views(std::ostream& out, const std::vector<ViewError>& views,
 }
 
 int run_mono(const Args& a, std::ostream& out, std::ostream& err) {
-  const BoardSpec board = board_from(a);
-  const std::string out_path = need(a, "--out");
-  const auto paths = images_for("--images", need(a, "--images"));
+  const BoardSpec& board = a.board;
+  const std::string& out_path = a.out;
+  const auto paths = images_for("--images", a.images);
   std::string error;
   const auto c = calibrate_mono(paths, board, &error);
   if (!c) {
@@ -174,10 +115,10 @@ int run_mono(const Args& a, std::ostream& out, std::ostream& err) {
 }
 
 int run_stereo(const Args& a, std::ostream& out, std::ostream& err) {
-  const BoardSpec board = board_from(a);
-  const std::string out_path = need(a, "--out");
-  const auto left = images_for("--left", need(a, "--left"));
-  const auto right = images_for("--right", need(a, "--right"));
+  const BoardSpec& board = a.board;
+  const std::string& out_path = a.out;
+  const auto left = images_for("--left", a.left);
+  const auto right = images_for("--right", a.right);
   std::string error;
   const auto c = calibrate_stereo(left, right, board, &error);
   if (!c) {
@@ -204,14 +145,9 @@ int run_stereo(const Args& a, std::ostream& out, std::ostream& err) {
 }
 
 int run_range_curve(const Args& a, std::ostream& out, std::ostream& err) {
-  const std::string csv = need(a, "--csv");
-  const std::string out_path = need(a, "--out");
-  CurveModel model = CurveModel::kInverse;
-  if (auto it = a.opts.find("--model"); it != a.opts.end()) {
-    const auto m = parse_curve_model(it->second);
-    if (!m) throw UsageError("--model must be inverse or poly2, got '" + it->second + "'");
-    model = *m;
-  }
+  const std::string& csv = a.csv;
+  const std::string& out_path = a.out;
+  const CurveModel model = a.model;
   std::string error;
   const auto samples = read_range_csv(csv, &error);
   if (!samples) {
@@ -249,20 +185,51 @@ int run_range_curve(const Args& a, std::ostream& out, std::ostream& err) {
 }  // namespace
 
 int run_calibrate_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  Args a;
+  cli::App app("furrow calibrate", kUsage);
+  app.footer(kFooter);
+  CLI::App* mono = app.add_subcommand(
+      "mono",
+      "calibrate one camera from chessboard images; writes image_width, image_height, "
+      "camera_matrix, distortion_coefficients (the file `undistort` reads)");
+  add_glob(*mono, "--images", a.images,
+           "image files: a glob ('calib/left*.png', quote it) or a folder");
+  CLI::App* stereo = app.add_subcommand(
+      "stereo",
+      "calibrate a stereo pair (images paired by sorted order); writes both cameras' "
+      "intrinsics, R, T, E, F, the rectification R1, R2, P1, P2, Q and the baseline (the file "
+      "`stereo.rectify` reads)");
+  add_glob(*stereo, "--left", a.left, "the left camera's images (a glob or a folder)");
+  add_glob(*stereo, "--right", a.right, "the right camera's images; the n-th left goes with the n-th right");
+  for (CLI::App* m : {mono, stereo}) add_board(*m, a);
+  CLI::App* curve = app.add_subcommand(
+      "range-curve",
+      "fit range = f(disparity) to measured (disparity px, range m) pairs (thesis 5.5) and "
+      "report R^2; writes model, coefficients, disparity_min/max, r_squared, rmse (the file "
+      "stereo.range_bearing reads)");
+  curve->add_option("--csv", a.csv, "lines 'disparity,range' (optional header, '#' comments)")
+      ->type_name("FILE")
+      ->required();
+  curve->add_option_function<std::string>(
+           "--model", [&a](const std::string& v) { a.model = *parse_curve_model(v); },
+           "inverse (range = a / (d - d0), eq. 5.12, default) or poly2 (c0 + c1 d + c2 d^2)")
+      ->type_name("NAME")
+      ->check(cli::check([](const std::string& v) -> std::string {
+        return parse_curve_model(v) ? "" : "must be inverse or poly2, got '" + v + "'";
+      }));
+  for (CLI::App* m : {mono, stereo, curve}) {
+    m->add_option("--out", a.out, "output YAML (OpenCV FileStorage)")->type_name("FILE")->required();
+  }
+  if (!args.empty() && args[0][0] != '-' && app.get_subcommands([&](CLI::App* m) { return m->get_name() == args[0]; }).empty()) {
+    return cli::usage_error(app, "unknown mode '" + args[0] + "' (mono, stereo or range-curve)",
+                            err);
+  }
+  if (const auto done = cli::parse(app, args, out, err)) return *done;
   try {
-    const Args a = parse(args);
-    if (a.help) {
-      out << kUsage;
-      return 0;
-    }
-    if (a.mode.empty()) throw UsageError("missing mode: mono, stereo or range-curve");
-    if (a.mode == "mono") return run_mono(a, out, err);
-    if (a.mode == "stereo") return run_stereo(a, out, err);
-    if (a.mode == "range-curve") return run_range_curve(a, out, err);
-    throw UsageError("unknown mode '" + a.mode + "' (mono, stereo or range-curve)");
-  } catch (const UsageError& e) {
-    err << "furrow calibrate: " << e.what() << "\n(see furrow calibrate --help)\n";
-    return 2;
+    if (mono->parsed()) return run_mono(a, out, err);
+    if (stereo->parsed()) return run_stereo(a, out, err);
+    if (curve->parsed()) return run_range_curve(a, out, err);
+    return cli::usage_error(app, "missing mode: mono, stereo or range-curve", err);
   } catch (const std::exception& e) {
     err << "furrow calibrate: " << e.what() << "\n";
     return 1;

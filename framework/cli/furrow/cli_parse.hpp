@@ -126,8 +126,10 @@ inline std::optional<int> parse(CLI::App& app, const std::vector<std::string>& a
     if (auto done = extras()) return done;
     // CLI11 writes a check's text after "--name: "; ours read as a sentence ("--x expects ...").
     std::string m = e.what();
-    const auto colon = m.find(": expects ");
-    if (colon != std::string::npos && m.rfind("-", 0) == 0) m.erase(colon, 1);
+    for (const char* verb : {": expects ", ": must ", ": needs "}) {
+      const auto colon = m.find(verb);
+      if (colon != std::string::npos && m.rfind("-", 0) == 0) m.erase(colon, 1);
+    }
     return usage_error(app, m, err);
   }
   return extras();

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "furrow/cli_parse.hpp"
 #include "furrow/eval/report.hpp"
 #include "furrow/eval/trajectory.hpp"
 
@@ -30,7 +31,6 @@ namespace fs = std::filesystem;
 constexpr const char* kScriptName = "plot_eval.py";
 constexpr int kExitOk = 0;
 constexpr int kExitData = 1;
-constexpr int kExitUsage = 2;
 
 struct CliArgs {
   std::string est;
@@ -38,12 +38,6 @@ struct CliArgs {
   std::string json;
   std::string plots;
   EvalOptions options;
-  bool help = false;
-};
-
-class UsageError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
 };
 
 bool parse_number(const std::string& text, double* v) {
@@ -54,92 +48,80 @@ bool parse_number(const std::string& text, double* v) {
   return end == text.c_str() + text.size() && errno != ERANGE && std::isfinite(*v);
 }
 
-CliArgs parse_args(const std::vector<std::string>& args) {
-  CliArgs a;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    std::string opt = args[i];
-    std::string value;
-    bool has_inline_value = false;
-    if (opt.rfind("--", 0) == 0) {
-      const std::size_t eq = opt.find('=');
-      if (eq != std::string::npos) {
-        value = opt.substr(eq + 1);
-        opt.resize(eq);
-        has_inline_value = true;
-      }
-    }
-    auto take = [&]() -> std::string {
-      if (has_inline_value) return value;
-      if (i + 1 >= args.size()) throw UsageError(opt + " needs a value");
-      return args[++i];
-    };
-    if (opt == "--help" || opt == "-h") {
-      a.help = true;
-    } else if (opt == "--est") {
-      a.est = take();
-    } else if (opt == "--gt") {
-      a.gt = take();
-    } else if (opt == "--json") {
-      a.json = take();
-    } else if (opt == "--plots") {
-      a.plots = take();
-    } else if (opt == "--align") {
-      const std::string v = take();
-      if (!parse_align_mode(v, &a.options.align)) {
-        throw UsageError("--align must be 'none' or 'se2', got '" + v + "'");
-      }
-    } else if (opt == "--tolerance") {
-      const std::string v = take();
-      double t = 0;
-      if (!parse_number(v, &t) || t < 0) {
-        throw UsageError("--tolerance must be a non-negative number of seconds, got '" + v + "'");
-      }
-      a.options.association.tolerance_s = t;
-    } else if (opt == "--segments") {
-      const std::string v = take();
-      std::vector<double> lengths;
-      std::stringstream in(v);
-      std::string item;
-      while (std::getline(in, item, ',')) {
-        double l = 0;
-        if (!parse_number(item, &l) || l <= 0) {
-          throw UsageError(
-              "--segments must be positive lengths in metres separated by commas, "
-              "got '" +
-              v + "'");
-        }
-        lengths.push_back(l);
-      }
-      if (lengths.empty()) throw UsageError("--segments needs at least one length");
-      a.options.segments.lengths_m = lengths;
-    } else if (opt == "--heading-intervals") {
-      const std::string v = take();
-      std::vector<double> intervals;
-      std::stringstream in(v);
-      std::string item;
-      while (std::getline(in, item, ',')) {
-        double s = 0;
-        if (!parse_number(item, &s) || s <= 0) {
-          throw UsageError(
-              "--heading-intervals must be positive durations in seconds separated by commas, "
-              "got '" +
-              v + "'");
-        }
-        intervals.push_back(s);
-      }
-      if (intervals.empty()) throw UsageError("--heading-intervals needs at least one duration");
-      a.options.heading_intervals_s = intervals;
-    } else if (opt.rfind("-", 0) == 0) {
-      throw UsageError("unknown option '" + opt + "'");
-    } else {
-      throw UsageError("unexpected argument '" + opt + "' (files are given with --est / --gt)");
-    }
+// "1,2,5" -> {1, 2, 5}; false unless every item is a positive number.
+bool parse_positive_list(const std::string& text, std::vector<double>* out) {
+  out->clear();
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, ',');) {
+    double v = 0;
+    if (!parse_number(item, &v) || v <= 0) return false;
+    out->push_back(v);
   }
-  if (!a.help) {
-    if (a.est.empty()) throw UsageError("--est FILE is required");
-    if (a.gt.empty()) throw UsageError("--gt FILE is required");
+  return !out->empty();
+}
+
+CLI::Validator positive_list(const std::string& what) {
+  return cli::check([what](const std::string& v) -> std::string {
+    std::vector<double> list;
+    return parse_positive_list(v, &list) ? "" : "must be " + what + " separated by commas, got '" + v + "'";
+  });
+}
+
+// Fills `a`; nullopt: evaluate, else the exit status (after --help or a usage error).
+std::optional<int> parse_args(const std::vector<std::string>& args, CliArgs& a, std::ostream& out,
+                              std::ostream& err) {
+  cli::App app("furrow eval", eval_usage());
+  app.add_option("--est", a.est, "estimated trajectory (TUM)")->type_name("FILE");
+  app.add_option("--gt", a.gt, "ground truth (TUM); interpolated at the estimate's stamps")
+      ->type_name("FILE");
+  app.add_option_function<std::string>(
+         "--align", [&a](const std::string& v) { parse_align_mode(v, &a.options.align); },
+         "headline variant, used for the plots (default se2); both variants are always reported")
+      ->type_name("none|se2")
+      ->check(cli::check([](const std::string& v) -> std::string {
+        AlignMode m;
+        return parse_align_mode(v, &m) ? "" : "must be 'none' or 'se2', got '" + v + "'";
+      }));
+  app.add_option_function<std::string>(
+         "--tolerance",
+         [&a](const std::string& v) { parse_number(v, &a.options.association.tolerance_s); },
+         "association tolerance at the ends and across ground-truth gaps (default 0.02)")
+      ->type_name("SECONDS")
+      ->check(cli::check([](const std::string& v) -> std::string {
+        double t = 0;
+        return parse_number(v, &t) && t >= 0
+                   ? ""
+                   : "must be a non-negative number of seconds, got '" + v + "'";
+      }));
+  app.add_option_function<std::string>(
+         "--segments",
+         [&a](const std::string& v) { parse_positive_list(v, &a.options.segments.lengths_m); },
+         "relative-error segment lengths in metres, comma separated (default 1,2,5,10,20)")
+      ->type_name("LIST")
+      ->check(positive_list("positive lengths in metres"));
+  app.add_option_function<std::string>(
+         "--heading-intervals",
+         [&a](const std::string& v) { parse_positive_list(v, &a.options.heading_intervals_s); },
+         "heading-increment RMS error over these durations in seconds, comma separated (default 1)")
+      ->type_name("LIST")
+      ->check(positive_list("positive durations in seconds"));
+  app.add_option("--json", a.json,
+                 "also write the full report as JSON ('-': to stdout instead of the table)")
+      ->type_name("FILE");
+  app.add_option("--plots", a.plots,
+                 "write associated.csv, the aligned estimate and trajectory.png, "
+                 "error_vs_distance.png, error_cdf.png, error_path.png (needs python3 with "
+                 "matplotlib)")
+      ->type_name("DIR");
+  app.footer(
+      "exit status: 0 success, 1 data error (bad file, no overlap), 2 usage error\n"
+      "See docs/evaluation.md for the definitions.");
+  if (auto done = cli::parse(app, args, out, err, " (files are given with --est / --gt)")) {
+    return done;
   }
-  return a;
+  if (a.est.empty()) return cli::usage_error(app, "--est FILE is required", err);
+  if (a.gt.empty()) return cli::usage_error(app, "--gt FILE is required", err);
+  return std::nullopt;
 }
 
 // Runs argv (argv[0] looked up on PATH) with stdin from /dev/null and stdout + stderr to
@@ -254,28 +236,7 @@ std::string eval_usage() {
          "Compares an estimated trajectory with ground truth (both TUM: t x y z qx qy qz qw,\n"
          "t in seconds) and prints ATE, relative error per segment length, final-position\n"
          "(loop-closure) error and heading error, unaligned and after SE(2) alignment, and the\n"
-         "RMS error of the heading change over 1 s (alignment-free).\n"
-         "\n"
-         "options:\n"
-         "  --est FILE            estimated trajectory (TUM)\n"
-         "  --gt FILE             ground truth (TUM); interpolated at the estimate's stamps\n"
-         "  --align none|se2      headline variant, used for the plots (default se2); both\n"
-         "                        variants are always reported\n"
-         "  --tolerance SECONDS   association tolerance at the ends and across ground-truth\n"
-         "                        gaps (default 0.02)\n"
-         "  --segments LIST       relative-error segment lengths in metres, comma separated\n"
-         "                        (default 1,2,5,10,20)\n"
-         "  --heading-intervals LIST  heading-increment RMS error over these durations in\n"
-         "                        seconds, comma separated (default 1)\n"
-         "  --json FILE           also write the full report as JSON ('-': to stdout instead\n"
-         "                        of the table)\n"
-         "  --plots DIR           write associated.csv, the aligned estimate and trajectory.png,\n"
-         "                        error_vs_distance.png, error_cdf.png, error_path.png\n"
-         "                        (needs python3 with matplotlib)\n"
-         "  -h, --help            this text\n"
-         "\n"
-         "exit status: 0 success, 1 data error (bad file, no overlap), 2 usage error\n"
-         "See docs/evaluation.md for the definitions.\n";
+         "RMS error of the heading change over 1 s (alignment-free).\n";
 }
 
 std::optional<fs::path> find_plot_script() {
@@ -313,16 +274,7 @@ std::optional<std::string> find_plot_python(std::vector<std::string>* tried) {
 
 int run_eval_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   CliArgs a;
-  try {
-    a = parse_args(args);
-  } catch (const UsageError& e) {
-    err << "furrow eval: " << e.what() << "\n\n" << eval_usage();
-    return kExitUsage;
-  }
-  if (a.help) {
-    out << eval_usage();
-    return kExitOk;
-  }
+  if (const auto done = parse_args(args, a, out, err)) return *done;
   try {
     const Trajectory est = read_tum(a.est);
     const Trajectory gt = read_tum(a.gt);

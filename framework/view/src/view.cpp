@@ -27,6 +27,7 @@
 #include <set>
 #include <thread>
 
+#include "furrow/cli_parse.hpp"
 #include "furrow/eval/trajectory.hpp"
 #include "furrow/messages.hpp"
 
@@ -822,62 +823,25 @@ std::string history_of_folder(const std::string& out_dir, const std::string& dat
   return "{\"type\":\"history\",\"delta\":" + h.page_message(c) + ",\"image\":null}";
 }
 
-namespace {
-constexpr const char* kViewUsage = R"(usage: furrow view OUT [--dataset DIR] [--port P] [--bind ADDR]
-
-Serves the live view's page for a finished run's output folder (docs/view.md): OUT/view.json
-when the run had --view, else rebuilt from OUT/trajectory.tum, nis.csv and stereo_fixes.csv (with
---dataset, the dataset's groundtruth.tum as the true trail). Open the printed address in a
-browser; Ctrl-C stops.
-  --dataset DIR  the run's dataset (true trail) when OUT has no view.json
-  --port P       TCP port (default 8080; 0: any free port, printed)
-  --bind ADDR    address to listen on (default 127.0.0.1, loopback only)
-)";
-}  // namespace
-
 int run_view_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   std::string folder, dataset;
   ViewOptions opt;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> std::optional<std::string> {
-      if (i + 1 >= args.size()) return std::nullopt;
-      return args[++i];
-    };
-    if (a == "--help" || a == "-h") {
-      out << kViewUsage;
-      return 0;
-    } else if (a == "--dataset" || a == "--port" || a == "--bind") {
-      auto v = value();
-      if (!v) {
-        err << "furrow view: " << a << " needs a value\n" << kViewUsage;
-        return 2;
-      }
-      if (a == "--dataset") dataset = *v;
-      else if (a == "--bind") opt.bind = *v;
-      else {
-        char* end = nullptr;
-        const long p = std::strtol(v->c_str(), &end, 10);
-        if (*end != '\0' || p < 0 || p > 65535) {
-          err << "furrow view: --port expects 0..65535, got '" << *v << "'\n";
-          return 2;
-        }
-        opt.port = static_cast<int>(p);
-      }
-    } else if (!a.empty() && a[0] == '-') {
-      err << "furrow view: unknown option '" << a << "'\n" << kViewUsage;
-      return 2;
-    } else if (folder.empty()) {
-      folder = a;
-    } else {
-      err << "furrow view: one output folder only\n";
-      return 2;
-    }
-  }
-  if (folder.empty()) {
-    err << kViewUsage;
-    return 2;
-  }
+  cli::App app(
+      "furrow view",
+      "usage: furrow view OUT [--dataset DIR] [--port P] [--bind ADDR]\n\n"
+      "Serves the live view's page for a finished run's output folder (docs/view.md): OUT/view.json\n"
+      "when the run had --view, else rebuilt from OUT/trajectory.tum, nis.csv and stereo_fixes.csv\n"
+      "(with --dataset, the dataset's groundtruth.tum as the true trail). Open the printed address\n"
+      "in a browser; Ctrl-C stops.");
+  app.add_option("OUT", folder, "the run's output folder")->required();
+  app.add_option("--dataset", dataset, "the run's dataset (true trail) when OUT has no view.json")
+      ->type_name("DIR");
+  app.add_option("--port", opt.port, "TCP port (0: any free port, printed)")
+      ->type_name("P")
+      ->check(CLI::Range(0, 65535));
+  app.add_option("--bind", opt.bind, "address to listen on (loopback only by default)")
+      ->type_name("ADDR");
+  if (const auto done = cli::parse(app, args, out, err, " (one output folder only)")) return *done;
   std::string history;
   try {
     history = history_of_folder(folder, dataset);

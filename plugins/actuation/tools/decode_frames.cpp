@@ -9,25 +9,33 @@
 // safe,latched,closing,reason. Exit status 0 when every byte belonged to a valid frame, 1 when something was skipped or
 // rejected, 2 when the file cannot be read.
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <vector>
 
 #include "actuation/frame.hpp"
+#include "furrow/cli_parse.hpp"
 
 int main(int argc, char** argv) {
   using namespace furrow::actuation;
-  if (argc != 2 || std::strcmp(argv[1], "-h") == 0 || std::strcmp(argv[1], "--help") == 0) {
-    std::cerr << "usage: furrow-actuation-decode FILE|-   (actuator frames -> CSV on stdout)\n";
-    return 2;
+  std::string path;
+  furrow::cli::App app(
+      "furrow-actuation-decode",
+      "Actuator frames (a dry-run file of actuation.sink, or a capture of the serial line) -> CSV "
+      "on stdout, one line per valid frame; the decoder's counts on stderr.");
+  app.add_option("FILE", path, "the frames ('-': stdin until end of file)")->required();
+  app.footer(
+      "Exit status: 0 every byte belonged to a valid frame, 1 something was skipped or rejected, "
+      "2 bad usage or the file cannot be read.");
+  if (const auto done = furrow::cli::parse(app, {argv + 1, argv + argc}, std::cout, std::cerr)) {
+    return *done;
   }
   std::ifstream file;
   std::istream* in = &std::cin;
-  if (std::strcmp(argv[1], "-") != 0) {
-    file.open(argv[1], std::ios::binary);
+  if (path != "-") {
+    file.open(path, std::ios::binary);
     if (!file) {
-      std::cerr << "furrow-actuation-decode: cannot read '" << argv[1] << "'\n";
+      std::cerr << "furrow-actuation-decode: cannot read '" << path << "'\n";
       return 2;
     }
     in = &file;

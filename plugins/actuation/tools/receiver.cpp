@@ -23,12 +23,14 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <iostream>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "actuation/receiver.hpp"
 #include "common/serial_link.hpp"
+#include "furrow/cli_parse.hpp"
 
 namespace {
 
@@ -41,15 +43,6 @@ std::int64_t now_ns() {
       .count();
 }
 
-int usage() {
-  std::fprintf(stderr,
-               "usage: furrow-actuation-receiver DEVICE|--pty [--baud N] [--max-validity-ms N]\n"
-               "                                 [--settle-ms N] [--no-ack]\n"
-               "Applies the vehicle's rules to the actuator frames arriving on DEVICE (or on a\n"
-               "new pseudo-terminal), acknowledges them, prints the applied state as CSV.\n");
-  return 2;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -58,42 +51,30 @@ int main(int argc, char** argv) {
   bool pty = false, ack = true;
   int baud = 9600;
   ReceiverOptions options;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto number = [&](const char* what) -> long {
-      if (i + 1 >= argc) return -1;
-      char* end = nullptr;
-      const long v = std::strtol(argv[++i], &end, 10);
-      if (!end || *end || v <= 0) {
-        std::fprintf(stderr, "furrow-actuation-receiver: %s expects a positive number\n", what);
-        return -1;
-      }
-      return v;
-    };
-    if (a == "-h" || a == "--help") return usage(), 0;
-    if (a == "--pty") {
-      pty = true;
-    } else if (a == "--no-ack") {
-      ack = false;
-    } else if (a == "--baud") {
-      const long v = number("--baud");
-      if (v < 0) return 2;
-      baud = static_cast<int>(v);
-    } else if (a == "--max-validity-ms") {
-      const long v = number("--max-validity-ms");
-      if (v < 0) return 2;
-      options.max_validity_ns = v * 1'000'000;
-    } else if (a == "--settle-ms") {
-      const long v = number("--settle-ms");
-      if (v < 0) return 2;
-      options.settle_ns = v * 1'000'000;
-    } else if (!a.empty() && a[0] != '-' && device.empty()) {
-      device = a;
-    } else {
-      return usage();
-    }
+  furrow::cli::App app(
+      "furrow-actuation-receiver",
+      "Applies the vehicle's rules to the actuator frames arriving on DEVICE (or on a new\n"
+      "pseudo-terminal), acknowledges them, prints the applied state as CSV (docs/actuation.md).");
+  app.add_option("DEVICE", device, "the serial port (e.g. /dev/ttyUSB1)");
+  app.add_flag("--pty", pty, "create a pseudo-terminal instead and print its name");
+  app.add_option("--baud", baud, "serial speed")->check(CLI::PositiveNumber);
+  app.add_option_function<long>(
+         "--max-validity-ms", [&](long v) { options.max_validity_ns = v * 1'000'000; },
+         "longest validity a frame may claim")
+      ->check(CLI::PositiveNumber);
+  app.add_option_function<long>(
+         "--settle-ms", [&](long v) { options.settle_ns = v * 1'000'000; },
+         "time the actuators take to settle")
+      ->check(CLI::PositiveNumber);
+  bool no_ack = false;
+  app.add_flag("--no-ack", no_ack, "do not acknowledge frames");
+  if (const auto done = furrow::cli::parse(app, {argv + 1, argv + argc}, std::cout, std::cerr)) {
+    return *done;
   }
-  if (pty == !device.empty()) return usage();
+  ack = !no_ack;
+  if (pty == !device.empty()) {
+    return furrow::cli::usage_error(app, "give either DEVICE or --pty", std::cerr);
+  }
 
   // The line: a serial port through furrow_serial, or the master side of a new pseudo-terminal.
   std::unique_ptr<furrow::serial::SerialLink> port;

@@ -18,5 +18,5 @@ if(TARGET furrow_dataset AND (FURROW_PLUGINS STREQUAL "all" OR "vo" IN_LIST FURR
   target_link_libraries(furrow_import_cli
     PUBLIC furrow_dataset furrow_vo_core opencv_core opencv_imgcodecs opencv_imgproc
            opencv_videoio Eigen3::Eigen
-    PRIVATE yaml-cpp furrow_warnings)
+    PRIVATE furrow_cli_parse yaml-cpp furrow_warnings)
 endif()

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "import_cli.hpp"
 
+#include "furrow/cli_parse.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -569,32 +571,22 @@ int run(const std::vector<std::string>& args, std::ostream& out, std::ostream& e
   Settings s;
   std::vector<std::pair<std::string, std::string>> cli;  // applied after the spec
   fs::path spec;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    std::string a = args[i];
-    if (a == "-h" || a == "--help") {
-      out << kUsage;
-      return 0;
+  // The options are the spec file's keys (known_keys); the help is kUsage, which documents both.
+  furrow::cli::App app("furrow import", "");
+  app.formatter_fn([](const CLI::App*, std::string, CLI::AppFormatMode) { return std::string(kUsage); });
+  app.add_option_function<std::string>("SPEC", [&spec](const std::string& f) { spec = f; }, "an import spec (YAML; the command line overrides it)");
+  for (const auto& [key, kind] : known_keys()) {
+    const std::string k = key;
+    if (kind == Kind::kFlag) {
+      app.add_flag_callback("--" + k, [&cli, k] { cli.emplace_back(k, ""); });
+    } else {
+      app.add_option_function<std::string>("--" + k,
+                                           [&cli, k](const std::string& v) { cli.emplace_back(k, v); })
+          ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
     }
-    if (a.rfind("--", 0) != 0) {
-      if (!spec.empty()) throw UsageError("one import spec at a time ('" + spec.string() + "', '" + a + "')");
-      spec = a;
-      continue;
-    }
-    std::string key = a.substr(2), value;
-    const std::size_t eq = key.find('=');
-    bool inline_value = false;
-    if (eq != std::string::npos) {
-      value = key.substr(eq + 1);
-      key.resize(eq);
-      inline_value = true;
-    }
-    const auto it = known_keys().find(key);
-    if (it == known_keys().end()) throw UsageError("unknown option '--" + key + "'");
-    if (it->second != Kind::kFlag && !inline_value) {
-      if (i + 1 >= args.size()) throw UsageError("--" + key + " needs a value");
-      value = args[++i];
-    }
-    cli.emplace_back(key, value);
+  }
+  if (const auto done = furrow::cli::parse(app, args, out, err, " (one import spec at a time)")) {
+    return *done;
   }
   if (!spec.empty()) read_spec(spec, s);
   for (const auto& [k, v] : cli) s.set(k, Setting{v, "--" + k, {}});

@@ -9,38 +9,30 @@
 // curve_key: tractor.key and curve_server_key: station.pub. Existing files are never replaced
 // without --force. Exit status 0 on success, 1 on failure, 2 on bad usage.
 #include <cstdio>
-#include <cstring>
+#include <iostream>
 #include <string>
 
+#include "furrow/cli_parse.hpp"
 #include "io/curve.hpp"
 
 int main(int argc, char** argv) {
   namespace net = furrow::io::net;
   std::string name, dir = ".";
   bool force = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "-h" || a == "--help") {
-      std::printf(
-          "usage: furrow-keygen NAME [--dir DIR] [--force]\n"
-          "Writes DIR/NAME.key (the CURVE key pair, mode 0600: keep it on this machine) and\n"
-          "DIR/NAME.pub (the public key: give it to the other end). docs/deploy.md.\n");
-      return 0;
-    }
-    if (a == "--force") {
-      force = true;
-    } else if (a == "--dir" && i + 1 < argc) {
-      dir = argv[++i];
-    } else if (!a.empty() && a[0] != '-' && name.empty()) {
-      name = a;
-    } else {
-      std::fprintf(stderr, "furrow-keygen: unexpected argument '%s' (see --help)\n", a.c_str());
-      return 2;
-    }
-  }
-  if (name.empty() || name.find('/') != std::string::npos) {
-    std::fprintf(stderr, "usage: furrow-keygen NAME [--dir DIR] [--force]\n");
-    return 2;
+  furrow::cli::App app(
+      "furrow-keygen",
+      "Writes DIR/NAME.key (the CURVE key pair, mode 0600: keep it on this machine) and\n"
+      "DIR/NAME.pub (the public key: give it to the other end). docs/deploy.md.");
+  app.add_option("NAME", name, "which end: station or tractor (the files' name)")
+      ->required()
+      ->check(furrow::cli::check([](const std::string& n) -> std::string {
+        return n.find('/') == std::string::npos ? "" : "a name, not a path: '" + n + "'";
+      }));
+  app.add_option("--dir", dir, "folder to write the two files in")->type_name("DIR");
+  app.add_flag("--force", force, "replace existing files");
+  app.footer("Exit status: 0 on success, 1 on failure, 2 on bad usage.");
+  if (const auto done = furrow::cli::parse(app, {argv + 1, argv + argc}, std::cout, std::cerr)) {
+    return *done;
   }
   if (!net::curve_available()) {
     std::fprintf(stderr, "furrow-keygen: this libzmq has no CURVE support\n");

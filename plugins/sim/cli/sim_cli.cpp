@@ -4,75 +4,42 @@
 #include <chrono>
 #include <cstdlib>
 
+#include "furrow/cli_parse.hpp"
 #include "scenario.hpp"
 
 namespace furrow::sim {
 
-namespace {
-constexpr const char* kHelp =
-    R"(usage: furrow sim SCENARIO.yaml --out DIR [--seed N] [--force] [--quiet]
-
-Simulates a scenario (vehicle model + synthetic cameras + stereo station) into a dataset folder
-(docs/dataset.md). Same scenario and seed => bit-identical files. The dataset is written to
-DIR.partial and renamed to DIR at the end; on any error nothing is left behind.
-
-options:
-  --out DIR     dataset folder to create (required)
-  --seed N      override the scenario's seed
-  --force       replace DIR if it exists
-  --quiet       no progress bar
-Scenario format: docs/simulator.md, examples in scenarios/.
-Exit status: 0 done, 1 the simulation failed, 2 bad usage or an invalid scenario.
-)";
-}  // namespace
+namespace cli = furrow::cli;
 
 int run_sim_cli(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
   std::string scenario_path, out_dir;
   std::optional<std::uint64_t> seed;
   GenerateOptions opt;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&](std::string& v) {
-      if (i + 1 >= args.size()) return false;
-      v = args[++i];
-      return true;
-    };
-    if (a == "--help" || a == "-h") {
-      out << kHelp;
-      return 0;
-    } else if (a == "--out" || a == "-o") {
-      if (!value(out_dir)) {
-        err << "furrow sim: --out needs a folder\n";
-        return 2;
-      }
-    } else if (a == "--seed") {
-      std::string v;
-      char* end = nullptr;
-      if (!value(v) || v.empty() || (std::strtoull(v.c_str(), &end, 10), *end != '\0') ||
-          v[0] == '-') {
-        err << "furrow sim: --seed needs a non-negative integer\n";
-        return 2;
-      }
-      seed = std::strtoull(v.c_str(), nullptr, 10);
-    } else if (a == "--force") {
-      opt.force = true;
-    } else if (a == "--quiet" || a == "-q") {
-      opt.progress = false;
-    } else if (!a.empty() && a[0] == '-') {
-      err << "furrow sim: unknown option '" << a << "' (see furrow sim --help)\n";
-      return 2;
-    } else if (scenario_path.empty()) {
-      scenario_path = a;
-    } else {
-      err << "furrow sim: one scenario at a time (got '" << scenario_path << "' and '" << a
-          << "')\n";
-      return 2;
-    }
-  }
-  if (scenario_path.empty() || out_dir.empty()) {
-    err << "furrow sim: need SCENARIO.yaml and --out DIR (see furrow sim --help)\n";
-    return 2;
-  }
+  cli::App app(
+      "furrow sim",
+      "usage: furrow sim SCENARIO.yaml --out DIR [--seed N] [--force] [--quiet]\n\n"
+      "Simulates a scenario (vehicle model + synthetic cameras + stereo station) into a dataset\n"
+      "folder (docs/dataset.md). Same scenario and seed => bit-identical files. The dataset is\n"
+      "written to DIR.partial and renamed to DIR at the end; on any error nothing is left behind.");
+  app.add_option("SCENARIO", scenario_path, "the scenario file (YAML)")->required();
+  app.add_option("-o,--out", out_dir, "dataset folder to create")->type_name("DIR")->required();
+  app.add_option_function<std::uint64_t>(
+         "--seed", [&seed](std::uint64_t s) { seed = s; }, "override the scenario's seed")
+      ->type_name("N")
+      ->check(cli::check([](const std::string& v) -> std::string {
+        // strtoull would take "-1" as 2^64-1.
+        return !v.empty() && v.find_first_not_of("0123456789") == std::string::npos
+                   ? ""
+                   : "expects a non-negative integer, got '" + v + "'";
+      }));
+  app.add_flag("--force", opt.force, "replace DIR if it exists");
+  bool quiet = false;
+  app.add_flag("-q,--quiet", quiet, "no progress bar");
+  app.footer(
+      "Scenario format: docs/simulator.md, examples in scenarios/.\n"
+      "Exit status: 0 done, 1 the simulation failed, 2 bad usage or an invalid scenario.");
+  if (const auto done = cli::parse(app, args, out, err, " (one scenario at a time)")) return *done;
+  if (quiet) opt.progress = false;
   ScenarioLoad load = load_scenario(scenario_path);
   if (!load.ok()) {
     for (const auto& e : load.errors) err << e << "\n";

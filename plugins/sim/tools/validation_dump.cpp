@@ -7,23 +7,28 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <cstdlib>
+#include <iostream>
 #include <exception>
 #include <string>
 
+#include "furrow/cli_parse.hpp"
 #include "sim/manoeuvre.hpp"
 #include "sim/power_tiller_model.hpp"
 
 int main(int argc, char** argv) {
   using namespace furrow::sim;
+  double period_s = 0.05;
+  ValidationManoeuvreOptions options;
+  furrow::cli::App app(
+      "sim_validation_dump",
+      "The thesis 3.3.5.2 validation manoeuvre simulated by the power-tiller model, as CSV "
+      "(t,x,y,theta,v) on stdout; scripts/plot_validation_manoeuvre.py plots it.");
+  app.add_option("PERIOD", period_s, "sample period in seconds")->check(CLI::PositiveNumber);
+  app.add_option("THROTTLE", options.throttle, "throttle in [0, 1]")->check(CLI::Range(0.0, 1.0));
+  if (const auto done = furrow::cli::parse(app, {argv + 1, argv + argc}, std::cout, std::cerr)) {
+    return *done;
+  }
   try {
-    const double period_s = argc > 1 ? std::stod(argv[1]) : 0.05;
-    ValidationManoeuvreOptions options;
-    if (argc > 2) options.throttle = std::stod(argv[2]);
-    if (!(period_s > 0.0)) {
-      std::fprintf(stderr, "sim_validation_dump: period must be > 0\n");
-      return 2;
-    }
     const Manoeuvre m = thesis_validation_manoeuvre(options);
     const PowerTillerParams params;
     const auto stamps =
