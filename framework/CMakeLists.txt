@@ -23,7 +23,7 @@ target_include_directories(furrow_core PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(furrow_core
   PUBLIC opencv_core Eigen3::Eigen Threads::Threads
-  PRIVATE TBB::tbb yaml-cpp ${CMAKE_DL_LIBS} furrow_warnings)
+  PRIVATE TBB::tbb yaml-cpp nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS} furrow_warnings)
 target_compile_definitions(furrow_core PRIVATE FURROW_PLUGIN_RELDIR="${FURROW_PLUGIN_INSTALL_DIR}")
 
 # furrow_headers: framework/include for the header-only helpers (furrow/angle.hpp) used by the

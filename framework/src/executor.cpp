@@ -19,6 +19,8 @@
 // (stale packets dropped and counted).
 #include "furrow/executor.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <tbb/flow_graph.h>
 #include <tbb/global_control.h>
 #include <tbb/spin_mutex.h>
@@ -1481,30 +1483,31 @@ void Runtime::write_trace() {
     line("warning: cannot write trace file " + options_.trace_file);
     return;
   }
-  auto esc = [](const std::string& s) {
-    std::string o;
-    for (char c : s) {
-      if (c == '"' || c == '\\') o += '\\';
-      o += c;
-    }
-    return o;
-  };
+  // One event per line, as before; nlohmann escapes names and has no fixed-size buffer (the
+  // snprintf this replaces cut events with long node ids into invalid JSON).
+  using Json = nlohmann::ordered_json;
   f << "{\"displayTimeUnit\":\"ms\",\"traceEvents\":[\n";
   bool first = true;
   for (const auto& n : nodes_) {
-    f << (first ? "" : ",\n") << "{\"name\":\"thread_name\",\"ph\":\"M\",\"pid\":1,\"tid\":"
-      << n->index_ + 1 << ",\"args\":{\"name\":\"" << esc(n->node_id()) << " (" << esc(n->node_type())
-      << ")\"}}";
+    const Json e = {{"name", "thread_name"},
+                    {"ph", "M"},
+                    {"pid", 1},
+                    {"tid", n->index_ + 1},
+                    {"args", {{"name", n->node_id() + " (" + n->node_type() + ")"}}}};
+    f << (first ? "" : ",\n") << e.dump();
     first = false;
   }
   for (const auto& n : nodes_) {
-    for (const auto& e : n->trace_) {
-      char buf[256];
-      std::snprintf(buf, sizeof buf, ",\n{\"name\":\"%s\",\"cat\":\"%s\",\"ph\":\"X\",\"pid\":1,"
-                    "\"tid\":%d,\"ts\":%.3f,\"dur\":%.3f,\"args\":{\"stamp_ns\":%lld}}",
-                    esc(n->node_id()).c_str(), esc(n->node_type()).c_str(), n->index_ + 1,
-                    e.start_ns / 1e3, e.dur_ns / 1e3, static_cast<long long>(e.stamp));
-      f << buf;
+    for (const auto& t : n->trace_) {
+      const Json e = {{"name", n->node_id()},
+                      {"cat", n->node_type()},
+                      {"ph", "X"},
+                      {"pid", 1},
+                      {"tid", n->index_ + 1},
+                      {"ts", static_cast<double>(t.start_ns) / 1e3},
+                      {"dur", static_cast<double>(t.dur_ns) / 1e3},
+                      {"args", {{"stamp_ns", static_cast<long long>(t.stamp)}}}};
+      f << ",\n" << e.dump();
     }
   }
   f << "\n]}\n";

@@ -442,7 +442,7 @@ TEST(AbUnits, CellRecordRoundTripsThroughJson) {
   r.timing = {NodeTiming{"src", "abfix.circle", 101, 0.25, 30.5}};
   r.plots = {"plots/trajectory.png"};
   r.dir = "/tmp/x/runs/v/d/2";
-  const CellRecord b = record_from_yaml_text(record_to_json(r, "/tmp/x"), "/tmp/x");
+  const CellRecord b = record_from_json_text(record_to_json(r, "/tmp/x"), "/tmp/x");
   EXPECT_EQ(b.cell.index, 5);
   EXPECT_EQ(b.cell.variant, 1);
   EXPECT_EQ(b.cell.repeat, 2);

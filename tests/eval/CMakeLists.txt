@@ -4,4 +4,4 @@ furrow_add_test(test_eval
     test_trajectory.cpp
     test_metrics.cpp
     test_eval_cli.cpp
-  LIBS furrow_eval)
+  LIBS furrow_eval nlohmann_json::nlohmann_json)

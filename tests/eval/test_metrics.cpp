@@ -5,6 +5,8 @@
 
 #include "eval_test_util.hpp"
 #include "furrow/eval/metrics.hpp"
+#include <nlohmann/json.hpp>
+
 #include "furrow/eval/report.hpp"
 
 namespace furrow::eval {
@@ -436,8 +438,18 @@ TEST(HeadingIncrement, InTheReportJsonAndText) {
   EXPECT_NE(t.find("2.865"), std::string::npos) << t;  // 0.05 rad
 }
 
-TEST(Report, JsonQuoteEscapes) {
-  EXPECT_EQ(json_quote("a\"b\\c\n\t\x01/é"), "\"a\\\"b\\\\c\\n\\t\\u0001/é\"");
+// File names are user text: quotes, backslashes, control characters and UTF-8 survive the report.
+TEST(Report, JsonEscapesNamesAndReadsBack) {
+  const Trajectory gt = make_trajectory(20, 10.0, [](std::size_t k, double, double* x, double* y,
+                                                    double* yaw) {
+    *x = 0.1 * static_cast<double>(k), *y = 0, *yaw = 0;
+  });
+  const std::string name = "a\"b\\c\n\t\x01/é.tum";
+  const EvalResult r = evaluate(gt, gt, EvalOptions{}, name, "gt.tum");
+  const auto j = nlohmann::json::parse(to_json(r));
+  EXPECT_EQ(j["estimate"], name);
+  EXPECT_EQ(j["format"], "furrow.eval/1");
+  EXPECT_EQ(j["association"]["matched"], 20);
 }
 
 TEST(Report, JsonAndTextCarryTheNumbers) {
@@ -453,7 +465,9 @@ TEST(Report, JsonAndTextCarryTheNumbers) {
   EXPECT_NE(j.find("\"rmse\": 2.7386127875258306"), std::string::npos) << j;
   EXPECT_NE(j.find("\"aligned_se2\": {"), std::string::npos);
   EXPECT_NE(j.find("\"segments\": ["), std::string::npos);
-  EXPECT_NE(j.find("\"error_unaligned_m\": [1, 2, 3, 4]"), std::string::npos) << j;
+  EXPECT_EQ(nlohmann::json::parse(j)["along_path"]["error_unaligned_m"],
+            nlohmann::json::array({1, 2, 3, 4}))
+      << j;
   const std::string t = to_text(r);
   EXPECT_NE(t.find("ATE RMSE [m]"), std::string::npos) << t;
   EXPECT_NE(t.find("2.7386"), std::string::npos) << t;

@@ -59,7 +59,7 @@ furrow_add_test(test_framework_loader SOURCES test_loader.cpp LIBS Furrow::furro
 furrow_add_test(test_framework_graph SOURCES test_graph.cpp LIBS Furrow::furrow)
 furrow_add_test(test_framework_harness SOURCES test_harness.cpp LIBS Furrow::furrow)
 furrow_add_test(test_framework_executor SOURCES test_executor.cpp LIBS Furrow::furrow)
-furrow_add_test(test_framework_cli SOURCES test_cli.cpp LIBS Furrow::furrow)
+furrow_add_test(test_framework_cli SOURCES test_cli.cpp LIBS Furrow::furrow nlohmann_json::nlohmann_json)
 furrow_add_test(test_framework_typed_outputs SOURCES test_typed_outputs.cpp LIBS Furrow::furrow)
 # Crash isolation and output durability through the real binary (fixture "faults" plugin).
 furrow_add_test(test_framework_faults SOURCES test_faults.cpp LIBS Furrow::furrow)

@@ -13,6 +13,8 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "child_process.hpp"
 
 namespace fs = std::filesystem;
@@ -330,3 +332,26 @@ TEST_F(Cli, BadValuesNameTheOptionAndRepeatedVarsAllCount) {
   EXPECT_NE(text.find(out.string()), std::string::npos) << text;
 }
 
+// --trace writes JSON a real parser reads whatever the node ids. The hand-written writer it
+// replaced formatted each event into a 256-byte buffer, so a long id (subgraph ids grow with
+// nesting) cut the event off and the file was not JSON any more.
+TEST_F(Cli, TraceIsValidJsonWithLongNodeIds) {
+  const std::string id = "scale_" + std::string(240, 'x');
+  const fs::path graph = dir_ / "long.yaml";
+  std::ofstream(graph) << "nodes:\n  - id: counter\n    type: util.counter\n    params: {count: 5}\n"
+                       << "  - id: " << id << "\n    type: util.scale\n    inputs: {in: counter.out}\n";
+  const fs::path trace = dir_ / "trace.json";
+  Child c = spawn({"run", graph.string(), "--trace", trace.string()}, dir_);
+  ASSERT_EQ(wait_for(c.pid, 60), 0) << slurp(c.err_file);
+  const auto j = nlohmann::json::parse(slurp(trace), nullptr, /*allow_exceptions=*/false);
+  ASSERT_FALSE(j.is_discarded()) << slurp(trace).substr(0, 600);
+  int calls = 0;
+  for (const auto& e : j["traceEvents"]) {
+    if (e["ph"] == "X" && e["name"] == id) {
+      ++calls;
+      EXPECT_EQ(e["cat"], "util.scale");
+      EXPECT_GE(e["dur"].get<double>(), 0.0);
+    }
+  }
+  EXPECT_EQ(calls, 5);
+}

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "furrow/ab/report.hpp"
 
-#include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -14,12 +14,14 @@
 
 namespace furrow::ab {
 
-CellRecord record_from_yaml_node(const YAML::Node& n, const std::filesystem::path& base_dir);
+using Json = nlohmann::ordered_json;
+// runner.cpp: a cell record as JSON and back.
+Json record_json(const CellRecord& r, const std::filesystem::path& relative_to);
+CellRecord record_from_json(const Json& n, const std::filesystem::path& base_dir);
 
 namespace {
 
 namespace fs = std::filesystem;
-using eval::json_quote;
 
 constexpr const char* kFormat = "furrow.ab/1";
 
@@ -147,97 +149,77 @@ std::map<std::pair<int, int>, std::vector<std::string>> copy_plots(const ReportI
   return result;
 }
 
-std::string experiment_json(const ReportInput& in) {
+Json experiment_json(const ReportInput& in) {
   const Experiment& e = in.experiment;
-  std::ostringstream os;
-  os << "{\"name\": " << json_quote(e.name) << ", \"file\": " << json_quote(e.file.string())
-     << ", \"description\": " << json_quote(e.description)
-     << ", \"reference\": " << json_quote(e.reference) << ", \"repeats\": " << e.repeats
-     << ",\n  \"metrics\": [";
-  for (std::size_t i = 0; i < e.metrics.size(); ++i)
-    os << (i ? ", " : "") << json_quote(e.metrics[i]);
-  os << "], \"compare\": [";
-  if (!e.compare.first.empty())
-    os << json_quote(e.compare.first) << ", " << json_quote(e.compare.second);
-  os << "],\n  \"variants\": [";
-  for (std::size_t i = 0; i < e.variants.size(); ++i) {
-    const Variant& v = e.variants[i];
-    os << (i ? ",\n    " : "\n    ") << "{\"name\": " << json_quote(v.name)
-       << ", \"graph\": " << json_quote(v.graph.string())
-       << ", \"trajectory\": " << json_quote(v.trajectory) << ", \"set\": [";
-    for (std::size_t k = 0; k < v.sets.size(); ++k) os << (k ? ", " : "") << json_quote(v.sets[k]);
-    os << "], \"var\": {";
-    bool first = true;
-    for (const auto& [k, val] : v.vars) {
-      os << (first ? "" : ", ") << json_quote(k) << ": " << json_quote(val);
-      first = false;
-    }
-    os << "}}";
+  Json variants = Json::array(), datasets = Json::array();
+  for (const Variant& v : e.variants) {
+    variants.push_back({{"name", v.name},
+                        {"graph", v.graph.string()},
+                        {"trajectory", v.trajectory},
+                        {"set", v.sets},
+                        {"var", Json(v.vars)}});
   }
-  os << "],\n  \"datasets\": [";
-  for (std::size_t i = 0; i < e.datasets.size(); ++i) {
-    const Dataset& d = e.datasets[i];
-    os << (i ? ",\n    " : "\n    ") << "{\"name\": " << json_quote(d.name)
-       << ", \"path\": " << json_quote(d.folder.string())
-       << ", \"scenario\": " << json_quote(d.scenario.string()) << ", \"seed\": " << d.seed
-       << ", \"seed_per_repeat\": " << (d.seed_per_repeat ? "true" : "false") << ", \"set\": [";
-    for (std::size_t k = 0; k < d.sets.size(); ++k) os << (k ? ", " : "") << json_quote(d.sets[k]);
-    os << "], \"var\": {";
-    bool first_var = true;
-    for (const auto& [k, val] : d.vars) {
-      os << (first_var ? "" : ", ") << json_quote(k) << ": " << json_quote(val);
-      first_var = false;
-    }
-    os << "}}";
+  for (const Dataset& d : e.datasets) {
+    datasets.push_back({{"name", d.name},
+                        {"path", d.folder.string()},
+                        {"scenario", d.scenario.string()},
+                        {"seed", d.seed},
+                        {"seed_per_repeat", d.seed_per_repeat},
+                        {"set", d.sets},
+                        {"var", Json(d.vars)}});
   }
-  os << "]}";
-  return os.str();
+  Json compare = Json::array();
+  if (!e.compare.first.empty()) compare = {e.compare.first, e.compare.second};
+  return {{"name", e.name},
+          {"file", e.file.string()},
+          {"description", e.description},
+          {"reference", e.reference},
+          {"repeats", e.repeats},
+          {"metrics", e.metrics},
+          {"compare", compare},
+          {"variants", variants},
+          {"datasets", datasets}};
 }
 
-std::string summary_json(const ReportInput& in, const Values& vals) {
+// A statistic of no values is NaN, written as null.
+Json summary_json(const ReportInput& in, const Values& vals) {
   const Experiment& e = in.experiment;
-  std::ostringstream os;
-  os << "{";
-  for (std::size_t m = 0; m < e.metrics.size(); ++m) {
-    os << (m ? ",\n  " : "\n  ") << json_quote(e.metrics[m]) << ": {";
+  Json out = Json::object();
+  for (const std::string& metric : e.metrics) {
+    Json& per_variant = out[metric];
+    per_variant = Json::object();
     for (std::size_t v = 0; v < e.variants.size(); ++v) {
-      os << (v ? ", " : "") << json_quote(e.variants[v].name) << ": {";
+      Json& per_dataset = per_variant[e.variants[v].name];
+      per_dataset = Json::object();
       for (std::size_t d = 0; d < e.datasets.size(); ++d) {
-        const Summary s = summarize(vals.at(e.metrics[m])[v][d]);
-        os << (d ? ", " : "") << json_quote(e.datasets[d].name) << ": {\"n\": " << s.n
-           << ", \"mean\": " << json_number(s.n ? s.mean : NAN)
-           << ", \"std\": " << json_number(s.n ? s.std : NAN)
-           << ", \"min\": " << json_number(s.n ? s.min : NAN)
-           << ", \"max\": " << json_number(s.n ? s.max : NAN) << "}";
+        const Summary s = summarize(vals.at(metric)[v][d]);
+        per_dataset[e.datasets[d].name] = {{"n", s.n},
+                                           {"mean", s.n ? s.mean : NAN},
+                                           {"std", s.n ? s.std : NAN},
+                                           {"min", s.n ? s.min : NAN},
+                                           {"max", s.n ? s.max : NAN}};
       }
-      os << "}";
     }
-    os << "}";
   }
-  os << "}";
-  return os.str();
+  return out;
 }
 
-std::string comparison_json(const ReportInput& in, const Values& vals) {
+Json comparison_json(const ReportInput& in, const Values& vals) {
   const Experiment& e = in.experiment;
   const int a = variant_index(e, e.compare.first), b = variant_index(e, e.compare.second);
-  if (a < 0 || b < 0) return "null";
-  std::ostringstream os;
-  os << "{\"a\": " << json_quote(e.compare.first) << ", \"b\": " << json_quote(e.compare.second)
-     << ", \"metrics\": {";
-  for (std::size_t m = 0; m < e.metrics.size(); ++m) {
-    os << (m ? ", " : "") << json_quote(e.metrics[m]) << ": {";
+  if (a < 0 || b < 0) return nullptr;
+  Json metrics = Json::object();
+  for (const std::string& metric : e.metrics) {
+    Json& per_dataset = metrics[metric];
+    per_dataset = Json::object();
     for (std::size_t d = 0; d < e.datasets.size(); ++d) {
-      const Comparison c = compare(vals.at(e.metrics[m])[a][d], vals.at(e.metrics[m])[b][d]);
-      os << (d ? ", " : "") << json_quote(e.datasets[d].name)
-         << ": {\"diff\": " << json_number(c.a.n && c.b.n ? c.diff : NAN)
-         << ", \"se\": " << json_number(c.known ? c.se : NAN)
-         << ", \"exceeds_spread\": " << (c.known ? (c.exceeds ? "true" : "false") : "null") << "}";
+      const Comparison c = compare(vals.at(metric)[a][d], vals.at(metric)[b][d]);
+      per_dataset[e.datasets[d].name] = {{"diff", c.a.n && c.b.n ? c.diff : NAN},
+                                         {"se", c.known ? c.se : NAN},
+                                         {"exceeds_spread", c.known ? Json(c.exceeds) : Json()}};
     }
-    os << "}";
   }
-  os << "}}";
-  return os.str();
+  return {{"a", e.compare.first}, {"b", e.compare.second}, {"metrics", metrics}};
 }
 
 const char* kCss = R"(body{font-family:system-ui,sans-serif;margin:2em;max-width:1200px;color:#222}
@@ -559,77 +541,76 @@ void write_report(const ReportInput& in, const fs::path& out) {
   const Values vals = collect(in);
   const auto plots = copy_plots(in, out);
   write_text(out / "results.csv", results_csv(in));
-  std::ostringstream js;
-  js << "{\"format\": " << json_quote(kFormat)
-     << ", \"fingerprint\": " << json_quote(in.fingerprint)
-     << ", \"shard\": " << json_quote(std::to_string(in.shard_k) + "/" + std::to_string(in.shard_n))
-     << ", \"command\": " << json_quote(in.command) << ",\n\"experiment\": " << experiment_json(in)
-     << ",\n\"cells\": [";
-  bool first = true;
+  Json cells = Json::array();
   for (const CellRecord& r : in.records) {
-    if (r.status == "missing") continue;
-    js << (first ? "\n " : ",\n ") << record_to_json(r, fs::absolute(out));
-    first = false;
+    if (r.status != "missing") cells.push_back(record_json(r, fs::absolute(out)));
   }
-  js << "],\n\"summary\": " << summary_json(in, vals)
-     << ",\n\"comparison\": " << comparison_json(in, vals) << "}\n";
-  write_text(out / "results.json", js.str());
+  const Json results = {
+      {"format", kFormat},
+      {"fingerprint", in.fingerprint},
+      {"shard", std::to_string(in.shard_k) + "/" + std::to_string(in.shard_n)},
+      {"command", in.command},
+      {"experiment", experiment_json(in)},
+      {"cells", cells},
+      {"summary", summary_json(in, vals)},
+      {"comparison", comparison_json(in, vals)}};
+  write_text(out / "results.json", results.dump(1) + "\n");
   write_text(out / "report.html", html_report(in, vals, plots));
 }
 
 ReportInput read_results_json(const fs::path& dir) {
   const fs::path file = dir / "results.json";
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const YAML::BadFile&) {
+  std::ifstream f(file);
+  if (!f) {
     throw std::runtime_error(file.string() +
                              ": cannot open (is this a `furrow ab` output folder?)");
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(file.string() + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+  Json root;
+  try {
+    root = Json::parse(f);
+  } catch (const Json::parse_error& e) {
+    throw std::runtime_error(file.string() + ": " + e.what());
   }
   try {
-    if (root["format"].as<std::string>("") != kFormat) {
+    if (root.value("format", "") != kFormat) {
       throw std::runtime_error(file.string() + ": not a " + std::string(kFormat) + " document");
     }
     ReportInput in;
-    in.fingerprint = root["fingerprint"].as<std::string>();
-    in.command = root["command"].as<std::string>("");
-    const YAML::Node x = root["experiment"];
+    in.fingerprint = root.at("fingerprint").get<std::string>();
+    in.command = root.value("command", "");
+    const Json& x = root.at("experiment");
     Experiment& e = in.experiment;
-    e.name = x["name"].as<std::string>();
-    e.file = x["file"].as<std::string>("");
-    e.description = x["description"].as<std::string>("");
-    e.reference = x["reference"].as<std::string>("");
-    e.repeats = x["repeats"].as<int>();
-    for (const YAML::Node& m : x["metrics"]) {
-      const std::string name = m.as<std::string>();
+    e.name = x.at("name").get<std::string>();
+    e.file = x.value("file", "");
+    e.description = x.value("description", "");
+    e.reference = x.value("reference", "");
+    e.repeats = x.at("repeats").get<int>();
+    for (const std::string& name : x.at("metrics").get<std::vector<std::string>>()) {
       if (!find_metric(name))
         throw std::runtime_error(file.string() + ": unknown metric '" + name + "'");
       e.metrics.push_back(name);
     }
-    if (x["compare"].size() == 2)
-      e.compare = {x["compare"][0].as<std::string>(), x["compare"][1].as<std::string>()};
-    for (const YAML::Node& v : x["variants"]) {
+    if (x.value("compare", Json::array()).size() == 2) {
+      e.compare = {x["compare"][0].get<std::string>(), x["compare"][1].get<std::string>()};
+    }
+    for (const Json& v : x.at("variants")) {
       Variant var;
-      var.name = v["name"].as<std::string>();
-      var.graph = v["graph"].as<std::string>();
-      var.trajectory = v["trajectory"].as<std::string>("trajectory.tum");
-      for (const YAML::Node& s : v["set"]) var.sets.push_back(s.as<std::string>());
-      for (const auto& kv : v["var"])
-        var.vars[kv.first.as<std::string>()] = kv.second.as<std::string>();
+      var.name = v.at("name").get<std::string>();
+      var.graph = v.at("graph").get<std::string>();
+      var.trajectory = v.value("trajectory", "trajectory.tum");
+      var.sets = v.value("set", std::vector<std::string>{});
+      var.vars = v.value("var", std::map<std::string, std::string>{});
       e.variants.push_back(var);
     }
-    for (const YAML::Node& d : x["datasets"]) {
+    for (const Json& d : x.at("datasets")) {
       Dataset ds;
-      ds.name = d["name"].as<std::string>();
-      ds.folder = d["path"].as<std::string>("");
-      ds.scenario = d["scenario"].as<std::string>("");
-      ds.seed = d["seed"].as<std::int64_t>();
-      ds.seed_per_repeat = d["seed_per_repeat"].as<bool>(false);
-      for (const YAML::Node& x : d["set"]) ds.sets.push_back(x.as<std::string>());
-      for (const auto& kv : d["var"])
-        ds.vars[kv.first.as<std::string>()] = kv.second.as<std::string>();
+      ds.name = d.at("name").get<std::string>();
+      ds.folder = d.value("path", "");
+      ds.scenario = d.value("scenario", "");
+      ds.seed = d.at("seed").get<std::int64_t>();
+      ds.seed_per_repeat = d.value("seed_per_repeat", false);
+      ds.sets = d.value("set", std::vector<std::string>{});
+      ds.vars = d.value("var", std::map<std::string, std::string>{});
       e.datasets.push_back(ds);
     }
     const std::vector<Cell> cells = make_cells(e);
@@ -639,8 +620,8 @@ ReportInput read_results_json(const fs::path& dir) {
       in.records[i].variant = e.variants[cells[i].variant].name;
       in.records[i].dataset = e.datasets[cells[i].dataset].name;
     }
-    for (const YAML::Node& c : root["cells"]) {
-      CellRecord r = record_from_yaml_node(c, fs::absolute(dir));
+    for (const Json& c : root.value("cells", Json::array())) {
+      CellRecord r = record_from_json(c, fs::absolute(dir));
       if (r.cell.index < 0 || r.cell.index >= static_cast<int>(cells.size())) {
         throw std::runtime_error(file.string() + ": cell index " + std::to_string(r.cell.index) +
                                  " out of range");
@@ -648,8 +629,8 @@ ReportInput read_results_json(const fs::path& dir) {
       in.records[r.cell.index] = r;
     }
     return in;
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(file.string() + ": malformed results: " + e.msg);
+  } catch (const Json::exception& e) {
+    throw std::runtime_error(file.string() + ": malformed results: " + e.what());
   }
 }
 

@@ -6,7 +6,7 @@
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
-#include <yaml-cpp/yaml.h>
+#include <nlohmann/json.hpp>
 
 #include <atomic>
 #include <cerrno>
@@ -28,6 +28,9 @@
 extern char** environ;
 
 namespace furrow::ab {
+
+using Json = nlohmann::ordered_json;
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -187,20 +190,14 @@ std::string describe_failure(const ProcessResult& p, const std::string& what) {
   return what + " exited with status " + std::to_string(p.exit_code);
 }
 
-std::string num_text(const YAML::Node& n) { return n && !n.IsNull() ? n.Scalar() : "nan"; }
-double num(const YAML::Node& n) {
-  if (!n || n.IsNull()) return std::numeric_limits<double>::quiet_NaN();
-  return std::strtod(n.Scalar().c_str(), nullptr);
+// A number of a record: null (a non-finite value, JSON has none) or absent reads as NaN.
+double num(const Json& j, const char* key) {
+  const auto it = j.find(key);
+  return it == j.end() || !it->is_number() ? std::numeric_limits<double>::quiet_NaN()
+                                            : it->get<double>();
 }
 
 }  // namespace
-
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
 
 std::vector<Cell> shard_cells(const std::vector<Cell>& cells, int k, int n) {
   std::vector<Cell> out;
@@ -252,81 +249,69 @@ std::vector<NodeTiming> parse_stats_table(const std::string& log) {
   return rows;
 }
 
-std::string record_to_json(const CellRecord& r, const fs::path& relative_to) {
-  using eval::json_quote;
-  std::ostringstream os;
-  os << "{\"index\": " << r.cell.index << ", \"variant\": " << json_quote(r.variant)
-     << ", \"dataset\": " << json_quote(r.dataset) << ", \"repeat\": " << r.cell.repeat
-     << ", \"variant_index\": " << r.cell.variant << ", \"dataset_index\": " << r.cell.dataset
-     << ",\n  \"status\": " << json_quote(r.status) << ", \"exit_code\": " << r.exit_code
-     << ", \"wall_s\": " << json_number(r.wall_s) << ", \"message\": " << json_quote(r.message)
-     << ",\n  \"dir\": "
-     << json_quote(r.dir.empty() ? "" : r.dir.lexically_relative(relative_to).string())
-     << ",\n  \"metrics\": {";
-  bool first = true;
-  for (const auto& [k, v] : r.metrics) {
-    os << (first ? "" : ", ") << json_quote(k) << ": " << json_number(v);
-    first = false;
-  }
-  os << "},\n  \"timing\": [";
-  first = true;
+Json record_json(const CellRecord& r, const fs::path& relative_to) {
+  Json timing = Json::array();
   for (const NodeTiming& t : r.timing) {
-    os << (first ? "" : ", ") << "{\"node\": " << json_quote(t.id)
-       << ", \"type\": " << json_quote(t.type) << ", \"calls\": " << json_number(t.calls)
-       << ", \"p50_us\": " << json_number(t.p50_us) << ", \"p99_us\": " << json_number(t.p99_us)
-       << "}";
-    first = false;
+    timing.push_back({{"node", t.id},
+                      {"type", t.type},
+                      {"calls", t.calls},
+                      {"p50_us", t.p50_us},
+                      {"p99_us", t.p99_us}});
   }
-  os << "],\n  \"plots\": [";
-  first = true;
-  for (const std::string& p : r.plots) {
-    os << (first ? "" : ", ") << json_quote(p);
-    first = false;
-  }
-  os << "],\n  \"log_tail\": " << json_quote(r.log_tail) << "}";
-  return os.str();
+  return {{"index", r.cell.index},
+          {"variant", r.variant},
+          {"dataset", r.dataset},
+          {"repeat", r.cell.repeat},
+          {"variant_index", r.cell.variant},
+          {"dataset_index", r.cell.dataset},
+          {"status", r.status},
+          {"exit_code", r.exit_code},
+          {"wall_s", r.wall_s},
+          {"message", r.message},
+          {"dir", r.dir.empty() ? "" : r.dir.lexically_relative(relative_to).string()},
+          {"metrics", Json(r.metrics)},
+          {"timing", timing},
+          {"plots", r.plots},
+          {"log_tail", r.log_tail}};
 }
 
-namespace {
+std::string record_to_json(const CellRecord& r, const fs::path& relative_to) {
+  return record_json(r, relative_to).dump(2);
+}
 
-CellRecord record_from_node(const YAML::Node& n, const fs::path& base_dir) {
+CellRecord record_from_json(const Json& n, const fs::path& base_dir) {
   CellRecord r;
-  r.cell.index = n["index"].as<int>();
-  r.cell.repeat = n["repeat"].as<int>();
-  r.cell.variant = n["variant_index"].as<int>();
-  r.cell.dataset = n["dataset_index"].as<int>();
-  r.variant = n["variant"].as<std::string>();
-  r.dataset = n["dataset"].as<std::string>();
-  r.status = n["status"].as<std::string>();
-  r.exit_code = n["exit_code"].as<int>();
-  r.wall_s = num(n["wall_s"]);
-  r.message = n["message"].as<std::string>("");
-  const std::string dir = n["dir"].as<std::string>("");
+  r.cell.index = n.at("index").get<int>();
+  r.cell.repeat = n.at("repeat").get<int>();
+  r.cell.variant = n.at("variant_index").get<int>();
+  r.cell.dataset = n.at("dataset_index").get<int>();
+  r.variant = n.at("variant").get<std::string>();
+  r.dataset = n.at("dataset").get<std::string>();
+  r.status = n.at("status").get<std::string>();
+  r.exit_code = n.at("exit_code").get<int>();
+  r.wall_s = num(n, "wall_s");
+  r.message = n.value("message", "");
+  const std::string dir = n.value("dir", "");
   if (!dir.empty()) r.dir = (base_dir / dir).lexically_normal();
-  for (const auto& kv : n["metrics"]) r.metrics[kv.first.as<std::string>()] = num(kv.second);
-  for (const YAML::Node& t : n["timing"]) {
-    r.timing.push_back(NodeTiming{t["node"].as<std::string>(), t["type"].as<std::string>(),
-                                  num(t["calls"]), num(t["p50_us"]), num(t["p99_us"])});
+  const Json metrics = n.value("metrics", Json::object());  // items() refers to it
+  for (const auto& [k, v] : metrics.items()) {
+    r.metrics[k] = v.is_number() ? v.get<double>() : std::numeric_limits<double>::quiet_NaN();
   }
-  for (const YAML::Node& p : n["plots"]) r.plots.push_back(p.as<std::string>());
-  r.log_tail = n["log_tail"].as<std::string>("");
-  (void)num_text;
+  for (const Json& t : n.value("timing", Json::array())) {
+    r.timing.push_back(NodeTiming{t.at("node").get<std::string>(), t.at("type").get<std::string>(),
+                                  num(t, "calls"), num(t, "p50_us"), num(t, "p99_us")});
+  }
+  for (const Json& p : n.value("plots", Json::array())) r.plots.push_back(p.get<std::string>());
+  r.log_tail = n.value("log_tail", "");
   return r;
 }
 
-}  // namespace
-
-CellRecord record_from_yaml_text(const std::string& json, const fs::path& base_dir) {
+CellRecord record_from_json_text(const std::string& json, const fs::path& base_dir) {
   try {
-    return record_from_node(YAML::Load(json), base_dir);
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error("malformed cell record: " + e.msg);
+    return record_from_json(Json::parse(json), base_dir);
+  } catch (const Json::exception& e) {
+    throw std::runtime_error(std::string("malformed cell record: ") + e.what());
   }
-}
-
-// Also used by report.cpp to read results.json.
-CellRecord record_from_yaml_node(const YAML::Node& n, const fs::path& base_dir) {
-  return record_from_node(n, base_dir);
 }
 
 std::vector<CellRecord> run_cells(const Experiment& e, const std::vector<Cell>& cells,
@@ -346,7 +331,7 @@ std::vector<CellRecord> run_cells(const Experiment& e, const std::vector<Cell>& 
     std::error_code ec;
     if (fs::is_regular_file(dir / kDoneMarker, ec) && fs::is_regular_file(dir / "eval.json", ec)) {
       try {
-        CellRecord r = record_from_yaml_text(read_file(dir / kDoneMarker), dir);
+        CellRecord r = record_from_json_text(read_file(dir / kDoneMarker), dir);
         if (r.ok() && r.cell.index == cells[i].index && r.variant == records[i].variant &&
             r.dataset == records[i].dataset) {
           r.dir = dir;

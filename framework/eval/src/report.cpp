@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "furrow/eval/report.hpp"
 
-#include <charconv>
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -12,14 +13,6 @@ namespace {
 constexpr double kRadToDeg = 57.295779513082320876798;
 
 std::string seconds_text(std::int64_t t_ns) { return format_ns_as_seconds(t_ns); }
-
-// Shortest text that reads back to the same double; null for NaN / inf (JSON has neither).
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof(buf), v);
-  return std::string(buf, r.ptr);
-}
 
 FrameMetrics frame_metrics(const std::vector<AssociatedPair>& pairs, const Alignment& alignment) {
   FrameMetrics m;
@@ -35,92 +28,29 @@ FrameMetrics frame_metrics(const std::vector<AssociatedPair>& pairs, const Align
   return m;
 }
 
-// Small helper that writes JSON with commas and indentation right.
-class JsonWriter {
- public:
-  void begin_object(const char* key = nullptr) { open(key, '{'); }
-  void end_object() { close('}'); }
-  void begin_array(const char* key = nullptr) { open(key, '['); }
-  void end_array() { close(']'); }
-  void value(const char* key, double v) { item(key, json_number(v)); }
-  void value(const char* key, std::size_t v) { item(key, std::to_string(v)); }
-  void value(const char* key, const std::string& v) { item(key, json_quote(v)); }
-  void value(const char* key, const char* v) { item(key, json_quote(v)); }
-  void value(const char* key, bool v) { item(key, v ? "true" : "false"); }
-  // An array of numbers on one line.
-  void numbers(const char* key, const std::vector<double>& v) {
-    std::string s = "[";
-    for (std::size_t k = 0; k < v.size(); ++k) {
-      if (k > 0) s += ", ";
-      s += json_number(v[k]);
-    }
-    item(key, s + "]");
-  }
-  std::string str() const { return out_.str() + "\n"; }
+using Json = nlohmann::ordered_json;  // keys in the order written, as the report always had
 
- private:
-  void prefix(const char* key) {
-    if (!first_.empty()) {
-      if (!first_.back()) out_ << ',';
-      first_.back() = false;
-      out_ << '\n' << std::string(2 * first_.size(), ' ');
-    }
-    if (key != nullptr) out_ << json_quote(key) << ": ";
-  }
-  void item(const char* key, const std::string& text) {
-    prefix(key);
-    out_ << text;
-  }
-  void open(const char* key, char c) {
-    prefix(key);
-    out_ << c;
-    first_.push_back(true);
-  }
-  void close(char c) {
-    const bool empty = first_.back();
-    first_.pop_back();
-    if (!empty) out_ << '\n' << std::string(2 * first_.size(), ' ');
-    out_ << c;
-  }
-  std::ostringstream out_;
-  std::vector<bool> first_;
-};
-
-void write_stats(JsonWriter& w, const char* key, const ErrorStats& s) {
-  w.begin_object(key);
-  w.value("count", s.count);
-  w.value("rmse", s.rmse);
-  w.value("mean", s.mean);
-  w.value("median", s.median);
-  w.value("std", s.stddev);
-  w.value("min", s.min);
-  w.value("max", s.max);
-  w.end_object();
+Json stats_json(const ErrorStats& s) {
+  return {{"count", s.count}, {"rmse", s.rmse},  {"mean", s.mean}, {"median", s.median},
+          {"std", s.stddev},  {"min", s.min},    {"max", s.max}};
 }
 
-void write_frame(JsonWriter& w, const char* key, const FrameMetrics& m,
-                 const JsonOptions& options) {
-  w.begin_object(key);
-  w.begin_object("alignment");
-  w.value("basis", to_string(m.alignment.basis));
-  w.value("x_m", m.alignment.gt_T_est.x);
-  w.value("y_m", m.alignment.gt_T_est.y);
-  w.value("yaw_rad", m.alignment.gt_T_est.yaw);
-  w.end_object();
-  write_stats(w, "ate_m", m.ate);
-  write_stats(w, "heading_abs_rad", m.heading);
-  w.begin_object("final");
-  w.value("error_m", m.final.error_m);
-  w.value("distance_m", m.final.distance_m);
-  w.value("percent_of_distance", m.final.percent_of_distance);
-  w.value("heading_error_rad", m.final.heading_error_rad);
-  w.end_object();
-  w.begin_object("error_cdf");
-  w.value("p50_m", m.cdf.quantile(0.5));
-  w.value("p70_m", m.cdf.quantile(0.7));
-  w.value("p90_m", m.cdf.quantile(0.9));
-  w.value("p95_m", m.cdf.quantile(0.95));
-  w.value("p99_m", m.cdf.quantile(0.99));
+Json frame_json(const FrameMetrics& m, const JsonOptions& options) {
+  Json f;
+  f["alignment"] = {{"basis", to_string(m.alignment.basis)},
+                    {"x_m", m.alignment.gt_T_est.x},
+                    {"y_m", m.alignment.gt_T_est.y},
+                    {"yaw_rad", m.alignment.gt_T_est.yaw}};
+  f["ate_m"] = stats_json(m.ate);
+  f["heading_abs_rad"] = stats_json(m.heading);
+  f["final"] = {{"error_m", m.final.error_m},
+                {"distance_m", m.final.distance_m},
+                {"percent_of_distance", m.final.percent_of_distance},
+                {"heading_error_rad", m.final.heading_error_rad}};
+  Json& cdf = f["error_cdf"];
+  cdf = {{"p50_m", m.cdf.quantile(0.5)},  {"p70_m", m.cdf.quantile(0.7)},
+         {"p90_m", m.cdf.quantile(0.9)},  {"p95_m", m.cdf.quantile(0.95)},
+         {"p99_m", m.cdf.quantile(0.99)}};
   if (options.cdf_points >= 2) {
     std::vector<double> fractions, errors;
     for (std::size_t k = 0; k < options.cdf_points; ++k) {
@@ -129,11 +59,10 @@ void write_frame(JsonWriter& w, const char* key, const FrameMetrics& m,
       errors.push_back(p == 0.0 ? (m.cdf.errors.empty() ? 0.0 : m.cdf.errors.front())
                                 : m.cdf.quantile(p));
     }
-    w.numbers("fraction", fractions);
-    w.numbers("error_m", errors);
+    cdf["fraction"] = fractions;
+    cdf["error_m"] = errors;
   }
-  w.end_object();
-  w.end_object();
+  return f;
 }
 
 std::string fmt(const char* format, double v) {
@@ -183,103 +112,51 @@ EvalResult evaluate(const Trajectory& est, const Trajectory& gt, const EvalOptio
   return r;
 }
 
-std::string json_quote(std::string_view text) {
-  std::string out = "\"";
-  for (const char ch : text) {
-    const auto c = static_cast<unsigned char>(ch);
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\b':
-        out += "\\b";
-        break;
-      case '\f':
-        out += "\\f";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (c < 0x20 || c == 0x7f) {
-          char buf[8];
-          std::snprintf(buf, sizeof(buf), "\\u%04x", c);
-          out += buf;
-        } else {
-          out += ch;  // UTF-8 bytes pass through
-        }
-    }
-  }
-  out += '"';
-  return out;
-}
-
 std::string to_json(const EvalResult& r, const JsonOptions& options) {
-  JsonWriter w;
-  w.begin_object();
-  w.value("format", "furrow.eval/1");
-  w.value("estimate", r.est_name);
-  w.value("ground_truth", r.gt_name);
-  w.value("align", to_string(r.options.align));
-  w.begin_object("association");
-  w.value("tolerance_s", r.options.association.tolerance_s);
-  w.value("max_gap_s", r.max_gap_s);
-  w.value("estimate_poses", r.est_count);
-  w.value("ground_truth_poses", r.gt_count);
-  w.value("matched", r.matched);
-  w.value("interpolated", r.interpolated);
-  w.value("unmatched_outside", r.unmatched_outside);
-  w.value("unmatched_gap", r.unmatched_gap);
-  w.value("duration_s", r.duration_s);
-  w.value("distance_m", r.distance_m);
-  w.end_object();
-  write_frame(w, "unaligned", r.unaligned, options);
-  write_frame(w, "aligned_se2", r.aligned, options);
-  w.begin_object("relative");
-  w.value("count", r.relative.count);
-  w.value("translation_percent_mean", r.relative.translation_percent_mean);
-  w.value("rotation_deg_per_m_mean", r.relative.rotation_deg_per_m_mean);
-  w.begin_array("segments");
+  Json j = {{"format", "furrow.eval/1"},
+            {"estimate", r.est_name},
+            {"ground_truth", r.gt_name},
+            {"align", to_string(r.options.align)}};
+  j["association"] = {{"tolerance_s", r.options.association.tolerance_s},
+                      {"max_gap_s", r.max_gap_s},
+                      {"estimate_poses", r.est_count},
+                      {"ground_truth_poses", r.gt_count},
+                      {"matched", r.matched},
+                      {"interpolated", r.interpolated},
+                      {"unmatched_outside", r.unmatched_outside},
+                      {"unmatched_gap", r.unmatched_gap},
+                      {"duration_s", r.duration_s},
+                      {"distance_m", r.distance_m}};
+  j["unaligned"] = frame_json(r.unaligned, options);
+  j["aligned_se2"] = frame_json(r.aligned, options);
+  Json segments = Json::array();
   for (const SegmentError& s : r.relative.per_length) {
-    w.begin_object();
-    w.value("length_m", s.length_m);
-    w.value("count", s.count);
-    w.value("translation_percent_mean", s.translation_percent_mean);
-    w.value("translation_percent_rmse", s.translation_percent_rmse);
-    w.value("translation_percent_median", s.translation_percent_median);
-    w.value("translation_percent_max", s.translation_percent_max);
-    w.value("rotation_deg_per_m_mean", s.rotation_deg_per_m_mean);
-    w.value("rotation_deg_per_m_max", s.rotation_deg_per_m_max);
-    w.end_object();
+    segments.push_back({{"length_m", s.length_m},
+                        {"count", s.count},
+                        {"translation_percent_mean", s.translation_percent_mean},
+                        {"translation_percent_rmse", s.translation_percent_rmse},
+                        {"translation_percent_median", s.translation_percent_median},
+                        {"translation_percent_max", s.translation_percent_max},
+                        {"rotation_deg_per_m_mean", s.rotation_deg_per_m_mean},
+                        {"rotation_deg_per_m_max", s.rotation_deg_per_m_max}});
   }
-  w.end_array();
-  w.end_object();
-  w.begin_array("heading_increments");
+  j["relative"] = {{"count", r.relative.count},
+                   {"translation_percent_mean", r.relative.translation_percent_mean},
+                   {"rotation_deg_per_m_mean", r.relative.rotation_deg_per_m_mean},
+                   {"segments", segments}};
+  Json increments = Json::array();
   for (const HeadingIncrementError& h : r.heading_increments) {
-    w.begin_object();
-    w.value("interval_s", h.interval_s);
-    w.value("count", h.count);
-    w.value("rms_rad", h.rms_rad);
-    w.value("mean_rad", h.mean_rad);
-    w.value("max_abs_rad", h.max_abs_rad);
-    w.end_object();
+    increments.push_back({{"interval_s", h.interval_s},
+                          {"count", h.count},
+                          {"rms_rad", h.rms_rad},
+                          {"mean_rad", h.mean_rad},
+                          {"max_abs_rad", h.max_abs_rad}});
   }
-  w.end_array();
-  w.begin_object("turn");
-  w.value("gt_rad", r.turn.gt_turn_rad);
-  w.value("est_rad", r.turn.est_turn_rad);
-  w.value("error_rad", r.turn.error_rad);
-  w.value("percent", r.turn.percent);
-  w.end_object();
+  j["heading_increments"] = increments;
+  j["turn"] = {{"gt_rad", r.turn.gt_turn_rad},
+               {"est_rad", r.turn.est_turn_rad},
+               {"error_rad", r.turn.error_rad},
+               {"percent", r.turn.percent}};
   if (options.include_samples) {
     std::vector<double> t, d, e_u, e_a, h_u, h_a;
     for (const PathErrorSample& s : r.along_path) {
@@ -290,17 +167,15 @@ std::string to_json(const EvalResult& r, const JsonOptions& options) {
       h_u.push_back(s.heading_error_unaligned_rad);
       h_a.push_back(s.heading_error_aligned_rad);
     }
-    w.begin_object("along_path");
-    w.numbers("t_s", t);
-    w.numbers("distance_m", d);
-    w.numbers("error_unaligned_m", e_u);
-    w.numbers("error_aligned_m", e_a);
-    w.numbers("heading_error_unaligned_rad", h_u);
-    w.numbers("heading_error_aligned_rad", h_a);
-    w.end_object();
+    j["along_path"] = {{"t_s", t},
+                       {"distance_m", d},
+                       {"error_unaligned_m", e_u},
+                       {"error_aligned_m", e_a},
+                       {"heading_error_unaligned_rad", h_u},
+                       {"heading_error_aligned_rad", h_a}};
   }
-  w.end_object();
-  return w.str();
+  // NaN and infinity (a metric with no data) are written as null, as before: JSON has neither.
+  return j.dump(2) + "\n";
 }
 
 std::string to_text(const EvalResult& r) {

@@ -69,11 +69,9 @@ std::vector<CellRecord> run_cells(const Experiment& e, const std::vector<Cell>& 
 // Parses the table `furrow run --stats` prints (see furrow::format_stats).
 std::vector<NodeTiming> parse_stats_table(const std::string& log);
 
-// A cell record as JSON, and back (throws std::runtime_error on a malformed document).
+// A cell record as JSON (non-finite numbers as null), and back (throws std::runtime_error on a
+// malformed document).
 std::string record_to_json(const CellRecord& r, const std::filesystem::path& relative_to);
-CellRecord record_from_yaml_text(const std::string& json, const std::filesystem::path& base_dir);
-
-// JSON number (shortest round trip via %.17g; non-finite as null).
-std::string json_number(double v);
+CellRecord record_from_json_text(const std::string& json, const std::filesystem::path& base_dir);
 
 }  // namespace furrow::ab

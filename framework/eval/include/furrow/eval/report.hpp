@@ -74,9 +74,6 @@ std::string to_json(const EvalResult& result, const JsonOptions& options = {});
 // A human-readable table (fixed width, units in the labels).
 std::string to_text(const EvalResult& result);
 
-// JSON string literal of `text` including the quotes, escaping ", \ and control characters.
-std::string json_quote(std::string_view text);
-
 // The along-path samples as CSV with a header line (the plot script reads it).
 std::string to_csv(const EvalResult& result);
 
