@@ -235,6 +235,12 @@ std::optional<int> parse_verb(const std::string& verb, const std::vector<std::st
                                     : "Writes the graph with every ${var}, --set and default "
                                       "pinned, for deployment (docs/deploy.md).");
     add_graph_options(app, a);
+    // The run options too (checked, not used): the service runs `furrow check G $FURROW_ARGS`
+    // before `furrow run G $FURROW_ARGS` (packaging/systemd/furrow@.service), so one set of
+    // options must serve both.
+    app.option_defaults()->group("Options of run, accepted and checked here (no effect)");
+    add_run_options(app, a);
+    app.option_defaults()->group("Options");
     if (verb == "freeze") {
       app.add_option("-o,--output", a.output,
                      "write the frozen graph to FILE (whole, or not at all) instead of stdout")

@@ -321,6 +321,11 @@ TEST_F(Cli, BadValuesNameTheOptionAndRepeatedVarsAllCount) {
     EXPECT_EQ(wait_for(c.pid, 60), 2) << piece;
     EXPECT_NE(slurp(c.err_file).find(piece), std::string::npos) << slurp(c.err_file);
   }
+  // check takes run's options (the service: `furrow check G $FURROW_ARGS`, then run with them).
+  Child k = spawn({"check", "graphs/hello.yaml", "--threads", "2", "--mode", "live", "--stats"}, dir_);
+  EXPECT_EQ(wait_for(k.pid, 60), 0) << slurp(k.err_file);
+  Child kb = spawn({"check", "graphs/hello.yaml", "--threads", "0"}, dir_);
+  EXPECT_EQ(wait_for(kb.pid, 60), 2) << "a bad run option fails the check already";
   // --var and --set are repeatable, before or after the graph, and each takes one value.
   const fs::path out = dir_ / "out.csv";
   Child f = spawn({"freeze", "--var", "out=" + out.string(), "graphs/hello.yaml", "--set",
