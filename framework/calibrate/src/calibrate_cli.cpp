@@ -56,7 +56,7 @@ void add_board(CLI::App& mode, Args& a) {
       }));
   mode.add_option("--square", a.board.square_m, "side of one square in metres")
       ->type_name("M")
-      ->check(CLI::PositiveNumber);
+      ->check(furrow::cli::positive());
 }
 
 CLI::Option* add_glob(CLI::App& mode, const std::string& name, std::string& to,

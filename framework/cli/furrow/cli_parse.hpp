@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <cstdlib>
 #include <functional>
 #include <optional>
 #include <ostream>
@@ -54,6 +55,16 @@ inline std::string nearest_option(const CLI::App& app, const std::string& typed)
 inline CLI::Validator check(std::function<std::string(const std::string&)> fn,
                             std::string desc = "") {
   return CLI::Validator([fn](std::string& v) { return fn(v); }, std::move(desc));
+}
+
+// A number > 0 (CLI::PositiveNumber's message prints the largest double in full).
+inline CLI::Validator positive() {
+  return check([](const std::string& v) -> std::string {
+    char* end = nullptr;
+    const double x = std::strtod(v.c_str(), &end);
+    return !v.empty() && *end == '\0' && x > 0 && x <= 1e300 ? ""
+                                                          : "expects a positive number, got '" + v + "'";
+  });
 }
 
 // "furrow calibrate mono": the app and the subcommands given.

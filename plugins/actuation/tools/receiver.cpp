@@ -57,15 +57,15 @@ int main(int argc, char** argv) {
       "pseudo-terminal), acknowledges them, prints the applied state as CSV (docs/actuation.md).");
   app.add_option("DEVICE", device, "the serial port (e.g. /dev/ttyUSB1)");
   app.add_flag("--pty", pty, "create a pseudo-terminal instead and print its name");
-  app.add_option("--baud", baud, "serial speed")->check(CLI::PositiveNumber);
+  app.add_option("--baud", baud, "serial speed")->check(furrow::cli::positive());
   app.add_option_function<long>(
          "--max-validity-ms", [&](long v) { options.max_validity_ns = v * 1'000'000; },
          "longest validity a frame may claim")
-      ->check(CLI::PositiveNumber);
+      ->check(furrow::cli::positive());
   app.add_option_function<long>(
          "--settle-ms", [&](long v) { options.settle_ns = v * 1'000'000; },
          "time the actuators take to settle")
-      ->check(CLI::PositiveNumber);
+      ->check(furrow::cli::positive());
   bool no_ack = false;
   app.add_flag("--no-ack", no_ack, "do not acknowledge frames");
   if (const auto done = furrow::cli::parse(app, {argv + 1, argv + argc}, std::cout, std::cerr)) {

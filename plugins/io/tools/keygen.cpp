@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
   app.add_option("NAME", name, "which end: station or tractor (the files' name)")
       ->required()
       ->check(furrow::cli::check([](const std::string& n) -> std::string {
-        return n.find('/') == std::string::npos ? "" : "a name, not a path: '" + n + "'";
+        return n.find('/') == std::string::npos ? "" : "must be a name without '/', got '" + n + "'";
       }));
   app.add_option("--dir", dir, "folder to write the two files in")->type_name("DIR");
   app.add_flag("--force", force, "replace existing files");

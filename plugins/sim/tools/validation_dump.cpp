@@ -23,7 +23,7 @@ int main(int argc, char** argv) {
       "sim_validation_dump",
       "The thesis 3.3.5.2 validation manoeuvre simulated by the power-tiller model, as CSV "
       "(t,x,y,theta,v) on stdout; scripts/plot_validation_manoeuvre.py plots it.");
-  app.add_option("PERIOD", period_s, "sample period in seconds")->check(CLI::PositiveNumber);
+  app.add_option("PERIOD", period_s, "sample period in seconds")->check(furrow::cli::positive());
   app.add_option("THROTTLE", options.throttle, "throttle in [0, 1]")->check(CLI::Range(0.0, 1.0));
   if (const auto done = furrow::cli::parse(app, {argv + 1, argv + argc}, std::cout, std::cerr)) {
     return *done;
