@@ -235,14 +235,46 @@ void KltTracker::build_stationary_edge_mask(const std::vector<cv::Point2f>& from
   map_x_.create(sz, CV_32F);
   map_y_.create(sz, CV_32F);
   const double lo = 1.0, hx = sz.width - 2.0, hy = sz.height - 2.0;
+  // model(x, y) per pixel, with the column terms (u, u^2) computed once per frame and the row
+  // terms (v, v^2) once per row: the same operations in the same order as FlowModel::operator(),
+  // so the same bits, without its term loop (this loop was ~80 % of the mask's time).
+  map_u_.resize(sz.width);
+  map_uu_.resize(sz.width);
+  for (int x = 0; x < sz.width; ++x) {
+    map_u_[x] = (x - model.centre.x) * model.scale;
+    map_uu_[x] = map_u_[x] * map_u_[x];
+  }
+  const double* cxk = model.cx.val;
+  const double* cyk = model.cy.val;
   for (int y = 0; y < sz.height; ++y) {
     float* mx = map_x_.ptr<float>(y);
     float* my = map_y_.ptr<float>(y);
+    const double v = (y - model.centre.y) * model.scale;
+    const double vv = v * v;
+    const double* u = map_u_.data();
+    const double* uu = map_uu_.data();
     for (int x = 0; x < sz.width; ++x) {
-      const cv::Point2d p = model(x, y);
-      const bool inside = p.x >= lo && p.y >= lo && p.x <= hx && p.y <= hy;
-      mx[x] = inside ? static_cast<float>(p.x) : -1000.0f;
-      my[x] = inside ? static_cast<float>(p.y) : -1000.0f;
+      double px = 0.0, py = 0.0;
+      px += cxk[0] * 1.0;
+      py += cyk[0] * 1.0;
+      px += cxk[1] * u[x];
+      py += cyk[1] * u[x];
+      px += cxk[2] * v;
+      py += cyk[2] * v;
+      if (model.terms == 6) {
+        const double uv = u[x] * v;
+        px += cxk[3] * uu[x];
+        py += cyk[3] * uu[x];
+        px += cxk[4] * uv;
+        py += cyk[4] * uv;
+        px += cxk[5] * vv;
+        py += cyk[5] * vv;
+      }
+      const double qx = model.centre.x + px / model.scale;
+      const double qy = model.centre.y + py / model.scale;
+      const bool inside = qx >= lo && qy >= lo && qx <= hx && qy <= hy;
+      mx[x] = inside ? static_cast<float>(qx) : -1000.0f;
+      my[x] = inside ? static_cast<float>(qy) : -1000.0f;
     }
   }
   cv::remap(log_prev_, log_warped_, map_x_, map_y_, cv::INTER_LINEAR, cv::BORDER_CONSTANT,

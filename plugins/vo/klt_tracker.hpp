@@ -163,6 +163,7 @@ class KltTracker {
   std::vector<float> sample_;
   std::vector<cv::Point2f> level_from_, level_to_;
   cv::Mat map_x_, map_y_;
+  std::vector<double> map_u_, map_uu_;  // per-column terms of the flow model
   std::vector<float> gain_residual_;  // per live feature: -1 not computed yet
   cv::Mat patch0_, patch1_;
   std::vector<cv::Point2f> mask_from_, mask_to_;
