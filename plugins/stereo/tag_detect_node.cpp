@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "stereo/tag_detect_node.hpp"
 
+#include <algorithm>
+
 #include "furrow/plugin.hpp"
 
 namespace furrow::stereo {
@@ -50,6 +52,19 @@ void TagDetectNode::declare(Contract<Params>& c) {
           "where the tag is: centroid (sub-pixel mean of the blob) or peak (the thesis' Pmax, the "
           "first maximum of the smoothed mask, whole pixels)")
       .choices({"centroid", "peak"});
+  c.param(&Params::search, "search",
+          "where to look: predicted (a region around the last detection first, the whole image "
+          "when the tag is lost, the region's result is not certain or rivals were seen) or full "
+          "(the whole image every pair)")
+      .choices({"predicted", "full"});
+  c.param(&Params::search_margin, "search_margin",
+          "predicted search: the region is the last blob's box grown by this much on each side "
+          "(at least the blob's own size)")
+      .unit("px").range(4, 10000);
+  c.param(&Params::full_search_period, "full_search_period",
+          "predicted search: the whole image at least every this many pairs, so that a rival blob "
+          "appearing outside the region lowers the confidence (0 = only when needed)")
+      .unit("pairs").range(0, 1e6);
 }
 
 TagDetectorParams TagDetectNode::detector_params(const Params& p) {
@@ -80,7 +95,35 @@ Status TagDetectNode::open(Context& ctx) {
 Status TagDetectNode::process(const InputSet& in, OutputSet& out) {
   const msg::ImagePair* pair = in.get(kStereo);
   msg::TagObservation tag;
-  const TagDetection d = pair ? detector_.detect(pair->right.image, previous_) : TagDetection{};
+  TagDetection d;
+  if (pair) {
+    const cv::Mat& image = pair->right.image;
+    bool done = false;
+    const bool due = p_.full_search_period > 0 && since_full_ + 1 >= p_.full_search_period;
+    if (p_.search == "predicted" && last_box_ && single_candidate_ && !due) {
+      const cv::Rect& b = *last_box_;
+      const int m = std::max(p_.search_margin, std::max(b.width, b.height));
+      const cv::Rect region(b.x - m, b.y - m, b.width + 2 * m, b.height + 2 * m);
+      d = detector_.detect_in(image, region, previous_);
+      // A region result is used only when it is certainly the whole image's one (apart from
+      // blobs outside the region) and still a single candidate.
+      done = d.found && !d.region_edge_contact && d.candidates == 1;
+      if (!done) ctx_->count("region_misses");
+    }
+    if (done) {
+      ++since_full_;
+    } else {
+      d = detector_.detect(image, previous_);
+      ctx_->count("full_searches");
+      since_full_ = 0;
+      single_candidate_ = d.found && d.candidates == 1;
+    }
+    if (d.found) {
+      last_box_ = d.box;
+    } else {
+      last_box_.reset();
+    }
+  }
   if (d.found) {
     const cv::Point2d at = p_.position == "peak" ? cv::Point2d(d.peak.x, d.peak.y) : d.center;
     if (template_window(pair->right.image.size(), at, p_.template_size).area() == 0) {

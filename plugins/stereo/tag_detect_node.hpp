@@ -4,6 +4,11 @@
 // pair: HSV colour filter (hue range wraps through 0 for red), box smoothing, connected blobs, the
 // strongest blob (largest, or nearest the previous detection) and the 20 x 20 px template window
 // around its centroid. "Not found" is an output (found = false), not an error.
+// search: predicted (default) looks first in a region around the last detection (the servo keeps
+// the tag there); the whole image is searched when the tag was lost, when the region's result
+// could differ from a whole-image search's (something tag-coloured at the region's side), when
+// the last whole-image search saw rival blobs, and every full_search_period pairs (counted:
+// full_searches, region_misses).
 //
 // Input  `stereo` ImagePair (BGR, rectified). Output `tag` TagObservation: found, confidence
 // (0..1; lowered when a second tag-coloured blob competes), right_px = blob centroid (px).
@@ -39,6 +44,9 @@ class TagDetectNode : public Node {
     std::string selection = "largest";
     double ambiguity_penalty = 0.5;
     std::string position = "centroid";
+    std::string search = "predicted";
+    int search_margin = 48;
+    int full_search_period = 25;
   };
   static constexpr Input<msg::ImagePair> kStereo{"stereo", "rectified BGR stereo pair"};
   static constexpr Output<msg::TagObservation> kTag{
@@ -56,6 +64,11 @@ class TagDetectNode : public Node {
   TagDetector detector_;
   Context* ctx_ = nullptr;
   std::optional<cv::Point2d> previous_;
+  // Predicted search: the last whole-image search found exactly one candidate, and where the tag
+  // was in the last pair; pairs since the last whole-image search.
+  std::optional<cv::Rect> last_box_;
+  bool single_candidate_ = false;
+  int since_full_ = 0;
 };
 
 }  // namespace furrow::stereo

@@ -39,8 +39,10 @@ cv::Rect template_window(cv::Size image, cv::Point2d center, int size) {
 
 TagDetector::TagDetector(TagDetectorParams params) : params_(params) {}
 
-std::vector<Blob> TagDetector::blobs(const cv::Mat& bgr, const cv::Rect& roi_in) const {
+std::vector<Blob> TagDetector::blobs(const cv::Mat& bgr, const cv::Rect& roi_in,
+                                     bool* region_edge_contact) const {
   std::vector<Blob> out;
+  if (region_edge_contact) *region_edge_contact = false;
   if (bgr.empty() || bgr.type() != CV_8UC3) return out;
   const cv::Rect full(0, 0, bgr.cols, bgr.rows);
   const cv::Rect roi = roi_in.area() > 0 ? (roi_in & full) : full;
@@ -54,6 +56,24 @@ std::vector<Blob> TagDetector::blobs(const cv::Mat& bgr, const cv::Rect& roi_in)
   cv::Mat binary;
   cv::threshold(smooth, binary, std::clamp(params_.smooth_threshold, 0.0, 1.0) * 255.0 - 0.5, 255,
                 cv::THRESH_BINARY);
+  if (region_edge_contact && roi != full) {
+    // Only pixels more than k/2 inside a side of the region have the same smoothed value as in a
+    // whole-image search. If the band of the k/2 + 1 outer pixels along every side that is not
+    // the image's own edge is empty, it separates (8-connectivity cannot cross a 1 px empty line)
+    // every blob of the region from the rest of the image, so each is exactly the whole-image
+    // search's blob; otherwise a blob may be cut or joined outside and the caller must not trust
+    // the region.
+    const int reach = std::min(k / 2 + 1, std::min(binary.cols, binary.rows));
+    const auto any = [&](const cv::Rect& band) { return cv::countNonZero(binary(band)) > 0; };
+    bool contact = false;
+    if (roi.x > 0) contact = contact || any(cv::Rect(0, 0, reach, binary.rows));
+    if (roi.y > 0) contact = contact || any(cv::Rect(0, 0, binary.cols, reach));
+    if (roi.br().x < full.width)
+      contact = contact || any(cv::Rect(binary.cols - reach, 0, reach, binary.rows));
+    if (roi.br().y < full.height)
+      contact = contact || any(cv::Rect(0, binary.rows - reach, binary.cols, reach));
+    *region_edge_contact = contact;
+  }
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8, CV_32S);
   const double max_area = params_.max_blob_fraction * static_cast<double>(full.area());
@@ -75,8 +95,10 @@ std::vector<Blob> TagDetector::blobs(const cv::Mat& bgr, const cv::Rect& roi_in)
       for (int x = b.box.x; x < b.box.x + b.box.width; ++x) {
         if (lab[x] != i) continue;
         if (m[x]) {
-          sx += x;
-          sy += y;
+          // Image coordinates, so that a region search sums the same integers as a whole-image
+          // one (mean + offset would differ in the last bit).
+          sx += x + roi.x;
+          sy += y + roi.y;
           sw += 1;
         }
         if (s[x] > best) {
@@ -86,7 +108,7 @@ std::vector<Blob> TagDetector::blobs(const cv::Mat& bgr, const cv::Rect& roi_in)
       }
     }
     if (sw <= 0) continue;
-    b.centroid = cv::Point2d(sx / sw + roi.x, sy / sw + roi.y);
+    b.centroid = cv::Point2d(sx / sw, sy / sw);
     b.box.x += roi.x;
     b.box.y += roi.y;
     out.push_back(b);
@@ -96,6 +118,11 @@ std::vector<Blob> TagDetector::blobs(const cv::Mat& bgr, const cv::Rect& roi_in)
 }
 
 TagDetection TagDetector::detect(const cv::Mat& bgr, std::optional<cv::Point2d> previous) const {
+  return detect_in(bgr, cv::Rect(), previous);
+}
+
+TagDetection TagDetector::detect_in(const cv::Mat& bgr, const cv::Rect& region,
+                                    std::optional<cv::Point2d> previous) const {
   TagDetection d;
   if (bgr.empty()) {
     d.reason = "empty image";
@@ -105,7 +132,14 @@ TagDetection TagDetector::detect(const cv::Mat& bgr, std::optional<cv::Point2d> 
     d.reason = "image is not 8-bit BGR (a colour tag needs colour)";
     return d;
   }
-  const std::vector<Blob> found = blobs(bgr);
+  const cv::Rect full(0, 0, bgr.cols, bgr.rows);
+  const cv::Rect roi = region.area() > 0 ? (region & full) : full;
+  if (roi.area() <= 0) {
+    d.reason = "search region outside the image";
+    d.region_edge_contact = true;
+    return d;
+  }
+  const std::vector<Blob> found = blobs(bgr, roi, &d.region_edge_contact);
   d.candidates = static_cast<int>(found.size());
   if (found.empty()) {
     d.reason = "no tag-coloured blob";
@@ -133,6 +167,7 @@ TagDetection TagDetector::detect(const cv::Mat& bgr, std::optional<cv::Point2d> 
   d.center = b.centroid;
   d.peak = b.peak;
   d.area = b.area;
+  d.box = b.box;
   // Size term: a blob at the minimum area is barely a tag, four times that is fully credible.
   const double size_term = std::clamp(static_cast<double>(b.area) / (4.0 * std::max(1, params_.min_blob_area)), 0.25, 1.0);
   // Ambiguity term: the largest other blob relative to the chosen one.

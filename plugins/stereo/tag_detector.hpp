@@ -61,6 +61,11 @@ struct TagDetection {
   double confidence = 0.0;  // 0..1
   int area = 0;             // px of the chosen blob
   int candidates = 0;       // blobs that passed the size filter
+  cv::Rect box;             // px: bounding box of the chosen blob (full-image coordinates)
+  // Searched inside a region only: something tag-coloured comes within the smoothing reach of a
+  // region side that is not the image's own edge, so a blob may be cut or differ from a
+  // whole-image search's; the caller should search the whole image instead.
+  bool region_edge_contact = false;
   std::string reason;       // why not found ("" when found)
 };
 
@@ -74,9 +79,19 @@ class TagDetector {
   // Finds the tag in a BGR image (CV_8UC3). Other types or an empty image: found = false with a
   // reason, never an exception. `previous` is the last detection for BlobSelection::kNearest.
   TagDetection detect(const cv::Mat& bgr, std::optional<cv::Point2d> previous = {}) const;
+  // The same inside `region` (clipped to the image; empty = the whole image). Blobs found there,
+  // away from the region's inner sides (region_edge_contact false), have the same pixels, area,
+  // centroid and peak as in a whole-image search; only blobs outside the region are not seen.
+  TagDetection detect_in(const cv::Mat& bgr, const cv::Rect& region,
+                         std::optional<cv::Point2d> previous = {}) const;
 
   // All blobs passing the size filters, largest first (for tests and the match refinement).
-  std::vector<Blob> blobs(const cv::Mat& bgr, const cv::Rect& roi = cv::Rect()) const;
+  // With a roi inside the image and region_edge_contact given: set when a tag-coloured pixel of
+  // the smoothed mask lies within the smoothing reach of a side of the roi that is not the image's
+  // edge (then a blob may differ from the whole-image search's); false means every blob returned
+  // is exactly the one a whole-image search finds.
+  std::vector<Blob> blobs(const cv::Mat& bgr, const cv::Rect& roi = cv::Rect(),
+                          bool* region_edge_contact = nullptr) const;
 
   // The largest tag-coloured blob inside `roi` (clipped to the image); nullopt if none.
   // touches_border: the blob reaches the edge of the roi, so its centroid is biased.

@@ -2,6 +2,9 @@
 // Bad input through the nodes: no tag, two red objects, saturated images, a pair of different
 // sizes, disparity <= 0, NaN pixels. Never a crash, never a range with false confidence.
 #include <cmath>
+#include <map>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -182,6 +185,86 @@ TEST(StereoBadInput, MissingCalibrationFileIsAnErrorNamingTheParameter) {
   EXPECT_TRUE(s.is_error());
   EXPECT_NE(s.message().find("calibration"), std::string::npos);
   EXPECT_NE(s.message().find("/nonexistent/stereo.yaml"), std::string::npos);
+}
+
+
+// The predicted-region search gives exactly the whole-image search's observations (bitwise) on a
+// tag moving across the image, including past a region side and the image edge, and searches the
+// whole image only when needed: once at the start, when the tag jumps out of the region, and
+// every full_search_period pairs.
+std::vector<msg::TagObservation> detect_sequence(const std::vector<msg::ImagePair>& pairs,
+                                                 const std::string& params,
+                                                 std::map<std::string, std::int64_t>* counters) {
+  NodeHarness<TagDetectNode> h(params);
+  EXPECT_TRUE(h.open());
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    h.push(TagDetectNode::kStereo, Packet::make(static_cast<Timestamp>(i + 1), pairs[i]));
+  }
+  EXPECT_TRUE(h.run());
+  if (counters) *counters = h.counters();
+  return h.values(TagDetectNode::kTag);
+}
+
+std::int64_t counter(const std::map<std::string, std::int64_t>& c, const std::string& name) {
+  const auto it = c.find(name);
+  return it == c.end() ? 0 : it->second;
+}
+
+TEST(TagDetectNode, PredictedSearchGivesTheWholeImageResult) {
+  std::vector<msg::ImagePair> pairs;
+  cv::Point2d at(100.3, 240.0);
+  for (int i = 0; i < 60; ++i) {
+    const int r = 9 + (i % 5);  // the disc's size changes too
+    if (i == 30) at = cv::Point2d(520.0, 90.0);  // a jump far out of the region: lost, full search
+    pairs.push_back(scene({{cv::Point(static_cast<int>(at.x), static_cast<int>(at.y)), r}}));
+    at += cv::Point2d(i < 30 ? 7.9 : 3.1, i < 30 ? 2.3 : 12.7);  // the second run leaves the image
+  }
+  std::map<std::string, std::int64_t> full_c, pred_c;
+  const auto full = detect_sequence(pairs, "search: full", &full_c);
+  const auto pred = detect_sequence(pairs, "search: predicted\nfull_search_period: 20", &pred_c);
+  ASSERT_EQ(full.size(), pairs.size());
+  ASSERT_EQ(pred.size(), pairs.size());
+  int found = 0;
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_EQ(pred[i].found, full[i].found);
+    EXPECT_EQ(pred[i].confidence, full[i].confidence);
+    EXPECT_EQ(pred[i].right_px.x, full[i].right_px.x);
+    EXPECT_EQ(pred[i].right_px.y, full[i].right_px.y);
+    found += full[i].found;
+  }
+  EXPECT_GT(found, 40);
+  EXPECT_EQ(counter(full_c, "full_searches"), 60);
+  // Start, the jump (a region miss), the periodic checks, and the pairs after the tag left the
+  // image: far fewer than 60.
+  EXPECT_GE(counter(pred_c, "region_misses"), 1);
+  EXPECT_LE(counter(pred_c, "full_searches"), 20);
+  EXPECT_EQ(counter(pred_c, "not_found"), counter(full_c, "not_found"));
+}
+
+TEST(TagDetectNode, PredictedSearchSeesARivalAtTheNextWholeImageSearch) {
+  // A second red disc appears far from the tag at pair 5: the whole-image search lowers the
+  // confidence at once; the predicted search only at its next whole-image search (period 4), and
+  // from then on searches the whole image every pair while the rival is there.
+  std::vector<msg::ImagePair> pairs;
+  for (int i = 0; i < 12; ++i) {
+    std::vector<std::pair<cv::Point, int>> discs{{cv::Point(200 + 3 * i, 200), 12}};
+    if (i >= 5) discs.push_back({cv::Point(560, 420), 9});  // smaller: the tag stays the pick
+    pairs.push_back(scene(discs));
+  }
+  std::map<std::string, std::int64_t> pred_c;
+  const auto full = detect_sequence(pairs, "search: full", nullptr);
+  const auto pred = detect_sequence(pairs, "full_search_period: 4", &pred_c);
+  ASSERT_EQ(pred.size(), pairs.size());
+  EXPECT_LT(full[5].confidence, pred[5].confidence);
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    SCOPED_TRACE(i);
+    EXPECT_TRUE(pred[i].found);
+    EXPECT_EQ(pred[i].right_px.x, full[i].right_px.x);
+    if (i < 5 || i >= 8) EXPECT_EQ(pred[i].confidence, full[i].confidence);
+  }
+  EXPECT_EQ(pred[5].confidence, pred[4].confidence);  // not seen yet: inside the period
+  EXPECT_GE(counter(pred_c, "full_searches"), 2 + 4);  // pair 0, pair 4 (period) and 8..11
 }
 
 }  // namespace
