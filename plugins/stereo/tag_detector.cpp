@@ -47,6 +47,11 @@ std::vector<Blob> TagDetector::blobs(const cv::Mat& bgr, const cv::Rect& roi_in,
   const cv::Rect full(0, 0, bgr.cols, bgr.rows);
   const cv::Rect roi = roi_in.area() > 0 ? (roi_in & full) : full;
   if (roi.area() <= 0) return out;
+  // detect_in sums image coordinates, so that a region search gives the whole-image search's
+  // centroid bit for bit; blob_in (stereo.match's refinement) keeps mean + roi offset, the
+  // arithmetic its outputs were always computed with.
+  const cv::Point sum_offset = region_edge_contact ? roi.tl() : cv::Point(0, 0);
+  const cv::Point2d mean_offset = region_edge_contact ? cv::Point2d(0, 0) : cv::Point2d(roi.tl());
   const cv::Mat mask = colour_mask(bgr(roi), params_.colour);
   // Smoothing (thesis 5.3): a box filter on the mask; a pixel stays if enough of its window is
   // tag-coloured. This removes single noisy pixels and thin clutter without moving blob centres.
@@ -95,10 +100,8 @@ std::vector<Blob> TagDetector::blobs(const cv::Mat& bgr, const cv::Rect& roi_in,
       for (int x = b.box.x; x < b.box.x + b.box.width; ++x) {
         if (lab[x] != i) continue;
         if (m[x]) {
-          // Image coordinates, so that a region search sums the same integers as a whole-image
-          // one (mean + offset would differ in the last bit).
-          sx += x + roi.x;
-          sy += y + roi.y;
+          sx += x + sum_offset.x;
+          sy += y + sum_offset.y;
           sw += 1;
         }
         if (s[x] > best) {
@@ -108,7 +111,7 @@ std::vector<Blob> TagDetector::blobs(const cv::Mat& bgr, const cv::Rect& roi_in,
       }
     }
     if (sw <= 0) continue;
-    b.centroid = cv::Point2d(sx / sw, sy / sw);
+    b.centroid = cv::Point2d(sx / sw + mean_offset.x, sy / sw + mean_offset.y);
     b.box.x += roi.x;
     b.box.y += roi.y;
     out.push_back(b);

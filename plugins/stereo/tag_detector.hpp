@@ -89,7 +89,8 @@ class TagDetector {
   // With a roi inside the image and region_edge_contact given: set when a tag-coloured pixel of
   // the smoothed mask lies within the smoothing reach of a side of the roi that is not the image's
   // edge (then a blob may differ from the whole-image search's); false means every blob returned
-  // is exactly the one a whole-image search finds.
+  // is exactly the one a whole-image search finds (centroids are then summed in image
+  // coordinates, so they are the same bits too).
   std::vector<Blob> blobs(const cv::Mat& bgr, const cv::Rect& roi = cv::Rect(),
                           bool* region_edge_contact = nullptr) const;
 

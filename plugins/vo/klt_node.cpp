@@ -142,6 +142,9 @@ Status KltNode::process(const InputSet& in, OutputSet& out) {
     return Status::ok();
   }
   const FlowField f = tracker_.process(frame.image);
+  // Feature detection is the tracker's costliest step after LK (goodFeaturesToTrack on the whole
+  // frame): how often it runs says what a dataset costs (docs/performance.md).
+  if (f.detected > 0) ctx_->count("replenished");
   field.tracks.reserve(f.tracks.size());
   for (const Track& t : f.tracks) {
     if (!std::isfinite(t.cur_pt.x) || !std::isfinite(t.cur_pt.y) || !std::isfinite(t.prev_pt.x) ||
