@@ -88,6 +88,11 @@ bool PngReader::decode_fast(const std::uint8_t* f, std::size_t size, cv::Mat& ou
   int colour = -1, depth = 0;
   bool header = false, end = false;
   idat_.clear();
+  // One IDAT chunk (what Furrow's writer and most encoders write): inflate it in place instead
+  // of copying the whole compressed image into idat_ first.
+  const std::uint8_t* only_idat = nullptr;
+  std::size_t only_idat_size = 0;
+  int idat_chunks = 0;
   std::size_t i = 8;
   while (i + 12 <= size) {
     const std::uint32_t n = be32(f + i);
@@ -105,7 +110,13 @@ bool PngReader::decode_fast(const std::uint8_t* f, std::size_t size, cv::Mat& ou
       if (data[10] != 0 || data[11] != 0 || data[12] != 0) return false;
       header = true;
     } else if (std::memcmp(type, "IDAT", 4) == 0) {
-      idat_.insert(idat_.end(), data, data + n);
+      if (++idat_chunks == 1) {
+        only_idat = data;
+        only_idat_size = n;
+      } else {
+        if (idat_chunks == 2) idat_.insert(idat_.end(), only_idat, only_idat + only_idat_size);
+        idat_.insert(idat_.end(), data, data + n);
+      }
     } else if (std::memcmp(type, "IEND", 4) == 0) {
       end = true;
       break;
@@ -115,20 +126,22 @@ bool PngReader::decode_fast(const std::uint8_t* f, std::size_t size, cv::Mat& ou
     i += 12 + static_cast<std::size_t>(n);
   }
   if (!header || !end || depth != 8 || (colour != 0 && colour != 2)) return false;
+  const std::uint8_t* compressed = idat_chunks == 1 ? only_idat : idat_.data();
+  const std::size_t compressed_size = idat_chunks == 1 ? only_idat_size : idat_.size();
   if (width == 0 || height == 0 || width > kMaxSide || height > kMaxSide ||
       static_cast<std::uint64_t>(width) * height > kMaxPixels) {
     return false;
   }
   // No more output than the compressed data can hold (zlib: about 1032:1 at best).
   if ((static_cast<std::uint64_t>(width) * (colour == 0 ? 1 : 3) + 1) * height >
-      static_cast<std::uint64_t>(idat_.size()) * 1032 + 4096) {
+      static_cast<std::uint64_t>(compressed_size) * 1032 + 4096) {
     return false;
   }
   const std::size_t bpp = colour == 0 ? 1 : 3;
   const std::size_t stride = static_cast<std::size_t>(width) * bpp;
   raw_.resize((stride + 1) * height);
   std::size_t got = 0;
-  if (libdeflate_zlib_decompress(inflater_->d, idat_.data(), idat_.size(), raw_.data(),
+  if (libdeflate_zlib_decompress(inflater_->d, compressed, compressed_size, raw_.data(),
                                  raw_.size(), &got) != LIBDEFLATE_SUCCESS ||
       got != raw_.size()) {
     return false;
