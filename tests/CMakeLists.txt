@@ -71,3 +71,12 @@ if(FURROW_FUZZ)
   get_property(_fuzzers GLOBAL PROPERTY FURROW_FUZZERS)
   add_custom_target(furrow_fuzzers DEPENDS ${_fuzzers})
 endif()
+
+# The plugins that handle no images preprocess without OpenCV's include path
+# (tests/build/no_opencv_headers.cmake).
+add_test(NAME build.no_opencv_headers
+  COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          "-DEIGEN_DIRS=$<JOIN:$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>,|>"
+          "-DAREAS=fusion|control|actuation|util|sim/power_tiller_model|sim/manoeuvre"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/build/no_opencv_headers.cmake)
+set_tests_properties(build.no_opencv_headers PROPERTIES LABELS framework)

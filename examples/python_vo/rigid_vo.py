@@ -3,7 +3,7 @@
 trimmed least-squares rigid fit, in place of vo.icr's ICR bisectors (thesis 4.2.2).
 
 Swapped into graphs/vo_klt_icr.yaml by editing the graph only (vo_klt_python.yaml here): same
-input (vo.ground_projection's FlowField, metres, body frame), same output (GroundDisplacement:
+input (vo.ground_projection's GroundFlow, metres, body frame), same output (GroundDisplacement:
 body(k) in body(k-1)), so vo.odometry and everything after it are unchanged.
 """
 import numpy as np
@@ -29,7 +29,7 @@ class RigidVo(furrow.Node):
     prev = R(dtheta) cur + t over every track, then again over the (1 - trim) best-fitting ones,
     `iterations` times. Variances from the residuals of the tracks kept."""
 
-    inputs = {"flow": furrow.In("FlowField", "ground field (m, body frame) from vo.ground_projection")}
+    inputs = {"flow": furrow.In("GroundFlow", "ground flow (m, body frame) from vo.ground_projection")}
     outputs = {"displacement": furrow.Out("GroundDisplacement",
                                           "body(k) in body(k-1): dx, dy (m), dtheta (rad) with variances")}
     params = {

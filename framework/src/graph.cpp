@@ -1363,9 +1363,17 @@ ValidatedGraph validate_graph(const GraphSpec& spec, const NodeRegistry& registr
     const std::string& in_type = dc.inputs[to_port].type;
     // out_type "" is a parameter-typed output whose parameter was already reported as invalid.
     if (in_type != "Any" && !out_type.empty() && out_type != in_type) {
+      // The one pair of types that differ only in unit: say which node converts.
+      const bool px_to_m = out_type == "FlowField" && in_type == "GroundFlow";
+      const bool m_to_px = out_type == "GroundFlow" && in_type == "FlowField";
       diags.push_back({e.where, "port type mismatch: " + e.from_node + "." + e.from_port + " is " +
                                     out_type + " but " + e.to_node + "." + e.to_port + " expects " +
-                                    in_type});
+                                    in_type +
+                                    (px_to_m   ? " (pixels, not metres: vo.ground_projection "
+                                                 "converts them)"
+                                     : m_to_px ? " (metres, not pixels: take the flow from before "
+                                                 "vo.ground_projection)"
+                                               : "")});
       continue;
     }
     if (wirings[{e.to_node, e.to_port}] > 1) {

@@ -6,7 +6,7 @@
 add_library(furrow_actuation_core STATIC frame.cpp supervisor.cpp receiver.cpp)
 set_target_properties(furrow_actuation_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(furrow_actuation_core PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
-target_link_libraries(furrow_actuation_core PRIVATE furrow_warnings)
+target_link_libraries(furrow_actuation_core PUBLIC furrow_headers PRIVATE furrow_warnings)
 
 furrow_add_plugin(actuation SOURCES
   actuation_sink_node.cpp

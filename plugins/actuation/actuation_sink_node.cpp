@@ -10,13 +10,6 @@
 
 namespace furrow::actuation {
 
-Command from_message(const msg::ActuatorCommand& m) {
-  return common::copy_actuator_fields<Command>(m);
-}
-msg::ActuatorCommand to_message(const Command& c) {
-  return common::copy_actuator_fields<msg::ActuatorCommand>(c);
-}
-
 namespace {
 constexpr std::int64_t kMs = 1'000'000;
 // Replay: at most this many frames for one gap between packets; beyond, the (identical, latched)
@@ -527,7 +520,7 @@ void ActuationSinkNode::flush_ticks_before(std::int64_t stamp, OutputSet& out) {
     next_tick_ += period_ns_;
     ++frames;
   }
-  for (const Sent& s : sent) out.emit(kSent, s.t, to_message(s.command));
+  for (const Sent& s : sent) out.emit(kSent, s.t, s.command);
 }
 
 Status ActuationSinkNode::process(const InputSet& in, OutputSet& out) {
@@ -542,7 +535,7 @@ Status ActuationSinkNode::process(const InputSet& in, OutputSet& out) {
     flush_ticks_before(stamp, out);
   }
   if (const msg::ActuatorCommand* m = in.get(kCommand)) {
-    const Command c = from_message(*m);
+    const Command& c = *m;
     std::string why;
     const bool valid = is_valid_command(c, p_.min_gear, p_.max_gear, &why);
     if (!valid) {
@@ -579,7 +572,7 @@ Status ActuationSinkNode::process(const InputSet& in, OutputSet& out) {
     const std::int64_t now = wall_ns();
     for (const Sent& s : sent) {
       const std::int64_t at = stamp - std::max<std::int64_t>(0, now - s.t);
-      out.emit(kSent, std::max<std::int64_t>(0, at), to_message(s.command));
+      out.emit(kSent, std::max<std::int64_t>(0, at), s.command);
     }
   }
   return Status::ok();

@@ -63,13 +63,10 @@
 #include "actuation/frame.hpp"
 #include "actuation/supervisor.hpp"
 #include "common/serial_link.hpp"
-#include "furrow/messages.hpp"
+#include "furrow/msg/estimate.hpp"
 #include "furrow/node.hpp"
 
 namespace furrow::actuation {
-
-Command from_message(const msg::ActuatorCommand& m);
-msg::ActuatorCommand to_message(const Command& c);
 
 class ActuationSinkNode : public Node {
  public:

@@ -30,20 +30,19 @@
 //   8  receiver reason (ReceiverReason)
 //   9  CRC over bytes 1..8
 //
-// No framework types: the node, the reference receiver, the tools, the tests and the fuzzer share
-// this code.
+// No framework types but the plain ActuatorCommand message (standard library only): the node, the
+// reference receiver, the tools, the tests and the fuzzer share this code.
 #include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
 
-#include "common/actuator_command.hpp"
+#include "furrow/msg/plain.hpp"
 
 namespace furrow::actuation {
 
-// Same fields and the same 1 = engaged / applied convention as msg::ActuatorCommand;
-// Command::safe() equals msg::ActuatorCommand::safe().
-using Command = common::ActuatorCommand;
+// The one actuator command type (1 = engaged / applied); Command::safe() is the safe state.
+using Command = msg::ActuatorCommand;
 
 // Why the sender commands the safe state. Stable wire values.
 enum class Reason : std::uint8_t {

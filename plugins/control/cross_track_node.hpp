@@ -21,7 +21,7 @@
 
 #include "control/follower.hpp"
 #include "control/path_params.hpp"
-#include "furrow/messages.hpp"
+#include "furrow/msg/estimate.hpp"
 #include "furrow/node.hpp"
 
 namespace furrow::control {

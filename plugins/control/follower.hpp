@@ -30,15 +30,14 @@
 #include <cstdint>
 #include <vector>
 
-#include "common/actuator_command.hpp"
 #include "control/path.hpp"
+#include "furrow/msg/plain.hpp"
 
 namespace furrow::control {
 
-// The actuator command without framework types (plugins/common): same fields and convention as
-// msg::ActuatorCommand (1 = engaged); Command::safe() = main clutch out, both steering clutches
-// out (so the brake holds both wheels), brake on, idle, neutral.
-using Command = common::ActuatorCommand;
+// The actuator command (plain message type, 1 = engaged); Command::safe() = main clutch out, both
+// steering clutches out (so the brake holds both wheels), brake on, idle, neutral.
+using Command = msg::ActuatorCommand;
 
 struct FollowerParams {
   int gear = 3;

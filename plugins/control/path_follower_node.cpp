@@ -114,7 +114,7 @@ Status PathFollowerNode::process(const InputSet& in, OutputSet& out) {
   const FollowerStep s =
       follower_->update(to_seconds(t), pose->x, pose->y, pose->theta, pose->degraded || !finite);
   // Done, degraded and the stops around a pivot give exactly msg::ActuatorCommand::safe().
-  out.emit(kCommand, t, common::copy_actuator_fields<msg::ActuatorCommand>(s.command));
+  out.emit(kCommand, t, s.command);
   const int n = static_cast<int>(follower_->path().segments.size());
   if (s.segment < n && finite) out.emit(kCrossTrack, t, msg::Scalar{s.cross_track_m});
   out.emit(kSegment, t, msg::Scalar{static_cast<double>(s.segment)});

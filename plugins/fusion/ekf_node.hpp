@@ -39,7 +39,7 @@
 #include <string>
 #include <vector>
 
-#include "furrow/messages.hpp"
+#include "furrow/msg/estimate.hpp"
 #include "furrow/node.hpp"
 #include "fusion/gate.hpp"
 #include "fusion/lagged_ekf.hpp"

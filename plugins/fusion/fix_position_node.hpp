@@ -16,7 +16,7 @@
 //     inputs: {fix: range_bearing.range}
 #include <string>
 
-#include "furrow/messages.hpp"
+#include "furrow/msg/estimate.hpp"
 #include "furrow/node.hpp"
 
 namespace furrow::fusion {

@@ -30,7 +30,7 @@
 #include <memory>
 #include <string>
 
-#include "furrow/messages.hpp"
+#include "furrow/msg/estimate.hpp"
 #include "furrow/node.hpp"
 #include "fusion/ekf.hpp"
 #include "fusion/ekf_node.hpp"  // GateParams

@@ -35,7 +35,7 @@
 #include <string>
 #include <vector>
 
-#include "furrow/messages.hpp"
+#include "furrow/msg/estimate.hpp"
 #include "furrow/output_file.hpp"
 #include "furrow/status.hpp"
 

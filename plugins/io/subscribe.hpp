@@ -43,7 +43,7 @@
 #include <zmq.hpp>
 
 #include "furrow/clock.hpp"
-#include "furrow/messages.hpp"
+#include "furrow/msg/plain.hpp"
 #include "furrow/node.hpp"
 #include "io/curve.hpp"
 #include "io/wire.hpp"

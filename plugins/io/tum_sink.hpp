@@ -12,7 +12,7 @@
 //     inputs: {pose: ekf.pose}
 #include <string>
 
-#include "furrow/messages.hpp"
+#include "furrow/msg/estimate.hpp"
 #include "furrow/node.hpp"
 #include "furrow/output_file.hpp"
 

@@ -303,10 +303,13 @@ void io(Sizer& s, const V& v) {
 
 // Types whose decoder checks counts or ranges as it reads: written out by hand.
 constexpr std::size_t kTrackBytes = 5 * 4 + 8 + 4;
-void put(Writer& w, const msg::FlowField& f) {
+// Pixel and ground flow share one layout; only the pixel field carries its image size.
+void put_flow(Writer& w, const msg::FlowTracks& f, const cv::Size* image_size) {
   w.str(f.camera);
-  w.i32(f.image_size.width);
-  w.i32(f.image_size.height);
+  if (image_size) {
+    w.i32(image_size->width);
+    w.i32(image_size->height);
+  }
   w.f64(f.dt);
   w.u32(static_cast<std::uint32_t>(f.tracks.size()));
   for (const auto& t : f.tracks) {
@@ -320,10 +323,14 @@ void put(Writer& w, const msg::FlowField& f) {
   }
   w.f64(f.confidence);
 }
-void get(Reader& r, msg::FlowField& f) {
+void put(Writer& w, const msg::FlowField& f) { put_flow(w, f, &f.image_size); }
+void put(Writer& w, const msg::GroundFlow& f) { put_flow(w, f, nullptr); }
+void get_flow(Reader& r, msg::FlowTracks& f, cv::Size* image_size) {
   f.camera = r.str();
-  f.image_size.width = r.i32();
-  f.image_size.height = r.i32();
+  if (image_size) {
+    image_size->width = r.i32();
+    image_size->height = r.i32();
+  }
   f.dt = r.f64();
   const std::uint32_t n = r.u32();
   if (n > r.limits().max_tracks || static_cast<std::uint64_t>(n) * kTrackBytes > r.left()) {
@@ -342,10 +349,14 @@ void get(Reader& r, msg::FlowField& f) {
   }
   f.confidence = r.f64();
 }
-void size_of(Sizer& s, const msg::FlowField&) {
-  s.bytes += 4 + s.limits.max_string + 4 + 4 + 8 + 4 +
-             static_cast<std::uint64_t>(s.limits.max_tracks) * kTrackBytes + 8;
+void get(Reader& r, msg::FlowField& f) { get_flow(r, f, &f.image_size); }
+void get(Reader& r, msg::GroundFlow& f) { get_flow(r, f, nullptr); }
+std::uint64_t flow_size(const Sizer& s, bool image_size) {
+  return 4 + s.limits.max_string + (image_size ? 8 : 0) + 8 + 4 +
+         static_cast<std::uint64_t>(s.limits.max_tracks) * kTrackBytes + 8;
 }
+void size_of(Sizer& s, const msg::FlowField&) { s.bytes += flow_size(s, true); }
+void size_of(Sizer& s, const msg::GroundFlow&) { s.bytes += flow_size(s, false); }
 
 void put(Writer& w, const msg::Diagnostics& d) {
   w.str(d.source);
@@ -413,7 +424,8 @@ Codec codec() {
 const std::vector<Codec>& codecs() {
   static const std::vector<Codec> table = [] {
     std::vector<Codec> t = {codec<msg::ImageFrame>(),         codec<msg::ImagePair>(),
-                            codec<msg::FlowField>(),          codec<msg::GroundDisplacement>(),
+                            codec<msg::FlowField>(),          codec<msg::GroundFlow>(),
+                            codec<msg::GroundDisplacement>(),
                             codec<msg::MotionIncrement>(),    codec<msg::TagObservation>(),
                             codec<msg::RangeBearing>(),       codec<msg::Pose2D>(),
                             codec<msg::VehicleState>(),       codec<msg::ServoCommand>(),

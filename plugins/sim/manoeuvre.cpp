@@ -62,7 +62,7 @@ class Parser {
     } else if (!segments.IsSequence() || segments.size() == 0) {
       add(segments.Mark(), "'segments' must be a non-empty list of segments");
     } else {
-      ActuatorCommand cmd;
+      ActuatorCommand cmd = initial_command();
       for (const auto& seg : segments) parse_segment(seg, cmd);
     }
     return finish();

@@ -19,7 +19,7 @@
 //     - duration: 5.0
 //       right_clutch: 0         # omitted fields carry over from the previous segment
 //
-// The first segment starts from the default ActuatorCommand (see power_tiller_model.hpp).
+// The first segment starts from initial_command() (power_tiller_model.hpp).
 // Thread safety: all functions are pure; Manoeuvre is a plain value.
 
 #include <cstdint>

@@ -10,6 +10,7 @@ target_compile_features(furrow_sim_model PUBLIC cxx_std_17)
 # Code includes "sim/power_tiller_model.hpp".
 target_include_directories(furrow_sim_model PUBLIC ${PROJECT_SOURCE_DIR}/plugins)
 target_link_libraries(furrow_sim_model
+  PUBLIC furrow_headers
   PRIVATE Eigen3::Eigen yaml-cpp furrow_warnings)
 
 # Writes the thesis 3.3.5.2 validation manoeuvre as CSV (t,x,y,theta,v) to stdout;

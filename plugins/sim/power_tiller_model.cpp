@@ -122,12 +122,6 @@ bool finite(double x) { return std::isfinite(x); }
 
 }  // namespace
 
-bool ActuatorCommand::operator==(const ActuatorCommand& o) const {
-  return left_clutch == o.left_clutch && right_clutch == o.right_clutch &&
-         main_clutch == o.main_clutch && brake == o.brake && throttle == o.throttle &&
-         gear == o.gear;
-}
-
 bool State::operator==(const State& o) const {
   return x == o.x && y == o.y && theta == o.theta && u == o.u && v == o.v && r == o.r &&
          omega_left == o.omega_left && omega_right == o.omega_right &&
@@ -461,7 +455,7 @@ std::vector<State> sample_states(const PowerTillerParams& params, const State& i
 
   constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
   std::size_t next = 0;  // first segment not yet started
-  ActuatorCommand cmd;   // default before the first segment
+  ActuatorCommand cmd = initial_command();  // before the first segment
   std::int64_t t = 0;
   auto advance_commands = [&]() {
     while (next < commands.size() && commands[next].start_ns <= t) cmd = commands[next++].command;

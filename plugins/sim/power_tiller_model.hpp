@@ -3,7 +3,7 @@
 
 // Power-tiller (two-wheel walking tractor) vehicle model, thesis section 3.3.
 //
-// Plain math, no framework types: the sim.power_tiller node wraps this class, tools and tests call
+// Plain math, no framework types but the plain ActuatorCommand message: the sim.power_tiller node wraps this class, tools and tests call
 // it directly. Three sub-models as in the thesis (Figure 3.10):
 //   - drive model   (3.3.3, eq. 3.16-3.20, Table 3.1): engine torque look-up table scaled by the
 //     throttle, main clutch, gearbox + final drive, steering clutches, disc brakes;
@@ -25,9 +25,12 @@
 #include <string>
 #include <vector>
 
+#include "furrow/msg/plain.hpp"
+
 namespace furrow::sim {
 
-// One actuator command, held constant over a step. Engagements are in [0, 1] where 1 = engaged
+// One actuator command (msg::ActuatorCommand, the one command type), held constant over a step.
+// Engagements are in [0, 1] where 1 = engaged
 // (the thesis' Table 3.1 convention: 1 = engaged clutch, 0 = disengaged clutch).
 //   left_clutch, right_clutch: steering clutches between the drive shaft and each wheel (3.1).
 //     Exactly 1.0 is a locked clutch (rigid, Table 3.1 inertia lumping); 0 < e < 1 is a slipping
@@ -40,18 +43,16 @@ namespace furrow::sim {
 //     nothing (it would only fight the engine).
 //   throttle: fraction of the maximum engine torque at the current engine speed (3.3.3).
 //   gear: 0 = neutral, 1..N forward (PowerTillerParams::forward_gear_ratios), -1..-M reverse.
-// Default: engine disconnected (main clutch out, neutral), steering clutches engaged, no brake.
-struct ActuatorCommand {
-  double left_clutch = 1.0;
-  double right_clutch = 1.0;
-  double main_clutch = 0.0;
-  double brake = 0.0;
-  double throttle = 0.0;
-  int gear = 0;
-
-  bool operator==(const ActuatorCommand& other) const;
-  bool operator!=(const ActuatorCommand& other) const { return !(*this == other); }
-};
+using ActuatorCommand = msg::ActuatorCommand;
+// The model's command before any is given, and what a manoeuvre's first segment starts from:
+// engine disconnected (main clutch out, neutral), steering clutches engaged, brake released. (A
+// default-constructed ActuatorCommand has the brake on, which does nothing with both steering
+// clutches engaged, but it would act on the first segment that releases one.)
+inline ActuatorCommand initial_command() {
+  ActuatorCommand c;
+  c.brake = 0.0;
+  return c;
+}
 
 // Vehicle parameters. Values marked "thesis" are from 3.3.4; the others are assumptions for a
 // 12 hp (8.9 kW) single-cylinder diesel walking tractor, explained in docs/simulator.md.
@@ -207,7 +208,7 @@ struct CommandSegment {
 };
 
 // Integrates from `initial` at t = 0 under the piecewise-constant `commands` (sorted by start;
-// before the first start the default ActuatorCommand applies) and returns the state exactly at
+// before the first start initial_command() applies) and returns the state exactly at
 // each of `stamps_ns` (non-decreasing, >= 0).
 // The trajectory is integrated on the fixed grid k * integration_step, broken additionally at every
 // command switch; a requested stamp between grid points is reached by one extra RK4 step of the

@@ -9,7 +9,7 @@
 #include <iomanip>
 #include <sstream>
 
-#include "furrow/messages.hpp"
+#include "furrow/msg/estimate.hpp"
 #include "furrow/output_file.hpp"
 #include "furrow/plugin.hpp"
 

@@ -2,7 +2,7 @@
 // util.mux: two Scalar inputs into one output. With the default `merge` policy it forwards packets
 // one at a time in timestamp order; with `sync` it emits a + b for equal stamps; with `latest` it
 // emits a + (newest b, or 0 before the first b).
-#include "furrow/messages.hpp"
+#include "furrow/msg/plain.hpp"
 #include "furrow/plugin.hpp"
 
 namespace furrow::util {

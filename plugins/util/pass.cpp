@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // util.pass: forwards every Scalar packet unchanged (no copy). The unit of per-hop overhead in
 // bench/bench_executor.cpp.
-#include "furrow/messages.hpp"
+#include "furrow/msg/plain.hpp"
 #include "furrow/plugin.hpp"
 
 namespace furrow::util {

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // util.scale: out = gain * in + offset.
-#include "furrow/messages.hpp"
+#include "furrow/msg/plain.hpp"
 #include "furrow/plugin.hpp"
 
 namespace furrow::util {

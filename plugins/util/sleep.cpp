@@ -4,7 +4,7 @@
 #include <chrono>
 #include <thread>
 
-#include "furrow/messages.hpp"
+#include "furrow/msg/plain.hpp"
 #include "furrow/plugin.hpp"
 
 namespace furrow::util {

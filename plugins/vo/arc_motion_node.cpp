@@ -71,9 +71,8 @@ Status ArcMotionNode::open(Context& ctx) {
 }
 
 Status ArcMotionNode::process(const InputSet& in, OutputSet& out) {
-  const msg::FlowField* f = in.get(kFlow);
+  const msg::GroundFlow* f = in.get(kFlow);
   if (!f) return Status::ok();  // an actuator packet alone (merge policy): nothing to emit
-  if (Status s = require_ground_field(*f, kFlow.name); !s) return s;
   std::vector<double> px, py, qx, qy;
   for (const msg::Track& t : f->tracks) {
     if (!std::isfinite(t.prev.x) || !std::isfinite(t.prev.y) || !std::isfinite(t.cur.x) ||

@@ -13,7 +13,7 @@ namespace furrow::vo {
 // 4.1.1, fig. 4.4), with the driving-intention filter. The motion node of the phase-correlation
 // chain (one vector per frame), usable after vo.klt too.
 //
-// Input `flow` (ground FlowField, metres, body frame): the camera's ground point moved from
+// Input `flow` (GroundFlow, metres, body frame): the camera's ground point moved from
 // median(prev) to median(cur); its offset L ahead of the axle is median(cur).x (the ground
 // projection's `ahead` for the phase-correlation vector). Inverting the no-slip arc model gives the
 // axle path length ds and heading change dtheta. Optional input `actuators` (ActuatorCommand, the
@@ -36,7 +36,7 @@ class ArcMotionNode : public Node {
     double turn_max_dtheta = 0.08;
     double wrong_way_dtheta = 0.002;
   };
-  static constexpr Input<msg::FlowField> kFlow{"flow", "ground field (m, body frame)"};
+  static constexpr Input<msg::GroundFlow> kFlow{"flow", "ground flow (m, body frame)"};
   static constexpr Input<msg::ActuatorCommand> kActuators{
       "actuators", "clutch/brake commands: the driving intention (optional)", true};
   static constexpr Output<msg::GroundDisplacement> kDisplacement{

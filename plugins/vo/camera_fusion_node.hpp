@@ -2,7 +2,7 @@
 #pragma once
 #include <string>
 
-#include "furrow/messages.hpp"
+#include "furrow/msg/plain.hpp"
 #include "furrow/node.hpp"
 #include "vo/camera_fusion.hpp"
 

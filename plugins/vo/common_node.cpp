@@ -6,14 +6,6 @@
 
 namespace furrow::vo {
 
-Status require_ground_field(const msg::FlowField& f, const char* port) {
-  if (is_ground_field(f)) return Status::ok();
-  return Status::error("input '" + std::string(port) + "' from camera '" + f.camera +
-                       "' is an image field in pixels (" + std::to_string(f.image_size.width) +
-                       "x" + std::to_string(f.image_size.height) +
-                       "); put vo.ground_projection in front of this node");
-}
-
 FrameGate::Verdict FrameGate::check(Context& ctx, Timestamp stamp, const cv::Mat& image) {
   if (has_prev_ && stamp <= prev_stamp_) {
     ctx.warning("frame at " + std::to_string(stamp) + " ns is not after the previous one (" +
@@ -45,7 +37,7 @@ msg::GroundDisplacement no_motion(const std::string& camera) {
   return d;
 }
 
-void report_no_motion(Context& ctx, const msg::FlowField& f, std::size_t usable,
+void report_no_motion(Context& ctx, const msg::FlowTracks& f, std::size_t usable,
                       std::size_t min_tracks, bool first_field) {
   if (f.tracks.empty() || usable == 0) {
     if (!first_field) ctx.degraded("no_tracks");

@@ -1,14 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 #pragma once
-// Helpers shared by the vo.* node wrappers (no node of their own).
-//
-// FlowField unit convention (msg::FlowField has no unit field, so the image size says it):
-// - image field: image_size is the frame size (> 0); prev/cur are pixels, u right, v down, of that
-//   camera's (undistorted) image. vo.klt and vo.phase_correlation emit these.
-// - ground field: image_size is 0x0; prev/cur are metres on the ground plane in the vehicle body
-//   frame (x forward, y left, origin at the axle centre): `prev` in body(k-1), `cur` the same ground
-//   point in body(k). vo.ground_projection emits these; vo.icr, vo.rigid_motion and vo.arc_motion
-//   accept only these. `camera` keeps the camera id either way.
+// Helpers shared by the vo.* node wrappers (no node of their own). Pixel flow (msg::FlowField)
+// and ground flow (msg::GroundFlow, metres, body frame) are distinct message types, so a motion
+// node fed pixels is refused when the graph is loaded (furrow/msg/image.hpp).
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -25,11 +19,6 @@ namespace furrow::vo {
 inline constexpr ParamConverter<cv::Size, int> kSquareSize{
     [](const cv::Size& s) { return s.width; },
     [](const int& side) { return cv::Size(side, side); }};
-
-inline bool is_ground_field(const msg::FlowField& f) { return f.image_size.empty(); }
-
-// Error for a motion node fed an image (pixel) field.
-Status require_ground_field(const msg::FlowField& f, const char* port);
 
 // Per-stream bookkeeping of an image node: rejects frames whose stamp is not after the previous
 // accepted one (counted "out_of_order" warning) and notices frame size changes (counted
@@ -55,7 +44,7 @@ msg::GroundDisplacement no_motion(const std::string& camera);
 // `usable` tracks were usable: "no_tracks", "too_few_tracks" (fewer than `min_tracks`) or
 // "zero_confidence". A field without tracks is not reported when it is the first the node sees
 // (`first_field`): the first frame of a stream has nothing to be tracked from.
-void report_no_motion(Context& ctx, const msg::FlowField& f, std::size_t usable,
+void report_no_motion(Context& ctx, const msg::FlowTracks& f, std::size_t usable,
                       std::size_t min_tracks, bool first_field);
 
 struct MotionStatistics {

@@ -159,14 +159,9 @@ Status GroundProjectionNode::projector_for(cv::Size size, const GroundProjector*
 
 Status GroundProjectionNode::process(const InputSet& in, OutputSet& out) {
   const msg::FlowField& f = *in.get(kFlowIn);
-  if (is_ground_field(f) && !f.tracks.empty()) {
-    return Status::error("input 'flow' from camera '" + f.camera +
-                         "' is already a ground field (image_size 0x0)");
-  }
-  msg::FlowField g;
+  msg::GroundFlow g;
   g.camera = f.camera;
   g.dt = f.dt;
-  g.image_size = cv::Size(0, 0);
   g.confidence = std::isfinite(f.confidence) ? f.confidence : 0.0;
   if (f.tracks.empty()) {
     g.confidence = 0.0;

@@ -14,9 +14,8 @@ namespace furrow::vo {
 // (downward camera, constant metres per pixel), 4.4.3 and eq. 4.7-4.9 (pinhole camera at height h
 // with its optical axis `tilt` below the horizontal; pi/2 = straight down).
 //
-// Input `flow` (FlowField, pixels of the undistorted image). Output `flow` (FlowField, ground:
-// image_size 0x0, prev/cur in metres in the body frame, x forward, y left, origin at the axle
-// centre; see common_node.hpp). Tracks whose ends are above the horizon, non-finite or below
+// Input `flow` (FlowField, pixels of the undistorted image). Output `flow` (GroundFlow: prev/cur
+// in metres in the body frame, x forward, y left, origin at the axle centre). Tracks whose ends are above the horizon, non-finite or below
 // `min_quality` are dropped, and so are
 // those farther than `max_range` from the camera's foot point (a tilted camera's far field);
 // confidence, dt, camera, quality, id and age pass through.
@@ -46,8 +45,8 @@ class GroundProjectionNode : public Node {
     double max_range = 0.0;
   };
   static constexpr Input<msg::FlowField> kFlowIn{"flow", "image field (px) from vo.klt or vo.phase_correlation"};
-  static constexpr Output<msg::FlowField> kFlowOut{
-      "flow", "ground field (m, body frame; image_size 0x0), same stamp"};
+  static constexpr Output<msg::GroundFlow> kFlowOut{"flow",
+                                                    "ground flow (m, body frame), same stamp"};
   static void declare(Contract<Params>& c);
 
   explicit GroundProjectionNode(const Params& p) : p_(p) {}

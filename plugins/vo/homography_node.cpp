@@ -106,11 +106,6 @@ cv::Matx33d HomographyNode::camera_matrix(cv::Size size) const {
 
 Status HomographyNode::process(const InputSet& in, OutputSet& out) {
   const msg::FlowField& f = *in.get(kFlow);
-  if (is_ground_field(f) && !f.tracks.empty()) {
-    return Status::error("input 'flow' from camera '" + f.camera +
-                         "' is a ground field (m); vo.homography takes the image field (px) of "
-                         "vo.klt directly, without vo.ground_projection");
-  }
   const bool first = first_;
   first_ = false;
   prev_px_.clear();

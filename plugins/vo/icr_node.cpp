@@ -62,8 +62,7 @@ Status IcrNode::open(Context& ctx) {
 }
 
 Status IcrNode::process(const InputSet& in, OutputSet& out) {
-  const msg::FlowField& f = *in.get(kFlow);
-  if (Status s = require_ground_field(f, kFlow.name); !s) return s;
+  const msg::GroundFlow& f = *in.get(kFlow);
   std::vector<Eigen::Vector2d> prev, cur;
   prev.reserve(f.tracks.size());
   cur.reserve(f.tracks.size());

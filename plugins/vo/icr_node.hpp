@@ -12,7 +12,7 @@ namespace furrow::vo {
 // vo.icr: vehicle motion from a ground flow field through the instantaneous centre of rotation
 // (thesis 4.2.2, fig. 4.6, and 4.4.5 steps 4-5).
 //
-// Input `flow` (ground FlowField, metres, body frame; from vo.ground_projection). Output
+// Input `flow` (GroundFlow, metres, body frame; from vo.ground_projection). Output
 // `displacement` (GroundDisplacement): pose of body(k) in body(k-1), dx forward and dy left in
 // metres, dtheta counter-clockwise in rad, per-axis variances (m^2, rad^2) and confidence. The
 // heading is the median over vector pairs of the bisector geometry (`heading: bisector`, finite
@@ -35,7 +35,7 @@ class IcrNode : public Node {
     std::string variance = "of_mean";
     double min_variance = 1e-10;
   };
-  static constexpr Input<msg::FlowField> kFlow{"flow", "ground field (m, body frame)"};
+  static constexpr Input<msg::GroundFlow> kFlow{"flow", "ground flow (m, body frame)"};
   static constexpr Output<msg::GroundDisplacement> kDisplacement{
       "displacement", "body(k) in body(k-1): dx, dy (m), dtheta (rad) with variances"};
   static void declare(Contract<Params>& c);

@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include "furrow/messages.hpp"
+#include "furrow/msg/estimate.hpp"
 #include "furrow/node.hpp"
 #include "vo/odometry.hpp"
 

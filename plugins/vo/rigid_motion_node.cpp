@@ -61,8 +61,7 @@ Status RigidMotionNode::open(Context& ctx) {
 }
 
 Status RigidMotionNode::process(const InputSet& in, OutputSet& out) {
-  const msg::FlowField& f = *in.get(kFlow);
-  if (Status s = require_ground_field(f, kFlow.name); !s) return s;
+  const msg::GroundFlow& f = *in.get(kFlow);
   GroundFlow flow;
   for (const msg::Track& t : f.tracks) {
     flow.prev.emplace_back(t.prev.x, t.prev.y);

@@ -14,7 +14,7 @@ namespace furrow::vo {
 // same ports, same units. threshold: robust (default) takes the inlier test from the residuals
 // (LMedS hypotheses, then robust_k robust sigmas), fixed uses inlier_threshold.
 //
-// Input `flow` (ground FlowField, metres, body frame). Output `displacement`
+// Input `flow` (GroundFlow, metres, body frame). Output `displacement`
 // (GroundDisplacement): pose of body(k) in body(k-1) (dx, dy m; dtheta rad), variances from the
 // inliers' spread, confidence = field confidence * inlier ratio.
 //
@@ -37,7 +37,7 @@ class RigidMotionNode : public Node {
     std::string variance = "of_mean";
     double min_variance = 1e-10;
   };
-  static constexpr Input<msg::FlowField> kFlow{"flow", "ground field (m, body frame)"};
+  static constexpr Input<msg::GroundFlow> kFlow{"flow", "ground flow (m, body frame)"};
   static constexpr Output<msg::GroundDisplacement> kDisplacement{
       "displacement", "body(k) in body(k-1): dx, dy (m), dtheta (rad) with variances"};
   static void declare(Contract<Params>& c);

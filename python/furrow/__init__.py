@@ -16,8 +16,8 @@ Nodes written in Python subclass furrow.Node (see furrow._nodes) and run in any 
 """
 from ._furrow import (  # noqa: F401
     ABI_MAJOR, MESSAGE_TYPES, ActuatorCommand, Dataset, Diagnostics, EvalError, FlowField, Graph,
-    GraphError, GroundDisplacement, ImageFrame, ImagePair, MotionIncrement, NodeContext,
-    OpaqueMessage, Pose2D, RangeBearing, RunError, RunResult, Scalar, ServoCommand,
+    GraphError, GroundDisplacement, GroundFlow, ImageFrame, ImagePair, MotionIncrement,
+    NodeContext, OpaqueMessage, Pose2D, RangeBearing, RunError, RunResult, Scalar, ServoCommand,
     TagObservation, VehicleState, __version__, describe, eval, fusion, node_types, plugin_dirs,
     plugin_errors, stereo, vo)
 from ._nodes import In, Node, Out, Param  # noqa: F401

@@ -8,6 +8,7 @@
 #include <functional>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include "furrow/messages.hpp"
 
@@ -18,6 +19,7 @@ namespace {
 using msg::ActuatorCommand;
 using msg::Diagnostics;
 using msg::FlowField;
+using msg::GroundFlow;
 using msg::GroundDisplacement;
 using msg::ImageFrame;
 using msg::ImagePair;
@@ -153,6 +155,89 @@ ImageFrame make_frame(const pyb::array& image, const std::string& camera, std::i
   return f;
 }
 
+// FlowField (pixels, with image_size) and GroundFlow (metres): one binding, two classes.
+template <class F>
+void bind_flow(pyb::module_& m, const char* name, const char* doc) {
+  namespace py = pybind11;
+  using py::arg;
+  const std::string type = name;
+  auto make = [type](py::object prev, py::object cur, py::object quality, py::object id,
+                     py::object age, const std::string& camera, double dt, double confidence) {
+    F f;
+    f.camera = camera;
+    f.dt = dt;
+    f.confidence = confidence;
+    auto p = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(prev);
+    auto c = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(cur);
+    if (!p || !c || p.ndim() != 2 || c.ndim() != 2 || p.shape(1) != 2 || c.shape(1) != 2 ||
+        p.shape(0) != c.shape(0)) {
+      throw std::invalid_argument(type + ": prev and cur must be (N, 2) arrays of equal N");
+    }
+    const auto n = static_cast<std::size_t>(p.shape(0));
+    using Arr = py::array_t<double, py::array::c_style | py::array::forcecast>;
+    auto opt = [&](py::object o, const char* what) -> Arr {
+      if (o.is_none()) return Arr();
+      auto a = Arr::ensure(o);
+      if (!a || a.ndim() != 1 || static_cast<std::size_t>(a.shape(0)) != n) {
+        throw std::invalid_argument(type + ": " + what + " must be an (N,) array");
+      }
+      return a;
+    };
+    const auto q = opt(quality, "quality"), ids = opt(id, "id"), ages = opt(age, "age");
+    f.tracks.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      msg::Track& t = f.tracks[i];
+      t.prev = cv::Point2f(static_cast<float>(p.at(i, 0)), static_cast<float>(p.at(i, 1)));
+      t.cur = cv::Point2f(static_cast<float>(c.at(i, 0)), static_cast<float>(c.at(i, 1)));
+      t.quality = q.size() ? static_cast<float>(q.at(i)) : 1.0f;
+      t.id = ids.size() ? static_cast<std::int64_t>(ids.at(i)) : static_cast<std::int64_t>(i);
+      t.age = ages.size() ? static_cast<int>(ages.at(i)) : 1;
+    }
+    return f;
+  };
+  py::class_<F, std::shared_ptr<F>> cls(m, name, doc);
+  if constexpr (std::is_same_v<F, FlowField>) {
+    cls.def(py::init([make](py::object prev, py::object cur, py::object quality, py::object id,
+                            py::object age, const std::string& camera,
+                            std::pair<int, int> image_size, double dt, double confidence) {
+              F f = make(prev, cur, quality, id, age, camera, dt, confidence);
+              f.image_size = cv::Size(image_size.first, image_size.second);
+              return f;
+            }),
+            arg("prev"), arg("cur"), arg("quality") = py::none(), arg("id") = py::none(),
+            arg("age") = py::none(), arg("camera") = "",
+            arg("image_size") = std::pair<int, int>(0, 0), arg("dt") = 0.0,
+            arg("confidence") = 0.0);
+    cls.def_property_readonly("image_size", [](const F& f) {
+      return py::make_tuple(f.image_size.width, f.image_size.height);
+    });
+  } else {
+    cls.def(py::init(make), arg("prev"), arg("cur"), arg("quality") = py::none(),
+            arg("id") = py::none(), arg("age") = py::none(), arg("camera") = "", arg("dt") = 0.0,
+            arg("confidence") = 0.0);
+  }
+  cls.def_readonly("camera", &F::camera)
+      .def_readonly("dt", &F::dt)
+      .def_readonly("confidence", &F::confidence)
+      .def_property_readonly("prev", [](const F& f) { return points_array(f.tracks, false); })
+      .def_property_readonly("cur", [](const F& f) { return points_array(f.tracks, true); })
+      .def_property_readonly("quality", [](const F& f) {
+        return column<float>(f.tracks, [](const msg::Track& t) { return t.quality; });
+      })
+      .def_property_readonly("id", [](const F& f) {
+        return column<std::int64_t>(f.tracks, [](const msg::Track& t) { return t.id; });
+      })
+      .def_property_readonly("age", [](const F& f) {
+        return column<std::int32_t>(f.tracks, [](const msg::Track& t) { return t.age; });
+      })
+      .def("__len__", [](const F& f) { return f.tracks.size(); })
+      .def("__repr__", [type](const F& f) {
+        return "furrow." + type + "(camera='" + f.camera + "', " + std::to_string(f.tracks.size()) +
+               " tracks, confidence=" + fmt(f.confidence) + ")";
+      });
+  add_entry<F>();
+}
+
 }  // namespace
 
 pyb::array mat_view(const cv::Mat& mat, pyb::handle owner) {
@@ -286,72 +371,13 @@ void bind_messages(pyb::module_& m) {
       });
   add_entry<ImagePair>();
 
-  py::class_<FlowField, std::shared_ptr<FlowField>>(
-      m, "FlowField",
-      "Tracked features between consecutive frames, as arrays: prev and cur (N, 2) float32 px, "
-      "quality (N,) float32 0..1, id (N,) int64, age (N,) int32.")
-      .def(py::init([](py::object prev, py::object cur, py::object quality, py::object id,
-                       py::object age, const std::string& camera, std::pair<int, int> image_size,
-                       double dt, double confidence) {
-             FlowField f;
-             f.camera = camera;
-             f.image_size = cv::Size(image_size.first, image_size.second);
-             f.dt = dt;
-             f.confidence = confidence;
-             auto p = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(prev);
-             auto c = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(cur);
-             if (!p || !c || p.ndim() != 2 || c.ndim() != 2 || p.shape(1) != 2 || c.shape(1) != 2 ||
-                 p.shape(0) != c.shape(0)) {
-               throw std::invalid_argument("FlowField: prev and cur must be (N, 2) arrays of equal N");
-             }
-             const auto n = static_cast<std::size_t>(p.shape(0));
-             using Arr = py::array_t<double, py::array::c_style | py::array::forcecast>;
-             auto opt = [&](py::object o, const char* name) -> Arr {
-               if (o.is_none()) return Arr();
-               auto a = Arr::ensure(o);
-               if (!a || a.ndim() != 1 || static_cast<std::size_t>(a.shape(0)) != n) {
-                 throw std::invalid_argument(std::string("FlowField: ") + name + " must be an (N,) array");
-               }
-               return a;
-             };
-             const auto q = opt(quality, "quality"), ids = opt(id, "id"), ages = opt(age, "age");
-             f.tracks.resize(n);
-             for (std::size_t i = 0; i < n; ++i) {
-               msg::Track& t = f.tracks[i];
-               t.prev = cv::Point2f(static_cast<float>(p.at(i, 0)), static_cast<float>(p.at(i, 1)));
-               t.cur = cv::Point2f(static_cast<float>(c.at(i, 0)), static_cast<float>(c.at(i, 1)));
-               t.quality = q.size() ? static_cast<float>(q.at(i)) : 1.0f;
-               t.id = ids.size() ? static_cast<std::int64_t>(ids.at(i)) : static_cast<std::int64_t>(i);
-               t.age = ages.size() ? static_cast<int>(ages.at(i)) : 1;
-             }
-             return f;
-           }),
-           arg("prev"), arg("cur"), arg("quality") = py::none(), arg("id") = py::none(),
-           arg("age") = py::none(), arg("camera") = "", arg("image_size") = std::pair<int, int>(0, 0),
-           arg("dt") = 0.0, arg("confidence") = 0.0)
-      .def_readonly("camera", &FlowField::camera)
-      .def_property_readonly("image_size", [](const FlowField& f) {
-        return py::make_tuple(f.image_size.width, f.image_size.height);
-      })
-      .def_readonly("dt", &FlowField::dt)
-      .def_readonly("confidence", &FlowField::confidence)
-      .def_property_readonly("prev", [](const FlowField& f) { return points_array(f.tracks, false); })
-      .def_property_readonly("cur", [](const FlowField& f) { return points_array(f.tracks, true); })
-      .def_property_readonly("quality", [](const FlowField& f) {
-        return column<float>(f.tracks, [](const msg::Track& t) { return t.quality; });
-      })
-      .def_property_readonly("id", [](const FlowField& f) {
-        return column<std::int64_t>(f.tracks, [](const msg::Track& t) { return t.id; });
-      })
-      .def_property_readonly("age", [](const FlowField& f) {
-        return column<std::int32_t>(f.tracks, [](const msg::Track& t) { return t.age; });
-      })
-      .def("__len__", [](const FlowField& f) { return f.tracks.size(); })
-      .def("__repr__", [](const FlowField& f) {
-        return "furrow.FlowField(camera='" + f.camera + "', " + std::to_string(f.tracks.size()) +
-               " tracks, confidence=" + fmt(f.confidence) + ")";
-      });
-  add_entry<FlowField>();
+  bind_flow<FlowField>(m, "FlowField",
+                       "Pixel flow: tracked features between consecutive frames, as arrays: prev "
+                       "and cur (N, 2) float32 px of an image of image_size, quality (N,) float32 "
+                       "0..1, id (N,) int64, age (N,) int32.");
+  bind_flow<GroundFlow>(m, "GroundFlow",
+                        "Ground flow (vo.ground_projection's output): the arrays of FlowField, "
+                        "prev and cur in metres on the ground in the body frame; no image_size.");
 
   py::class_<GroundDisplacement, std::shared_ptr<GroundDisplacement>>(
       m, "GroundDisplacement",

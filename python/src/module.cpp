@@ -19,6 +19,7 @@
 #include "furrow/eval/eval_cli.hpp"
 #include "furrow/executor.hpp"
 #include "furrow/graph.hpp"
+#include "furrow/messages.hpp"
 #include "furrow/registry.hpp"
 #include "furrow/version.hpp"
 #include "io/dataset.hpp"

@@ -310,10 +310,8 @@ TEST_F(GraphInclude, VariablesMayUseOtherVariables) {
   }
 }
 
-// Every ready graph in graphs/ loads and validates against the plugins (the chains they include
-// are in graphs/chains/); without a dataset the mounting defaults apply, with notes.
-TEST(ReadyGraphs, AllValidate) {
-  furrow::NodeRegistry registry;
+// Every plugin of the build tree (not the test fixtures).
+void load_plugins(furrow::NodeRegistry& registry) {
   for (const auto& e : fs::directory_iterator(FURROW_TEST_PLUGIN_DIR)) {
     const std::string name = e.path().filename().string();
     if (name.rfind("libfurrow_", 0) == 0 && e.path().extension() == ".so" &&
@@ -321,6 +319,13 @@ TEST(ReadyGraphs, AllValidate) {
       registry.load_library(e.path());
     }
   }
+}
+
+// Every ready graph in graphs/ loads and validates against the plugins (the chains they include
+// are in graphs/chains/); without a dataset the mounting defaults apply, with notes.
+TEST(ReadyGraphs, AllValidate) {
+  furrow::NodeRegistry registry;
+  load_plugins(registry);
   int graphs = 0;
   for (const auto& e : fs::directory_iterator(furrow::test::source_dir() / "graphs")) {
     if (e.path().extension() != ".yaml") continue;
@@ -333,6 +338,56 @@ TEST(ReadyGraphs, AllValidate) {
     }
   }
   EXPECT_GE(graphs, 20);
+}
+
+// Pixel flow (FlowField) wired into a node that wants ground flow in metres (GroundFlow) is
+// refused when the graph is loaded, at the edge, naming both nodes and both types. (When one
+// FlowField type carried both units this graph passed `furrow check`.) With vo.ground_projection
+// between them the same graph validates.
+TEST(ReadyGraphs, PixelFlowIntoAMetricNodeIsRefusedAtLoad) {
+  furrow::NodeRegistry registry;
+  load_plugins(registry);
+  const fs::path dir = fs::temp_directory_path() / ("furrow_units_" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  const std::string head =
+      "nodes:\n"
+      "  - id: data\n"
+      "    type: capture.dataset\n"
+      "    params: {path: no_such_dataset, require: [down]}\n"
+      "  - id: flow\n"
+      "    type: vo.klt\n"
+      "    inputs: {image: data.down}\n";
+  const std::string tail =
+      "  - id: odom\n"
+      "    type: vo.odometry\n"
+      "    inputs: {displacement: motion.displacement}\n";
+  std::ofstream(dir / "miswired.yaml") << head
+                                       << "  - id: motion\n"
+                                          "    type: vo.icr\n"
+                                          "    inputs: {flow: flow.flow}\n"
+                                       << tail;
+  try {
+    furrow::validate_graph(furrow::parse_graph_file(dir / "miswired.yaml"), registry);
+    ADD_FAILURE() << "a pixel flow into vo.icr validated";
+  } catch (const furrow::GraphError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("miswired.yaml:10:"), std::string::npos) << what;
+    EXPECT_NE(what.find("port type mismatch: flow.flow is FlowField but motion.flow expects "
+                        "GroundFlow (pixels, not metres: vo.ground_projection converts them)"),
+              std::string::npos)
+        << what;
+  }
+  std::ofstream(dir / "wired.yaml") << head
+                                    << "  - id: project\n"
+                                       "    type: vo.ground_projection\n"
+                                       "    params: {fx: 300, fy: 300}\n"
+                                       "    inputs: {flow: flow.flow}\n"
+                                       "  - id: motion\n"
+                                       "    type: vo.icr\n"
+                                       "    inputs: {flow: project.flow}\n"
+                                    << tail;
+  EXPECT_NO_THROW(furrow::validate_graph(furrow::parse_graph_file(dir / "wired.yaml"), registry));
+  fs::remove_all(dir);
 }
 
 }  // namespace

@@ -448,7 +448,7 @@ Status generate_dataset(const Scenario& sc, const std::string& out_dir,
 
   Progress bar(progress_os, options.progress);
   GenerateResult res;
-  ActuatorCommand cmd = sc.manoeuvre ? sc.manoeuvre->command_at(0) : ActuatorCommand{};
+  ActuatorCommand cmd = sc.manoeuvre ? sc.manoeuvre->command_at(0) : initial_command();
   std::int64_t t = 0;
   std::optional<std::int64_t> stop_ns;
   std::int64_t tracker_last = -1;
@@ -538,14 +538,7 @@ Status generate_dataset(const Scenario& sc, const std::string& out_dir,
         tracker_last = t;
       }
       if (act_clock.next() == t) {
-        msg::ActuatorCommand m;
-        m.left_clutch = cmd.left_clutch;
-        m.right_clutch = cmd.right_clutch;
-        m.main_clutch = cmd.main_clutch;
-        m.brake = cmd.brake;
-        m.throttle = cmd.throttle;
-        m.gear = cmd.gear;
-        st = writer.write_actuators(t, m);
+        st = writer.write_actuators(t, cmd);
         if (!st) return fail(st);
         ++act_clock.k;
       }

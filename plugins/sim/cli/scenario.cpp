@@ -163,7 +163,7 @@ void parse_segments(Checker& c, const YAML::Node& segs, Manoeuvre& m,
     c.error(segs, "'segments' must be a non-empty list");
     return;
   }
-  ActuatorCommand cmd;
+  ActuatorCommand cmd = initial_command();
   for (const auto& s : segs) {
     if (!c.keys(s, "segment",
                 {"duration", "gear", "throttle", "main_clutch", "left_clutch", "right_clutch",

@@ -6,18 +6,9 @@
 #include <thread>
 
 #include "furrow/plugin.hpp"
-#include "common/actuator_command.hpp"
 #include "sim/nodes/scene.hpp"
 
 namespace furrow::sim {
-
-ActuatorCommand from_message(const msg::ActuatorCommand& m) {
-  return common::copy_actuator_fields<ActuatorCommand>(m);
-}
-
-msg::ActuatorCommand to_message(const ActuatorCommand& c) {
-  return common::copy_actuator_fields<msg::ActuatorCommand>(c);
-}
 
 void PowerTillerNode::declare(Contract<Params>& c) {
   c.summary("Power-tiller model (RK4) as a source of ground truth, state and applied commands")
@@ -85,7 +76,7 @@ Status PowerTillerNode::open(Context& ctx) {
 
 Status PowerTillerNode::process(const InputSet& in, OutputSet&) {
   if (const auto* c = in.get(kCommand)) {
-    const ActuatorCommand cmd = from_message(*c);
+    const ActuatorCommand& cmd = *c;
     const auto problems = validate_command(model_->params(), cmd);
     if (!problems.empty()) {
       return Status::error("bad command at " + std::to_string(in.stamp()) +
@@ -102,7 +93,7 @@ Status PowerTillerNode::process(const InputSet& in, OutputSet&) {
 ActuatorCommand PowerTillerNode::command_at(std::int64_t t_ns) const {
   if (graph_command_) return *graph_command_;
   if (manoeuvre_) return manoeuvre_->command_at(t_ns);
-  return ActuatorCommand{};
+  return initial_command();
 }
 
 void PowerTillerNode::advance_to(std::int64_t t_ns) {
@@ -155,7 +146,7 @@ Status PowerTillerNode::produce(OutputSet& out) {
   vs.engine_speed = s.omega_engine;
   out.emit(kGroundtruth, t, gt);
   out.emit(kState, t, vs);
-  out.emit(kActuators, t, to_message(command_at(t)));
+  out.emit(kActuators, t, command_at(t));
   ++k_;
   return Status::ok();
 }

@@ -19,16 +19,12 @@
 #include <optional>
 #include <string>
 
-#include "furrow/messages.hpp"
+#include "furrow/msg/estimate.hpp"
 #include "furrow/node.hpp"
 #include "sim/manoeuvre.hpp"
 #include "sim/power_tiller_model.hpp"
 
 namespace furrow::sim {
-
-// Message <-> model command (same fields, same 1 = engaged convention).
-ActuatorCommand from_message(const msg::ActuatorCommand& m);
-msg::ActuatorCommand to_message(const ActuatorCommand& c);
 
 class PowerTillerNode : public Node {
  public:

@@ -33,7 +33,7 @@ constexpr std::int64_t kMs = 1'000'000;
 
 // left, right, main clutch, brake, throttle, gear
 msg::ActuatorCommand drive_msg() { return msg::ActuatorCommand{1.0, 0.25, 1.0, 0.0, 0.5, 2}; }
-Command drive() { return from_message(drive_msg()); }
+Command drive() { return drive_msg(); }
 
 std::filesystem::path tmp(const std::string& name) {
   const auto d =
@@ -124,7 +124,7 @@ TEST(ActuationSink, ReplayFramesFollowStampsExactlyAndAreDeterministic) {
     EXPECT_EQ(frames[i].command, want == Reason::kNone ? drive() : Command::safe()) << i;
     EXPECT_EQ(bool(frames[i].flags & flag::kClosing), closing) << i;
     if (i < sent.size()) {
-      EXPECT_EQ(from_message(sent[i]), frames[i].command) << i;
+      EXPECT_EQ(sent[i], frames[i].command) << i;
     }
   }
   // The same input gives the same bytes.

@@ -55,7 +55,7 @@ LoopResult run_loop(const TillingSpec& spec, double noise_m, double noise_rad) {
       r.final_position = {x, y};
       break;
     }
-    model.step(common::copy_actuator_fields<sim::ActuatorCommand>(step.command), dt);
+    model.step(step.command, dt);
   }
   r.rms = n ? std::sqrt(sum2 / n) : 1e9;
   return r;

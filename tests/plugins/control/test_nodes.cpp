@@ -32,7 +32,7 @@ msg::Pose2D pose(double x, double y, double theta, bool degraded = false) {
 }
 
 bool is_message_safe(const msg::ActuatorCommand& c) {
-  return common::copy_actuator_fields<common::ActuatorCommand>(c) == common::ActuatorCommand::safe();
+  return c == msg::ActuatorCommand::safe();
 }
 
 TEST(PathFollowerNode, DrivesStopsWhenDegradedAndReportsDoneOnce) {

@@ -72,9 +72,10 @@ msg::ImageFrame frame(int rows, int cols, int type) {
 
 TEST(Wire, EveryMessageTypeHasACodec) {
   const std::vector<std::string> expected = {
-      "ActuatorCommand", "Diagnostics", "FlowField",    "GroundDisplacement", "ImageFrame",
-      "ImagePair",       "MotionIncrement", "Pose2D",   "RangeBearing",       "Scalar",
-      "ServoCommand",    "TagObservation",  "VehicleState"};
+      "ActuatorCommand", "Diagnostics",  "FlowField",       "GroundDisplacement",
+      "GroundFlow",      "ImageFrame",   "ImagePair",       "MotionIncrement",
+      "Pose2D",          "RangeBearing", "Scalar",          "ServoCommand",
+      "TagObservation",  "VehicleState"};
   EXPECT_EQ(codec_types(), expected);
   EXPECT_FALSE(has_codec("Any"));
   std::string frame, error;
@@ -177,6 +178,15 @@ TEST(Wire, NumericMessagesRoundTripBitExact) {
   EXPECT_EQ(ff2.tracks[49].id, ff.tracks[49].id);
   EXPECT_EQ(ff2.tracks[49].age, 49);
   EXPECT_EQ(ff2.confidence, 0.7);
+  msg::GroundFlow gf;  // the same tracks in metres: no image size on the wire
+  static_cast<msg::FlowTracks&>(gf) = ff;
+  const msg::GroundFlow gf2 = round_trip(gf);
+  ASSERT_EQ(gf2.tracks.size(), 50u);
+  EXPECT_EQ(gf2.camera, "down");
+  EXPECT_EQ(gf2.dt, 0.033);
+  EXPECT_EQ(gf2.tracks[49].cur, ff.tracks[49].cur);
+  EXPECT_EQ(gf2.tracks[49].id, ff.tracks[49].id);
+  EXPECT_EQ(gf2.confidence, 0.7);
 
   msg::GroundDisplacement gd{"down", 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7};
   const msg::GroundDisplacement gd2 = round_trip(gd);

@@ -19,7 +19,7 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 
 ActuatorCommand drive(int gear = 3, double throttle = 0.8) {
-  ActuatorCommand c;
+  ActuatorCommand c = initial_command();  // brake released
   c.gear = gear;
   c.throttle = throttle;
   c.main_clutch = 1.0;

@@ -357,9 +357,8 @@ TEST(VoNodesDegraded, ATexturedRunReportsNothing) {
 
 // A ground field with `n` tracks of a 1 cm forward step.
 Packet ground_field(Timestamp t, int n) {
-  msg::FlowField f;
+  msg::GroundFlow f;
   f.camera = "down";
-  f.image_size = cv::Size(0, 0);
   f.dt = 1.0 / 30.0;
   f.confidence = n > 0 ? 1.0 : 0.0;
   for (int i = 0; i < n; ++i) {
@@ -401,7 +400,7 @@ TEST(VoNodesDegraded, AProjectionThatDropsEveryTrackSaysSo) {
                 GroundProjectionNode::kFlowOut, &out),
             (Degraded{{"all_tracks_dropped", 1}}));
   ASSERT_EQ(out.size(), 1u);
-  EXPECT_TRUE(out[0].get<msg::FlowField>().tracks.empty());
+  EXPECT_TRUE(out[0].get<msg::GroundFlow>().tracks.empty());
 }
 
 TEST(VoNodesDegraded, CameraFusionWithNeitherCameraUsable) {
@@ -489,20 +488,6 @@ TEST(VoNodes, SizeChangeMidStreamKeepsMetresRight) {
   }
 }
 
-TEST(VoNodes, MotionNodesRefusePixelFields) {
-  msg::FlowField f;
-  f.camera = "down";
-  f.image_size = cv::Size(kW, kH);
-  f.confidence = 1.0;
-  f.tracks.resize(10);
-  NodeHarness<IcrNode> h;
-  ASSERT_TRUE(h.open());
-  h.push(IcrNode::kFlow, 1, f);
-  const Status s = h.run();
-  ASSERT_FALSE(s);
-  EXPECT_NE(s.message().find("vo.ground_projection"), std::string::npos) << s.message();
-}
-
 TEST(VoNodes, GroundProjectionScalesCalibrationToImageSize) {
   // A 640x480 calibration used on 320x240 frames: focal length and principal point halve.
   const auto file = std::filesystem::temp_directory_path() / "furrow_vo_node_calib.yaml";
@@ -528,7 +513,6 @@ TEST(VoNodes, GroundProjectionScalesCalibrationToImageSize) {
   ASSERT_TRUE(h.run());
   const auto g = h.values(GroundProjectionNode::kFlowOut);
   ASSERT_EQ(g.size(), 1u);
-  EXPECT_TRUE(g[0].image_size.empty());
   ASSERT_EQ(g[0].tracks.size(), 1u);
   EXPECT_NEAR(g[0].tracks[0].prev.x, 0.77, 1e-6);
   EXPECT_NEAR(g[0].tracks[0].prev.y, 0.0, 1e-6);
@@ -617,7 +601,7 @@ TEST(VoNodes, OdometryModelsAgreeOnAnArc) {
 
 TEST(VoNodes, IntentionFilterDropsImprobableRotation) {
   // A 0.01 rad rotation while the controller says "straight" is vibration: dropped.
-  msg::FlowField f;
+  msg::GroundFlow f;
   f.camera = "down";
   f.confidence = 1.0;
   msg::Track t;
@@ -651,7 +635,7 @@ TEST(VoNodes, IntentionFilterDropsImprobableRotation) {
 }
 
 TEST(VoNodes, ArcMotionNeedsCameraAheadOfAxle) {
-  msg::FlowField f;
+  msg::GroundFlow f;
   f.camera = "down";
   f.confidence = 1.0;
   msg::Track t;
