@@ -46,6 +46,16 @@ class Import(unittest.TestCase):
         with self.assertRaises(ValueError):
             furrow.FlowField(prev=[[0, 0]], cur=[[0, 0], [1, 1]])
 
+    def test_ground_flow_is_its_own_type(self):
+        # Metres on the ground: no image_size, and a type name of its own for port checks.
+        g = furrow.GroundFlow(prev=[[0.76, 0.0]], cur=[[0.75, 0.0]], camera="down", dt=0.033)
+        self.assertIn("GroundFlow", furrow.MESSAGE_TYPES)
+        self.assertFalse(hasattr(g, "image_size"))
+        self.assertEqual(g.camera, "down")
+        np.testing.assert_allclose(g.prev - g.cur, [[0.01, 0.0]], atol=1e-6)
+        with self.assertRaisesRegex(ValueError, "GroundFlow: prev and cur"):
+            furrow.GroundFlow(prev=[[0, 0]], cur=[[0, 0], [1, 1]])
+
 
 if __name__ == "__main__":
     unittest.main()
