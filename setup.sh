@@ -4,10 +4,11 @@
 #   ./setup.sh run    install Debian packages, build, make the default dataset, run the main job
 #   ./setup.sh test [STAGE...]  install Debian packages, build, run the default test stages (or the
 #                     named ones): ctest, install (an out-of-tree plugin against the installed
-#                     package), package (the .deb), asan_framework (framework tests under
-#                     ASan/UBSan), tsan (executor and live-mode tests under ThreadSanitizer, on a
-#                     TSan-built oneTBB), fuzz (every parser's libFuzzer target for FUZZ_SECONDS
-#                     each); not yet by default: asan (every test under ASan/UBSan); docs/testing.md
+#                     package), package (the .deb), asan_plugins (framework and plugin tests
+#                     under ASan/UBSan), tsan (executor, live-mode and reader-thread tests under
+#                     ThreadSanitizer, on a TSan-built oneTBB), fuzz (every parser's libFuzzer
+#                     target for FUZZ_SECONDS each); only when named: asan (every test under
+#                     ASan/UBSan); docs/testing.md
 #   ./setup.sh package  install Debian packages, build, make build/furrow_<version>_<arch>.deb
 # Environment: JOBS (default 2), BUILD_DIR (default build), FURROW_SKIP_APT=1 to skip apt-get,
 #   FUZZ_SECONDS (default 15: time per fuzz target in `test`),
@@ -111,52 +112,36 @@ main_job() {
 # builds everything, keeps line tables only (-g1: all its reports need, and cheaper to compile).
 SAN_BUILD=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DFURROW_BUILD_BENCHMARKS=OFF)
 
-# What CI ran before issue 17, still in the default list until `asan` has had its first full run
-# (docs/testing.md): the framework tests under ASan + UBSan with the util plugin only.
-test_asan_framework() {
-  log "framework tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan-framework)"
-  configure_build build-asan-framework -DCMAKE_BUILD_TYPE=RelWithDebInfo -DFURROW_SANITIZE=address \
-    -DFURROW_BUILD_BENCHMARKS=OFF -DFURROW_PLUGINS=util
-  cmake --build build-asan-framework -j"$JOBS" --target furrow_framework_tests
-  # Left out here, run by the Release ctest stage: the tests that crash or exit() a furrow child
-  # on purpose to check Furrow's own crash handler (ASan/UBSan install their own SIGSEGV handler
-  # and report first - the scanner then sees exit(1), not the signal -; LeakSanitizer turns a
-  # node's exit(0) into exit status 23), and the ones that need other plugins (`furrow sim`, every
-  # node type of graphs/), which this util-only build does not have.
-  local exclude='^(Faults\.(CheckSurvivesAnUnusedPluginWhoseConstructorCrashes|SegfaultInProcessNamesTheNodeAndKeepsTheRows|ExitInProcessIsAFailureNamingTheNode|ScanCacheRescansAPluginThatChanged|ScanCacheStillReportsAPluginThatCrashes|UnwritableScanCacheIsNoError)|Cli\.ScenarioWithADuplicateKeyOrHugeSecondsIsRefused|ReadyGraphs\.AllValidate)$'
-  (cd build-asan-framework && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    ctest -L framework -E "$exclude" --output-on-failure -j"$JOBS")
-}
-
-# The plugin tests that matter most for memory errors, under ASan + UBSan, small enough for CI:
-# the VO algorithms and nodes, the EKF and its nodes, the io readers (dataset, PNG) and the wire
-# decoder, the actuation sink / frame protocol / receiver, stereo, undistortion. Only their
-# targets are built (cmake --build --target), not all 216 files of `asan`. Left out, as in
-# `asan`: the end-to-end graph runs and the sim-rendering tests (test_vo_nodes_integration,
-# test_io_split_graphs, test_stereo_sim, test_io_network's LoopbackLatency measurement) and the
-# tests that crash a child on purpose (the sanitizers' own handlers answer first).
-ASAN_PLUGIN_TESTS=(test_vo_core test_vo_nodes test_fusion_core test_fusion_nodes test_io_dataset
-  test_io_png_reader test_io_wire test_actuation test_stereo test_undistort)
-ASAN_PLUGIN_EXCLUDE='(_NOT_BUILT$|^Network\.LoopbackLatency$)'
+# The framework tests and the plugin tests that matter most for memory errors, under ASan +
+# UBSan, in one tree: the framework's own tests (loader, graph, executor, CLI, faults, output
+# files), the VO algorithms and nodes, the EKF and its nodes, the io readers (dataset, PNG) and
+# the wire decoder, the actuation sink / frame protocol / receiver, stereo, undistortion. Only
+# their targets are built (cmake --build --target; furrow_framework_tests brings the `furrow` CLI
+# and the fixture plugins the framework tests run), not all of `asan`. One tree instead of a
+# util-only framework tree beside a plugin tree: libfurrow and the CLI, most of a framework
+# tree's build, are compiled once (docs/testing.md, "Stage times"). Tests that mean nothing under
+# ASan skip themselves and say why (FURROW_SKIP_UNDER_ASAN, tests/support/sanitizer.hpp); the
+# targets not built here (end-to-end graph runs, sim rendering) are the `_NOT_BUILT` entries.
+ASAN_PLUGIN_TESTS=(furrow_framework_tests test_vo_core test_vo_nodes test_fusion_core
+  test_fusion_nodes test_io_dataset test_io_png_reader test_io_wire test_actuation test_stereo
+  test_undistort)
 test_asan_plugins() {
-  log "vo, fusion, io, actuation, stereo and undistort tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan-plugins)"
+  log "framework, vo, fusion, io, actuation, stereo and undistort tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan-plugins)"
   configure_build build-asan-plugins "${SAN_BUILD[@]}" "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
     -DFURROW_SANITIZE=address "-DFURROW_PLUGINS=util;io;vo;undistort;stereo;fusion;actuation"
   cmake --build build-asan-plugins -j"$JOBS" --target "${ASAN_PLUGIN_TESTS[@]}"
   (cd build-asan-plugins && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest -L '^(vo|fusion|io|actuation|stereo|undistort)$' -E "$ASAN_PLUGIN_EXCLUDE" \
+    ctest -L '^(framework|vo|fusion|io|actuation|stereo|undistort)$' -E '_NOT_BUILT$' \
       --output-on-failure -j"$JOBS" --timeout 900)
 }
 
 # Every framework, plugin, eval, ab and calibrate test under ASan + UBSan, except label `slow`
 # (test_control_closed_loop: the whole closed-loop system, 30-40 s of CPU in Release, several
-# minutes under ASan; its parts run here in test_control and test_control_model_loop) and the
-# end-to-end runs whose time goes into rendering simulated views, each several minutes under
-# ASan: their renderer, nodes and graphs are exercised here by smaller tests (SimRender*,
-# SimStereoStation.*, SimCli.SameSeedGivesIdenticalFiles, VoNodes*, Network.*), and SplitGraphs.*
-# runs in test_tsan.
-ASAN_EXCLUDE='^(TrackerSim\.FollowsMovingBallAndReacquiresAfterOcclusion|SimCli\.SmallDefaultTwiceIsBitIdentical|SplitGraphs\..*|VoNodesIntegration\.(SquareLoop|StraightTenMetres))$'
+# minutes under ASan; its parts run here in test_control and test_control_model_loop). The
+# end-to-end runs whose time goes into rendering simulated views skip themselves under ASan and
+# say why (FURROW_SKIP_UNDER_ASAN in the test; their renderer, nodes and graphs are exercised by
+# smaller tests), and SplitGraphs.* runs in test_tsan.
 test_asan() {
   log "framework, plugin and tool tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan, all but label slow)"
   configure_build build-asan "${SAN_BUILD[@]}" "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" \
@@ -164,7 +149,7 @@ test_asan() {
   cmake --build build-asan -j"$JOBS"
   (cd build-asan && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest -LE '^slow$' -E "$ASAN_EXCLUDE" --output-on-failure -j"$JOBS" --timeout 900)
+    ctest -LE '^slow$' --output-on-failure -j"$JOBS" --timeout 900)
 }
 
 # oneTBB built with ThreadSanitizer, so that TSan sees the scheduler's own synchronisation (task
@@ -217,21 +202,24 @@ tbb_tsan_prefix() {
 
 # The executor's lock-free parts and the live mode under ThreadSanitizer: the framework executor
 # tests (replay and live, 1/2/8 threads), io.publish/io.subscribe and a live EKF graph
-# (test_io_network), and the actuation sink's sender thread and live graphs (test_actuation), all
+# (test_io_network), the actuation sink's sender thread and live graphs (test_actuation), and a
+# one-thread replay with the dataset reader's decoder threads (test_io_dataset), all
 # on the TSan-built oneTBB above (tbb_tsan_prefix), so the scheduler's hand-offs are seen and
 # nothing of oneTBB is suppressed (tests/tsan.supp says what is, for libzmq, and why).
 # TSAN_SPLIT=1 adds SplitGraphs.* (station and tractor as separate `furrow` processes): it needs
 # every plugin built with TSan (vo, stereo, sim's renderer...) and renders the simulated views
 # under TSan, too long for CI (docs/testing.md).
-TSAN_TESTS=(test_framework_executor test_io_network test_actuation)
-TSAN_FILTER='^((Threads|Modes)/)?(Executor[A-Za-z]*|Network|ActuationSink[A-Za-z]*)\.'
+# IoDatasetThreads.* (test_io_dataset) is a one-thread replay while the dataset's reader threads
+# decode ahead (prefetch): it checks the executor's one-thread claim (Runtime::solo_), which
+# holds only if no chain ever runs on another thread. Network.LoopbackLatency (a measurement)
+# skips itself under any sanitizer.
+TSAN_TESTS=(test_framework_executor test_io_network test_actuation test_io_dataset)
+TSAN_SUITES='Executor[A-Za-z]*|Network|ActuationSink[A-Za-z]*|IoDatasetThreads'
 if [ "${TSAN_SPLIT:-0}" = 1 ]; then
   TSAN_TESTS+=(test_io_split_graphs)
-  TSAN_FILTER='^((Threads|Modes)/)?(Executor[A-Za-z]*|Network|SplitGraphs|ActuationSink[A-Za-z]*)\.'
+  TSAN_SUITES+='|SplitGraphs'
 fi
-# Left out: Network.LoopbackLatency measures latency (200 VGA images through the byte-wise wire
-# codec), minutes under TSan, over the same publish/subscribe path as the other Network tests.
-TSAN_EXCLUDE='^Network\.LoopbackLatency$'
+TSAN_FILTER="^((Threads|Modes)/)?($TSAN_SUITES)\\."
 test_tsan() {
   log "executor, live-mode and actuation tests under ThreadSanitizer (build-tsan, TSan-built oneTBB)"
   local tbb
@@ -261,7 +249,7 @@ test_tsan() {
   # libopencv_core). TSan cannot judge OpenCV's threads; every Furrow thread still runs.
   (cd build-tsan && LD_LIBRARY_PATH="$tbb/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" \
     OPENCV_FOR_THREADS_NUM=1 TSAN_OPTIONS="suppressions=$ROOT/tests/tsan.supp halt_on_error=1 second_deadlock_stack=1 history_size=4" \
-    ctest -R "$TSAN_FILTER" -E "$TSAN_EXCLUDE" --output-on-failure -j"$JOBS" --timeout 900)
+    ctest -R "$TSAN_FILTER" --output-on-failure -j"$JOBS" --timeout 900)
 }
 
 # Each parser of outside input, FUZZ_SECONDS (default 15) per target on a copy of its committed
@@ -368,13 +356,15 @@ case "${1:-}" in
   test)
     shift
     stages=("$@")
-    # asan is not in the default list yet (docs/testing.md, "Status"): it has not had its first
-    # full run.
-    [ ${#stages[@]} -eq 0 ] && stages=(ctest install package asan_framework tsan fuzz)
+    # asan (every test) is not in the default list: its cold build is too long for CI
+    # (docs/testing.md, "Stage times"); asan_plugins covers the framework and the plugins that
+    # matter most for memory errors.
+    [ ${#stages[@]} -eq 0 ] && stages=(ctest install package asan_plugins tsan fuzz)
     for stage in "${stages[@]}"; do
       case "$stage" in
-        ctest | install | package | asan_framework | asan_plugins | asan | tsan | fuzz) ;;
-        *) echo "unknown test stage '$stage' (ctest install package asan_framework asan_plugins asan tsan fuzz)" >&2; exit 2 ;;
+        ctest | install | package | asan_plugins | asan | tsan | fuzz) ;;
+        asan_framework) echo "stage asan_framework is now part of asan_plugins (one ASan tree)" >&2; exit 2 ;;
+        *) echo "unknown test stage '$stage' (ctest install package asan_plugins asan tsan fuzz)" >&2; exit 2 ;;
       esac
     done
     install_packages
@@ -386,7 +376,6 @@ case "${1:-}" in
         ctest) timed ctest test_ctest ;;
         install) timed install test_install ;;
         package) timed package test_package ;;
-        asan_framework) timed asan_framework test_asan_framework ;;
         asan_plugins) timed asan_plugins test_asan_plugins ;;
         asan) timed asan test_asan ;;
         tsan) timed tsan test_tsan ;;

@@ -76,12 +76,18 @@ foreach(_t loader graph graph_include harness executor cli typed_outputs faults 
 endforeach()
 add_dependencies(test_framework_loader ${_fixture_targets})
 add_dependencies(test_framework_cli furrow)
-# ReadyGraphs.AllValidate loads every plugin the ready graphs use.
+# ReadyGraphs.AllValidate loads every plugin the ready graphs use; in a tree built with fewer
+# (FURROW_PLUGINS, the sanitizer trees) it skips, naming the ones missing.
+set(_missing_plugins "")
 foreach(_p actuation capture control fusion io sim stereo undistort vo python)
   if(TARGET furrow_${_p})
     add_dependencies(test_framework_graph_include furrow_${_p})
+  else()
+    string(APPEND _missing_plugins " ${_p}")
   endif()
 endforeach()
+target_compile_definitions(test_framework_graph_include PRIVATE
+  FURROW_TEST_MISSING_PLUGINS="${_missing_plugins}")
 add_dependencies(test_framework_faults furrow furrow_plugin_scanner ${_fixture_targets})
 add_dependencies(test_framework_loader furrow_plugin_scanner)
 

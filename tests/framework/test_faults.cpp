@@ -7,9 +7,9 @@
 // Nothing here depends on speed: a test waits for an event (a marker file, lines in an output)
 // with a generous guard that only matters when the behaviour is broken.
 #include <fcntl.h>
-#include <stdlib.h>
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <stdlib.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "child_process.hpp"
+#include "sanitizer.hpp"
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -114,6 +115,9 @@ std::vector<std::string> cat(std::vector<std::string> a, const std::vector<std::
 // ---- plugin libraries that misbehave while being loaded ----------------------------------------
 
 TEST_F(Faults, CheckSurvivesAnUnusedPluginWhoseConstructorCrashes) {
+  FURROW_SKIP_UNDER_ASAN(
+      "ASan's own SIGSEGV handler reports the fixture's crash first, so the plugin scanner sees "
+      "exit(1), not the signal this test checks Furrow names");
   Child c = spawn({"check", "graphs/hello.yaml", "--plugin-path", (kFixtures / "ctor_segv").string()},
                   dir_);
   const Exit e = wait_for(c.pid);
@@ -179,6 +183,9 @@ class ScopedEnv {
 };
 
 TEST_F(Faults, ScanCacheRescansAPluginThatChanged) {
+  FURROW_SKIP_UNDER_ASAN(
+      "its crashing fixture meets ASan's SIGSEGV handler first (exit 1, not the signal the scan "
+      "cache must record)");
   const ScopedEnv cache("XDG_CACHE_HOME", (dir_ / "cache").string());
   const fs::path plugins = dir_ / "plugins";
   fs::create_directories(plugins);
@@ -204,6 +211,9 @@ TEST_F(Faults, ScanCacheRescansAPluginThatChanged) {
 }
 
 TEST_F(Faults, ScanCacheStillReportsAPluginThatCrashes) {
+  FURROW_SKIP_UNDER_ASAN(
+      "its crashing fixture meets ASan's SIGSEGV handler first (exit 1, not the signal the scan "
+      "cache must record)");
   const ScopedEnv cache("XDG_CACHE_HOME", (dir_ / "cache").string());
   const std::vector<std::string> args = {"check", "graphs/hello.yaml", "--plugin-path",
                                          (kFixtures / "ctor_segv").string()};
@@ -223,6 +233,9 @@ TEST_F(Faults, ScanCacheStillReportsAPluginThatCrashes) {
 }
 
 TEST_F(Faults, UnwritableScanCacheIsNoError) {
+  FURROW_SKIP_UNDER_ASAN(
+      "its crashing fixture meets ASan's SIGSEGV handler first (exit 1, not the signal this test "
+      "expects reported)");
   std::ofstream(dir_ / "not_a_folder") << "x";  // XDG_CACHE_HOME is a file: nothing can go there
   const ScopedEnv cache("XDG_CACHE_HOME", (dir_ / "not_a_folder").string());
   Child c = spawn({"check", "graphs/hello.yaml", "--plugin-path", (kFixtures / "ctor_segv").string()},
@@ -264,6 +277,9 @@ void expect_crash_report(const Exit& e, const std::string& err, const fs::path& 
 }
 
 TEST_F(Faults, SegfaultInProcessNamesTheNodeAndKeepsTheRows) {
+  FURROW_SKIP_UNDER_ASAN(
+      "ASan's SIGSEGV handler answers before Furrow's crash handler, which is what this test "
+      "checks");
   const fs::path csv = dir_ / "out" / "values.csv";
   const fs::path g = graph("segv", 20, csv, "{count: 100, rate_hz: 30}");
   Child c = spawn(cat({"run", g.string(), "--threads", "1"}, faults_args()), dir_);
@@ -280,6 +296,9 @@ TEST_F(Faults, AbortInProcessNamesTheNodeAndKeepsTheRows) {
 }
 
 TEST_F(Faults, ExitInProcessIsAFailureNamingTheNode) {
+  FURROW_SKIP_UNDER_ASAN(
+      "LeakSanitizer turns the node's exit(0) into exit status 23 before Furrow's exit hook can "
+      "report it");
   const fs::path csv = dir_ / "values.csv";
   const fs::path g = graph("exit", 20, csv, "{count: 100, rate_hz: 30}");
   Child c = spawn(cat({"run", g.string(), "--threads", "1"}, faults_args()), dir_);

@@ -313,6 +313,10 @@ TEST_F(GraphInclude, VariablesMayUseOtherVariables) {
 // Every ready graph in graphs/ loads and validates against the plugins (the chains they include
 // are in graphs/chains/); without a dataset the mounting defaults apply, with notes.
 TEST(ReadyGraphs, AllValidate) {
+  if (std::string(FURROW_TEST_MISSING_PLUGINS).size() > 0) {
+    GTEST_SKIP() << "this build has not every plugin the ready graphs use (FURROW_PLUGINS); "
+                    "missing:" FURROW_TEST_MISSING_PLUGINS;
+  }
   furrow::NodeRegistry registry;
   for (const auto& e : fs::directory_iterator(FURROW_TEST_PLUGIN_DIR)) {
     const std::string name = e.path().filename().string();

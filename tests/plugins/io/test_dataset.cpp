@@ -23,6 +23,7 @@
 #include "io/dataset.hpp"
 #include "io/record.hpp"
 #include "io/tum_sink.hpp"
+#include "sanitizer.hpp"
 #include "test_data.hpp"
 
 namespace fs = std::filesystem;
@@ -625,10 +626,8 @@ class BareContext : public furrow::Context {
 }  // namespace
 
 TEST(IoDataset, ReplayMemoryStaysFlat) {
-#if defined(__SANITIZE_ADDRESS__)
   // AddressSanitizer keeps freed blocks in quarantine (256 MB by default), so RSS grows by design.
-  GTEST_SKIP() << "resident memory is not meaningful under AddressSanitizer";
-#endif
+  FURROW_SKIP_UNDER_ASAN("resident memory is not meaningful with ASan's quarantine");
   const fs::path root = temp_dir("memory");
   const int n = 150;
   {
@@ -729,3 +728,4 @@ TEST(IoDataset, RestampMonotonicStampsWithTheClockInLiveModeOnly) {
   }
   fs::remove_all(root);
 }
+

@@ -16,12 +16,12 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cmath>
+#include <condition_variable>
 #include <cstdlib>
 #include <filesystem>
-#include <functional>
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -34,6 +34,7 @@
 #include "io/curve.hpp"
 #include "io/publish.hpp"
 #include "io/subscribe.hpp"
+#include "sanitizer.hpp"
 #include "test_data.hpp"
 
 namespace furrow::io {
@@ -290,6 +291,9 @@ void measure_latency(const std::string& type, const std::function<Packet(Timesta
 }
 
 TEST(Network, LoopbackLatency) {
+  FURROW_SKIP_UNDER_SANITIZER(
+      "a latency measurement (200 VGA images through the byte-wise wire codec, minutes under a "
+      "sanitizer); the other Network tests run the same publish/subscribe path");
   measure_latency("RangeBearing",
                   [](Timestamp t) { return Packet::make<msg::RangeBearing>(t, fix(5, 0.1)); }, 500, 2);
   cv::Mat img(480, 640, CV_8UC3, cv::Scalar(10, 200, 30));

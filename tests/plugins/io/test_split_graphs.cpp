@@ -32,6 +32,7 @@
 #include <thread>
 #include <vector>
 
+#include "sanitizer.hpp"
 #include "test_data.hpp"
 
 extern char** environ;
@@ -84,6 +85,10 @@ int wait_for(pid_t pid, double timeout_s) {
 class SplitGraphs : public ::testing::Test {
  protected:
   void SetUp() override {
+    // Under TSan they run (TSAN_SPLIT=1 ./setup.sh test tsan, docs/testing.md).
+    FURROW_SKIP_UNDER_ASAN(
+        "station and tractor as two furrow processes on a rendered dataset, many minutes under "
+        "ASan; their nodes and the network link are covered by the Network and VoNodes tests");
     if (!fs::exists(kFurrow)) GTEST_SKIP() << "furrow binary not built: " << kFurrow;
     for (const char* p : {"io", "vo", "undistort", "stereo", "fusion", "util", "sim"}) {
       const fs::path lib = kBin / "lib" / "furrow" / "plugins" / ("libfurrow_" + std::string(p) + ".so");

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "io/dataset.hpp"
+#include "sanitizer.hpp"
 #include "scenario.hpp"
 #include "sim_cli.hpp"
 #include "sim_cli_test_util.hpp"
@@ -83,6 +84,9 @@ TEST(SimCli, SameSeedGivesIdenticalFiles) {
 
 // The README's default dataset, generated twice: every file byte-identical (about 2 x 10 s).
 TEST(SimCli, SmallDefaultTwiceIsBitIdentical) {
+  FURROW_SKIP_UNDER_ASAN(
+      "renders the small default dataset twice, several minutes under ASan; "
+      "SimCli.SameSeedGivesIdenticalFiles checks the same on a shorter run");
   const fs::path root = temp_dir("small_default");
   const std::string scenario =
       (furrow::test::source_dir() / "scenarios" / "small_default.yaml").string();

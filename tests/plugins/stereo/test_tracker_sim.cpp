@@ -4,11 +4,12 @@
 // the servo. The ball drives along a path across the field: it must stay in view; then it is
 // hidden (occlusion) for several frames while it keeps moving, and the search sweep must find it
 // again.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 
-#include <gtest/gtest.h>
-
+#include "sanitizer.hpp"
 #include "station_sim.hpp"
 #include "stereo/servo.hpp"
 #include "stereo/servo_tracker_node.hpp"
@@ -17,6 +18,9 @@ namespace furrow::stereo::test {
 namespace {
 
 TEST(TrackerSim, FollowsMovingBallAndReacquiresAfterOcclusion) {
+  FURROW_SKIP_UNDER_ASAN(
+      "its time goes into rendering the simulated station views, several minutes under ASan; the "
+      "tracker and renderer are covered by the smaller SimStereoStation and TrackerSim tests");
   const double kDt = 0.2;  // 5 Hz, thesis 5.6
   const Eigen::Vector2d a(1.5, 8.0), b(8.0, 1.5), c(9.0, 9.0);
   const double v = 1.2;  // m/s, faster than a power tiller

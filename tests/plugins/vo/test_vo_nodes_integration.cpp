@@ -10,11 +10,13 @@
 // Datasets are cached under <build>/test_data/vo_nodes/ (delete the folder after changing the
 // simulator). Skips when the furrow binary or the io / undistort / vo plugins are not built.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -22,9 +24,7 @@
 #include "furrow/executor.hpp"
 #include "furrow/graph.hpp"
 #include "furrow/registry.hpp"
-#include <opencv2/imgcodecs.hpp>
-#include <sys/wait.h>
-
+#include "sanitizer.hpp"
 #include "test_data.hpp"
 
 namespace furrow::vo {
@@ -164,6 +164,9 @@ texture: procedural
 )";
 
 TEST(VoNodesIntegration, StraightTenMetres) {
+  FURROW_SKIP_UNDER_ASAN(
+      "renders and tracks a 10 m run, several minutes under ASan; the VoNodes tests run the same "
+      "nodes on short sequences");
   if (!plugins_available()) GTEST_SKIP() << "furrow binary or io/undistort/vo plugins not built";
   const fs::path data = dataset("straight_10m_320", kStraight);
   ASSERT_FALSE(data.empty()) << "furrow sim failed";
@@ -207,6 +210,9 @@ TEST(VoNodesIntegration, StraightTenMetresAtFifteenFps) {
 }
 
 TEST(VoNodesIntegration, SquareLoop) {
+  FURROW_SKIP_UNDER_ASAN(
+      "renders and tracks a square loop, several minutes under ASan; the VoNodes tests run the "
+      "same nodes on short sequences");
   if (!plugins_available()) GTEST_SKIP() << "furrow binary or io/undistort/vo plugins not built";
   const fs::path data = dataset("square_5m_320", kSquare);
   ASSERT_FALSE(data.empty()) << "furrow sim failed";
