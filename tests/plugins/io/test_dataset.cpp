@@ -5,10 +5,12 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -729,3 +731,65 @@ TEST(IoDataset, RestampMonotonicStampsWithTheClockInLiveModeOnly) {
   fs::remove_all(root);
 }
 
+// Replay on one thread with the dataset's reader threads decoding ahead (prefetch > 0): the
+// executor's one-thread mode claims nodes with relaxed loads and stores (Runtime::solo_ in
+// framework/src/executor.cpp), which is right only if every chain runs on the calling thread even
+// while other threads (the decoders) exist. Run under ThreadSanitizer by `./setup.sh test tsan`
+// (its filter takes IoDatasetThreads): a chain entered from a decoder thread would race on a
+// node's claim flag and its stats and be reported. In every build it checks that what the
+// fan-in node (io.record, four inputs) and two csv sinks wrote is the dataset, bit for bit.
+TEST(IoDatasetThreads, OneThreadReplayWithPrefetchingReaderRecordsTheDatasetExactly) {
+  furrow::NodeRegistry registry;
+  registry.load_default_path();
+  if (!registry.find("util.csv_sink") || !registry.find("io.record")) {
+    GTEST_SKIP() << "util or io plugin not built";
+  }
+  const fs::path root = temp_dir("solo_prefetch");
+  const Recorded r = record_dataset(root / "ds", 24);
+  const std::string ds = (root / "ds").string();
+  const std::string yaml =
+      "nodes:\n"
+      "  - {id: data, type: capture.dataset, params: {path: '" + ds + "', prefetch: 4, "
+      "streams: [down, stereo, groundtruth, servo]}}\n"
+      "  - {id: rec, type: io.record, params: {path: '" + (root / "copy").string() + "'}, "
+      "inputs: {down: data.down, stereo: data.stereo, groundtruth: data.groundtruth, servo: data.servo}}\n"
+      "  - {id: gt, type: util.csv_sink, params: {path: '" + (root / "gt.csv").string() +
+      "'}, inputs: {in: data.groundtruth}}\n"
+      "  - {id: servo, type: util.csv_sink, params: {path: '" + (root / "servo.csv").string() +
+      "'}, inputs: {in: data.servo}}\n";
+  const auto graph =
+      furrow::validate_graph(furrow::parse_graph_string(yaml, "solo_prefetch"), registry);
+  furrow::RunOptions o;
+  o.mode = furrow::RunMode::kReplay;
+  o.threads = 1;
+  const furrow::RunResult rr = furrow::run_graph(graph, o);
+  ASSERT_TRUE(rr.status) << rr.status.message();
+
+  NodeHarness<CaptureDataset> cap("path: '" + (root / "copy").string() +
+                                  "'\nrequire: [down, stereo, groundtruth, servo]");
+  ASSERT_TRUE(cap.open());
+  const Status st = cap.produce();
+  ASSERT_TRUE(st) << st.message();
+  const auto down = cap.outputs(CaptureDataset::kDown);
+  const auto stereo = cap.outputs(CaptureDataset::kStereo);
+  const auto gt = cap.outputs(CaptureDataset::kGroundtruth);
+  ASSERT_EQ(down.size(), r.stamps.size());
+  ASSERT_EQ(stereo.size(), r.stamps.size());
+  ASSERT_EQ(gt.size(), r.stamps.size());
+  for (std::size_t i = 0; i < r.stamps.size(); ++i) {
+    EXPECT_EQ(down[i].stamp(), r.stamps[i]);
+    EXPECT_TRUE(bit_equal(down[i].get<msg::ImageFrame>().image, r.down[i])) << "down " << i;
+    EXPECT_TRUE(bit_equal(stereo[i].get<msg::ImagePair>().left.image, r.left[i])) << "left " << i;
+    EXPECT_TRUE(bit_equal(stereo[i].get<msg::ImagePair>().right.image, r.right[i]))
+        << "right " << i;
+    EXPECT_EQ(gt[i].get<msg::Pose2D>().x, r.poses[i].x);
+  }
+  auto lines = [](const fs::path& p) {
+    std::ifstream in(p);
+    return static_cast<std::size_t>(std::count(std::istreambuf_iterator<char>(in),
+                                               std::istreambuf_iterator<char>(), '\n'));
+  };
+  EXPECT_EQ(lines(root / "gt.csv"), r.stamps.size() + 1);  // header + one row per stamp
+  EXPECT_EQ(lines(root / "servo.csv"), r.stamps.size() + 1);
+  fs::remove_all(root);
+}
