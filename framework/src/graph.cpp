@@ -55,9 +55,17 @@ namespace {
 
 // YAML itself forbids a key twice in one mapping, but yaml-cpp keeps both entries and a lookup
 // sees only the first: a parameter given twice, a second `nodes:`, silently half-ignored.
+// Each mapping or sequence of the text is visited once: an alias is the anchored node itself
+// (same start mark), and following aliases every time made a "billion laughs" file (nine
+// levels of ten aliases, 700 bytes) take 10^9 visits - `furrow check` never returned.
+using Visited = std::set<std::pair<int, int>>;
 void collect_duplicate_keys(const YAML::Node& n, const std::string& file,
-                            std::vector<Diagnostic>& out, int depth) {
+                            std::vector<Diagnostic>& out, int depth, Visited& visited) {
   if (depth > 512) return;  // aliases may nest deeply; the parser's own checks still run
+  if (n.IsMap() || n.IsSequence()) {
+    const YAML::Mark m = n.Mark();
+    if (!m.is_null() && !visited.emplace(m.line, m.column).second) return;
+  }
   if (n.IsMap()) {
     std::map<std::string, int> first_line;
     for (const auto& kv : n) {
@@ -73,11 +81,17 @@ void collect_duplicate_keys(const YAML::Node& n, const std::string& file,
           out.push_back(std::move(d));
         }
       }
-      collect_duplicate_keys(kv.second, file, out, depth + 1);
+      collect_duplicate_keys(kv.second, file, out, depth + 1, visited);
     }
   } else if (n.IsSequence()) {
-    for (const auto& e : n) collect_duplicate_keys(e, file, out, depth + 1);
+    for (const auto& e : n) collect_duplicate_keys(e, file, out, depth + 1, visited);
   }
+}
+
+void collect_duplicate_keys(const YAML::Node& n, const std::string& file,
+                            std::vector<Diagnostic>& out) {
+  Visited visited;
+  collect_duplicate_keys(n, file, out, 0, visited);
 }
 
 }  // namespace
@@ -90,7 +104,7 @@ std::vector<Diagnostic> duplicate_yaml_keys(const std::string& yaml, const std::
   } catch (const YAML::Exception&) {
     return out;  // the caller's parser reports the syntax error
   }
-  collect_duplicate_keys(root, file, out, 0);
+  collect_duplicate_keys(root, file, out);
   return out;
 }
 
@@ -122,7 +136,7 @@ class Parser {
       if (k.find('.') == std::string::npos) top.overrides[k] = {v, "--var"};
     }
     s_ = &top;
-    collect_duplicate_keys(root, file_, diags_, 0);
+    collect_duplicate_keys(root, file_, diags_);
     if (!root.IsMap()) {
       error(at(root), "a graph file must be a mapping with keys 'nodes' (required), 'name', "
                       "'description', 'vars'");
@@ -723,7 +737,7 @@ class Parser {
     Scope* parent = s_;
     s_ = &child;
     stack_.push_back(canonical);
-    collect_duplicate_keys(root, child.file, diags_, 0);
+    collect_duplicate_keys(root, child.file, diags_);
     for (std::size_t i = diags_.size(); i-- > 0 && diags_[i].where.file == child.file;) {
       diags_[i].where.included_from = child.included_from;
     }

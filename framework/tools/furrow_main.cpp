@@ -46,7 +46,7 @@ namespace {
 std::atomic<bool> g_stop{false};
 std::atomic<bool> g_force{false};
 
-// First Ctrl-C / SIGTERM: stop the sources and drain. Second: stop draining at once (outputs are
+// First Ctrl-C / SIGTERM / SIGHUP: stop the sources and drain. Second: stop draining at once (outputs are
 // still closed and kept). Third: the default action, the process ends now (output files still
 // hold every line up to a fraction of a second before, in their .partial names).
 extern "C" void on_signal(int sig) {
@@ -97,7 +97,8 @@ Run options:
                           run warns once per node above 5 % and ends with a summary of them.
 
 Plugins are searched in FURROW_PLUGIN_PATH (colon-separated) and next to this binary.
-Ctrl-C (SIGINT) or SIGTERM drains and stops (exit 130); a second one stops without draining.
+Ctrl-C (SIGINT), SIGTERM or SIGHUP drains and stops (exit 130); a second one stops without
+draining.
 Output files are written as <file>.partial while running and renamed when the run ends well;
 a failed run keeps its .partial and leaves an earlier result alone (docs/graph_yaml.md).
 Exit status: 0 success, 1 the run failed (a node error, a crash, a stuck node), 2 bad usage or
@@ -393,6 +394,9 @@ int cmd_graph(const Args& a) {
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  // SIGHUP (the ssh session or terminal of a run went away) stops the same way: by default it
+  // killed the run and left only <file>.partial. Left ignored under nohup, which asks for that.
+  if (std::signal(SIGHUP, on_signal) == SIG_IGN) std::signal(SIGHUP, SIG_IGN);
   furrow::RunOptions options = a.run;
   options.stop_flag = &g_stop;
 #ifdef FURROW_HAVE_VIEW_CLI

@@ -87,6 +87,14 @@ std::vector<std::string> split_ws(const std::string& line) {
   return out;
 }
 
+// Text from a data file quoted in an error: at most 80 characters, so a 10 MB line (a broken or
+// hostile file) gives a readable one-line message instead of 10 MB on stderr.
+std::string excerpt(const std::string& text) {
+  constexpr std::size_t kMax = 80;
+  if (text.size() <= kMax) return text;
+  return text.substr(0, kMax) + "... (" + std::to_string(text.size()) + " characters)";
+}
+
 bool blank_or_comment(const std::string& line) {
   for (char c : line) {
     if (c == '#') return true;
@@ -694,7 +702,7 @@ Status ImageStreamReader::read_row() {
     const auto f = split(line, ',');
     const std::string where = stamps_path_.string() + ":" + std::to_string(line_no_);
     if (f.size() != 2 || !parse_int64(f[0], row_index_) || !parse_int64(f[1], row_stamp_)) {
-      return Status::error(where + ": expected 'index,stamp_ns', got '" + line + "'");
+      return Status::error(where + ": expected 'index,stamp_ns', got '" + excerpt(line) + "'");
     }
     if (last_stamp_ && row_stamp_ <= *last_stamp_) {
       return Status::error(where + ": frame " + std::to_string(row_index_) + " stamp " +
@@ -806,16 +814,16 @@ Status RecordStreamReader::read_row() {
     }
     if (kind_ == Kind::kGroundtruth) {
       auto t = parse_tum_time(f[0]);
-      if (!t) return Status::error(where + ": bad time '" + f[0] + "'");
+      if (!t) return Status::error(where + ": bad time '" + excerpt(f[0]) + "'");
       stamp_ = *t;
     } else if (!parse_int64(f[0], stamp_)) {
-      return Status::error(where + ": bad stamp_ns '" + f[0] + "'");
+      return Status::error(where + ": bad stamp_ns '" + excerpt(f[0]) + "'");
     }
     values_.assign(want - 1, 0.0);
     for (std::size_t i = 1; i < want; ++i) {
       if (!parse_double(f[i], values_[i - 1])) {
-        return Status::error(where + ": field " + std::to_string(i + 1) + " '" + f[i] +
-                             "' is not a finite number");
+        return Status::error(where + ": field " + std::to_string(i + 1) + " '" +
+                             excerpt(f[i]) + "' is not a finite number");
       }
     }
     if (kind_ == Kind::kGroundtruth) {

@@ -407,6 +407,18 @@ Status Subscribe::produce(OutputSet& out) {
       emit_diagnostics(out, now, "link lost");
       return Status::ok();
     }
+    // A link that never came up was only "not connected" on the diagnostics output: a tractor
+    // started with a wrong endpoint, or before its station, ran on odometry alone without a word
+    // (issue 17 probe, also with a peer that sends half a ZMTP greeting and stalls).
+    if (live_ && !ever_up_ && !warned_never_up_ &&
+        elapsed - last_rx_ > static_cast<std::int64_t>(p_.link_timeout * 1e9)) {
+      warned_never_up_ = true;
+      count("no_publisher");
+      ctx_->warning("nothing received from " + p_.endpoint + " in the first " +
+                    std::to_string(p_.link_timeout) +
+                    " s (link_timeout): is the publisher running, is the endpoint right? "
+                    "Still waiting");
+    }
     if (!live_ && elapsed - last_rx_ > static_cast<std::int64_t>(p_.replay_timeout * 1e9)) {
       return Status::error("nothing received from " + p_.endpoint + " for replay_timeout " +
                            std::to_string(p_.replay_timeout) + " s (is the publisher running?)");

@@ -120,6 +120,7 @@ class Subscribe : public Node {
   std::int64_t next_sync_ = 0, next_diag_ = 0;  // on elapsed_
   std::int64_t last_rx_ = 0;                    // on elapsed_
   bool link_up_ = false, ever_up_ = false;
+  bool warned_never_up_ = false;  // live: nothing received within link_timeout of open()
   bool ended_ = false;  // the publisher's end-of-stream arrived (end_on_eos)
   Packet held_;         // a packet for the next produce() call
   std::string mismatched_type_;  // the type of the last frame that was not `type`

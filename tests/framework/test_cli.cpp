@@ -80,39 +80,62 @@ TEST_F(Cli, CheckOnAGoodGraphExits0) {
   EXPECT_NE(slurp(dir_ / "stdout.txt").find("ok (3 nodes, 2 edges)"), std::string::npos);
 }
 
-TEST_F(Cli, SigintStopsAnEndlessRunWith130AndFlushesTheSink) {
-  const fs::path graph = dir_ / "endless.yaml";
-  const fs::path csv = dir_ / "endless.csv";
+// A signal that ends a run (Ctrl-C, `kill`, a closed ssh session): the sources stop, the graph
+// drains, the sink's file is complete under its final name, exit 130.
+void expect_signal_stops_and_flushes(const fs::path& dir, int sig, const char* name) {
+  SCOPED_TRACE(name);
+  const fs::path graph = dir / (std::string("endless_") + name + ".yaml");
+  const fs::path csv = dir / (std::string("endless_") + name + ".csv");
   std::ofstream(graph) << "nodes:\n"
                           "  - id: counter\n    type: util.counter\n"
                           "    params: {count: 0, rate_hz: 2000}\n"
                           "  - id: sink\n    type: util.csv_sink\n"
                           "    params: {path: " << csv.string() << "}\n"
                           "    inputs: {in: counter.out}\n";
-  Child c = spawn({"run", graph.string(), "--mode", "live"}, dir_);
-  // Wait until it is running for real (the file exists and has data), then Ctrl-C.
+  Child c = spawn({"run", graph.string(), "--mode", "live"}, dir);
+  // Wait until it is running for real (the file exists and has data), then the signal.
   const auto deadline = Clock::now() + std::chrono::seconds(20);
   const fs::path partial = csv.string() + ".partial";  // where lines go while it runs
   while (Clock::now() < deadline && (!fs::exists(partial) || fs::file_size(partial) == 0)) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
-  ASSERT_EQ(::kill(c.pid, SIGINT), 0);
+  ASSERT_EQ(::kill(c.pid, sig), 0);
   bool signalled = false;
   const int rc = wait_for(c.pid, 5.0, &signalled);
-  ASSERT_NE(rc, -1) << "furrow did not exit within 5 s of SIGINT";
-  EXPECT_FALSE(signalled);
+  ASSERT_NE(rc, -1) << "furrow did not exit within 5 s of " << name;
+  EXPECT_FALSE(signalled) << "killed by " << name << " instead of stopping:\n" << slurp(c.err_file);
   EXPECT_EQ(rc, 130) << slurp(c.err_file);
   const std::string data = slurp(csv);
-  ASSERT_FALSE(data.empty());
+  ASSERT_FALSE(data.empty()) << "no " << csv << " (only the .partial?)";
   EXPECT_EQ(data.back(), '\n') << "last line incomplete: the sink was not flushed";
   EXPECT_GT(count_lines(data), 2u);
   EXPECT_NE(slurp(c.err_file).find("stopped by signal"), std::string::npos);
 }
 
+TEST_F(Cli, SigintStopsAnEndlessRunWith130AndFlushesTheSink) {
+  expect_signal_stops_and_flushes(dir_, SIGINT, "SIGINT");
+}
+
+// Issue 17 probe: SIGHUP (the terminal or ssh session of a run closed) killed furrow, leaving only
+// values.csv.partial; SIGTERM (plain `kill`) must stop the same way as Ctrl-C.
+TEST_F(Cli, SigtermAndSighupStopLikeCtrlC) {
+  expect_signal_stops_and_flushes(dir_, SIGTERM, "SIGTERM");
+  struct sigaction hup {};
+  ::sigaction(SIGHUP, nullptr, &hup);
+  // Under nohup the child inherits an ignored SIGHUP, and furrow rightly keeps ignoring it.
+  if (hup.sa_handler == SIG_IGN) GTEST_SKIP() << "SIGHUP is ignored here (nohup)";
+  expect_signal_stops_and_flushes(dir_, SIGHUP, "SIGHUP");
+}
+
 // `seed` twice in a scenario: an error at the second one's line (the shared duplicate-key check),
 // and a seconds value beyond int64 nanoseconds is refused instead of overflowing.
 TEST_F(Cli, ScenarioWithADuplicateKeyOrHugeSecondsIsRefused) {
+  // `furrow sim` is compiled in with the sim plugin; a FURROW_PLUGINS tree without it (the ASan
+  // stage) has no such verb.
+  if (!fs::exists(fs::path(FURROW_TEST_PLUGIN_DIR) / "libfurrow_sim.so")) {
+    GTEST_SKIP() << "built without the sim plugin: no `furrow sim`";
+  }
   const fs::path dup = dir_ / "dup.yaml";
   std::ofstream(dup) << "name: d\nseed: 1\nduration_s: 1\nseed: 2\n";
   Child c = spawn({"sim", dup.string(), "--out", (dir_ / "ds").string()}, dir_);

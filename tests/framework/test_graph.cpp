@@ -673,6 +673,37 @@ nodes:
   EXPECT_TRUE(furrow::duplicate_yaml_keys("a: [1, {b: 1, c: 2}]\n", "x").empty());
 }
 
+// Issue 17 probe, "billion laughs": nine levels of ten aliases (700 bytes, 10^9 nodes if every
+// alias is followed). The duplicate-key check followed each alias again, so `furrow check`, `furrow
+// sim` and `furrow ab` on such a file never returned. Each mapping or sequence of the text is now
+// visited once: a duplicate key inside an anchored mapping is reported once, not once per alias
+// (3 levels of 10 aliases gave 1111 reports), and the bomb is just a graph with unknown keys.
+std::string alias_bomb(int levels, const std::string& leaf) {
+  std::string y = "l0: &l0 " + leaf + "\n";
+  for (int k = 1; k <= levels; ++k) {
+    y += "l" + std::to_string(k) + ": &l" + std::to_string(k) + " [";
+    for (int i = 0; i < 10; ++i) y += (i ? ", *l" : "*l") + std::to_string(k - 1);
+    y += "]\n";
+  }
+  return y;
+}
+
+TEST_F(GraphTest, YamlAliasBombIsCheckedOnceNotExpanded) {
+  const auto d = furrow::duplicate_yaml_keys(alias_bomb(3, "{a: 1, a: 2}"), "bomb.yaml");
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].str().rfind("bomb.yaml:1:16: error: duplicate key 'a' (first at line 1)", 0), 0u)
+      << d[0].str();
+  const std::string bomb = alias_bomb(9, "[x, x, x, x, x, x, x, x, x, x]") +
+                           "nodes:\n  - {id: c, type: util.counter}\n";
+  EXPECT_TRUE(furrow::duplicate_yaml_keys(bomb, "bomb.yaml").empty());
+  try {
+    furrow::parse_graph_string(bomb, "bomb.yaml");
+    ADD_FAILURE() << "unknown top-level keys accepted";
+  } catch (const furrow::GraphError& e) {
+    EXPECT_NE(std::string(e.what()).find("bomb.yaml:1:1:"), std::string::npos) << e.what();
+  }
+}
+
 // Seconds from a graph become int64 nanoseconds: 1e12 s does not fit (it used to give stamps of
 // -2^63). Every parameter with unit "s" is checked, whatever range the node declares.
 TEST_F(GraphTest, SecondsBeyondTheNanosecondRangeAreRefused) {

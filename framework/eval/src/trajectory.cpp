@@ -31,6 +31,12 @@ bool parse_double(const std::string& text, double* value) {
 }
 
 // Splits on spaces, tabs and commas-free whitespace; returns the fields.
+// A field quoted in an error, cut to 80 characters (a 10 MB field must not become the message).
+std::string excerpt(const std::string& text) {
+  if (text.size() <= 80) return text;
+  return text.substr(0, 80) + "... (" + std::to_string(text.size()) + " characters)";
+}
+
 std::vector<std::string> split_fields(const std::string& line) {
   std::vector<std::string> fields;
   std::istringstream in(line);
@@ -138,7 +144,7 @@ Trajectory parse_tum(std::istream& in, const std::string& name) {
     }
     StampedPose2 p;
     if (!parse_seconds_to_ns(f[0], &p.t_ns)) {
-      throw EvalError(location(name, line_no) + "timestamp '" + f[0] +
+      throw EvalError(location(name, line_no) + "timestamp '" + excerpt(f[0]) +
                       "' is not a number of seconds");
     }
     static const char* const kNames[] = {"t", "x", "y", "z", "qx", "qy", "qz", "qw"};
@@ -146,7 +152,7 @@ Trajectory parse_tum(std::istream& in, const std::string& name) {
     for (int k = 1; k < 8; ++k) {
       if (!parse_double(f[k], &v[k]) || !std::isfinite(v[k])) {
         throw EvalError(location(name, line_no) + "field " + std::to_string(k + 1) + " (" +
-                        kNames[k] + ") '" + f[k] + "' is not a finite number");
+                        kNames[k] + ") '" + excerpt(f[k]) + "' is not a finite number");
       }
     }
     const double norm = std::sqrt(v[4] * v[4] + v[5] * v[5] + v[6] * v[6] + v[7] * v[7]);

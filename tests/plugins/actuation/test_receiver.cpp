@@ -277,5 +277,87 @@ TEST(Receiver, EveryIntactFrameIsAcknowledged) {
   EXPECT_EQ(r.stats().decoder.crc_errors, 1);
 }
 
+// Issue 17 probes (hostile or broken line), each against the bound "no command holds past its
+// arrival + min(validity, max_validity)":
+// a driving frame whose CRC is wrong, at any byte, after the sender said stop: never applied.
+TEST(Receiver, DrivingFrameWithABadCrcAfterAStopIsNeverApplied) {
+  Sender s;
+  for (std::size_t byte = 0; byte < 28; ++byte) {
+    Receiver r;
+    const std::int64_t t = drive_fresh(r, s, 0, 2000 * kMs);
+    r.on_frame(t + 50 * kMs, s.at(t + 45 * kMs, Command::safe(), flag::kSafe | flag::kLatched));
+    ASSERT_TRUE(r.output(t + 50 * kMs).safe);
+    const std::int64_t applied = r.stats().applied;
+    auto bytes = encode_frame(s.at(t + 95 * kMs));
+    bytes[byte] ^= 0x40;
+    r.on_bytes(t + 100 * kMs, bytes.data(), bytes.size(), nullptr);
+    EXPECT_TRUE(r.tick(t + 100 * kMs).safe) << "corrupted byte " << byte;
+    EXPECT_EQ(r.stats().applied, applied) << "corrupted byte " << byte;
+  }
+}
+
+// A capture of the line replayed later (same session, old transmit times), whole or frame by frame
+// at any rate, after the sender went silent or said stop: nothing of it is applied.
+TEST(Receiver, ReplayedOldFramesNeverDrive) {
+  for (const bool sender_said_stop : {false, true}) {
+    Receiver r;
+    Sender s;
+    std::vector<std::uint8_t> capture;
+    std::int64_t t = 0;
+    for (; t < 2000 * kMs; t += 50 * kMs) {
+      const Frame f = s.at(t);
+      const auto b = encode_frame(f);
+      capture.insert(capture.end(), b.begin(), b.end());
+      r.on_frame(t + 5 * kMs, f);
+      r.tick(t + 5 * kMs);
+    }
+    ASSERT_FALSE(r.output(t).safe);
+    if (sender_said_stop) r.on_frame(t + 5 * kMs, s.at(t, Command::safe(), flag::kSafe));
+    const std::int64_t later = t + 3000 * kMs;
+    ASSERT_TRUE(r.tick(later).safe);
+    const std::int64_t applied = r.stats().applied;
+    for (std::size_t i = 0; i < capture.size(); i += 28) {
+      const std::int64_t at = later + static_cast<std::int64_t>(i / 28) * 50 * kMs;
+      r.on_bytes(at, capture.data() + i, 28, nullptr);
+      EXPECT_TRUE(r.tick(at).safe) << "replayed frame " << i / 28 << " drove";
+    }
+    r.on_bytes(later + 9000 * kMs, capture.data(), capture.size(), nullptr);  // all at once
+    EXPECT_TRUE(r.tick(later + 9000 * kMs).safe);
+    EXPECT_EQ(r.stats().applied, applied);
+  }
+}
+
+// A frame whose transmit time lies far in the future of its session (a bogus or corrupted peer
+// with a valid CRC, +1 hour): its command holds at most its validity after its arrival, and the
+// real sender's frames that follow (now "older") must settle as a new session before driving.
+TEST(Receiver, AFrameFromTheFutureHoldsNoLongerThanItsValidity) {
+  Receiver r;
+  Sender s;
+  const std::int64_t t = drive_fresh(r, s, 0, 2000 * kMs);
+  Frame future = s.at(t + 3'600'000 * kMs);
+  future.command.throttle = 0.2;
+  const std::int64_t arrival = t + 10 * kMs;
+  r.on_frame(arrival, future);
+  const ReceiverOutput o = r.tick(arrival);
+  if (!o.safe) {
+    EXPECT_LE(o.deadline_ns, arrival + 200 * kMs) << "a future stamp bought a longer validity";
+  }
+  EXPECT_TRUE(r.output(arrival + 200 * kMs).safe);
+  // The real sender goes on; whatever the receiver makes of the jump, no command outlives the
+  // arrival of its frame + validity, and the sender is driving again within a settling period.
+  bool drove = false;
+  for (std::int64_t k = 1; k <= 40; ++k) {
+    const std::int64_t at = t + k * 50 * kMs + 5 * kMs;
+    r.on_frame(at, s.at(at - 5 * kMs));
+    const ReceiverOutput now = r.tick(at);
+    if (!now.safe) {
+      drove = true;
+      EXPECT_LE(now.deadline_ns, at + 200 * kMs) << "frame " << k;
+      EXPECT_EQ(now.command, drive()) << "the future frame's command still applied at " << k;
+    }
+  }
+  EXPECT_TRUE(drove) << "the real sender never drove again";
+}
+
 }  // namespace
 }  // namespace furrow::actuation

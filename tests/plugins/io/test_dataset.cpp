@@ -540,6 +540,27 @@ TEST(IoDataset, NonMonotonicStampsNameFileAndLine) {
   fs::remove_all(root);
 }
 
+// Issue 17 probe: a 10 MB line in timestamps.csv (or a 10 MB field in servo.csv / groundtruth.tum)
+// was quoted whole in the error, 10 MB on stderr; the message now quotes 80 characters, says how
+// long the text was, and still names the file and line.
+TEST(IoDataset, HugeLineIsQuotedShortInTheError) {
+  const fs::path root = temp_dir("huge_line");
+  record_dataset(root / "ds", 5);
+  const std::string huge(10'000'000, '9');
+  std::ofstream(root / "ds" / "down" / "timestamps.csv", std::ios::trunc)
+      << "index,stamp_ns\n0,100\n1," << huge << "\n2,300\n3,400\n4,500\n";
+  const std::string e = replay_error("path: '" + (root / "ds").string() + "'\nstreams: [down]");
+  EXPECT_NE(e.find("timestamps.csv:3"), std::string::npos) << e.substr(0, 300);
+  EXPECT_NE(e.find("(10000002 characters)"), std::string::npos) << e.substr(0, 300);
+  EXPECT_LT(e.size(), 400u) << e.substr(0, 300);
+  std::ofstream(root / "ds" / "servo.csv", std::ios::trunc)
+      << "stamp_ns,pan_angle,applied_pan_angle\n100,0.1," << huge << "x\n";
+  const std::string e2 = replay_error("path: '" + (root / "ds").string() + "'\nstreams: [servo]");
+  EXPECT_NE(e2.find("servo.csv:2"), std::string::npos) << e2.substr(0, 300);
+  EXPECT_LT(e2.size(), 400u) << e2.substr(0, 300);
+  fs::remove_all(root);
+}
+
 TEST(IoDataset, WriterLeavesNothingOnAbortAndRefusesExisting) {
   const fs::path root = temp_dir("atomic");
   {

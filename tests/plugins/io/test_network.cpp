@@ -10,7 +10,10 @@
 //    a growing covariance, and takes fixes again after the recovery; stamps are moved to the
 //    subscriber's clock by the estimated offset (0 on one machine).
 // Timeouts are generous: the assertions are about counts and order, never about speed.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -73,12 +76,22 @@ class ManualContext final : public Context {
   fs::path dir = fs::current_path();
   const std::string& node_id() const override { return id; }
   const std::string& node_type() const override { return type; }
-  RunMode mode() const override { return RunMode::kReplay; }
+  RunMode run_mode = RunMode::kReplay;
+  std::atomic<bool> stop{false};
+  RunMode mode() const override { return run_mode; }
   double realtime_factor() const override { return 0; }
-  bool stop_requested() const override { return false; }
+  bool stop_requested() const override { return stop.load(); }
   const fs::path& graph_dir() const override { return dir; }
   void info(const std::string&) override {}
-  void warning(const std::string&) override {}
+  void warning(const std::string& w) override {
+    std::lock_guard<std::mutex> lock(mu);
+    warnings.push_back(w);
+  }
+  std::vector<std::string> warnings_seen() {
+    std::lock_guard<std::mutex> lock(mu);
+    return warnings;
+  }
+  std::vector<std::string> warnings;
   void count(const std::string& c, std::int64_t d) override {
     {
       std::lock_guard<std::mutex> lock(mu);
@@ -288,6 +301,47 @@ void measure_latency(const std::string& type, const std::function<Packet(Timesta
   ::testing::Test::RecordProperty(type + "_p50_us", static_cast<int>(p50));
   ::testing::Test::RecordProperty(type + "_p99_us", static_cast<int>(p99));
   EXPECT_GT(p50, 0.0);
+}
+
+// Issue 17 probe: a live subscriber whose publisher never answers (not running, a wrong
+// endpoint, or a peer that sends half a ZMTP greeting and stalls) said so only on its
+// diagnostics output, as "not connected": nothing on stderr. It now warns once, naming the
+// endpoint, when link_timeout has passed since open() without a frame, and counts no_publisher.
+TEST(Network, LiveSubscriberWarnsWhenNothingEverArrives) {
+  // A listening socket that accepts and never speaks ZMTP: the connection is up, no frame comes.
+  const int lsock = ::socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(lsock, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(::bind(lsock, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  ASSERT_EQ(::listen(lsock, 4), 0);
+  socklen_t len = sizeof addr;
+  ASSERT_EQ(::getsockname(lsock, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+  const std::string ep = "tcp://127.0.0.1:" + std::to_string(ntohs(addr.sin_port));
+  ManualSubscriber sub("endpoint: \"" + ep +
+                       "\"\ntime_endpoint: \"\"\ntype: Scalar\nlink_timeout: 0.5\n"
+                       "diagnostics_period: 0\n");
+  ManualContext& seen = sub.context();
+  seen.run_mode = RunMode::kLive;
+  ASSERT_TRUE(sub.open());
+  Status st = Status::ok();
+  std::thread subscriber([&] { st = sub.run(); });
+  // The subscriber's clock moves only here: 0.4 s (< link_timeout) first, then past it.
+  sub.elapsed_ns += 400'000'000;
+  EXPECT_FALSE(seen.wait_for_count("no_publisher", 1, 0.5)) << "warned before link_timeout";
+  sub.elapsed_ns += 200'000'000;
+  EXPECT_TRUE(seen.wait_for_count("no_publisher", 1)) << "never warned";
+  sub.elapsed_ns += 5'000'000'000;
+  seen.stop = true;
+  subscriber.join();
+  ::close(lsock);
+  EXPECT_TRUE(st) << st.message();
+  EXPECT_EQ(seen.counter("no_publisher"), 1) << "warned more than once";
+  EXPECT_EQ(seen.counter("link_lost"), 0) << "a link that never came up is not lost";
+  bool named = false;
+  for (const auto& w : seen.warnings_seen()) named |= w.find("nothing received from " + ep) == 0;
+  EXPECT_TRUE(named) << "no warning naming " << ep;
 }
 
 TEST(Network, LoopbackLatency) {
