@@ -421,7 +421,14 @@ bool NodeRegistry::load_checked(const std::filesystem::path& path) {
 
   dlerror();
   detail::LoadingScope loading(p.c_str());  // a crash or exit() in its constructors names it
-  void* handle = dlopen(p.c_str(), RTLD_NOW | RTLD_LOCAL);
+  int flags = RTLD_NOW | RTLD_LOCAL;
+#if defined(__SANITIZE_ADDRESS__)
+  // Under ASan a plugin stays mapped after dlclose: once unmapped, what its static data still
+  // pointed to looked leaked to LeakSanitizer, and its frames printed as "<unknown module>"
+  // (three io tests that run graphs in-process failed the asan_plugins stage so).
+  flags |= RTLD_NODELETE;
+#endif
+  void* handle = dlopen(p.c_str(), flags);
   if (!handle) {
     const char* e = dlerror();
     return fail(std::string("dlopen failed: ") + (e ? e : "unknown error"));
