@@ -46,9 +46,9 @@ namespace {
 std::atomic<bool> g_stop{false};
 std::atomic<bool> g_force{false};
 
-// First Ctrl-C / SIGTERM / SIGHUP: stop the sources and drain. Second: stop draining at once (outputs are
-// still closed and kept). Third: the default action, the process ends now (output files still
-// hold every line up to a fraction of a second before, in their .partial names).
+// First Ctrl-C / SIGTERM / SIGHUP: stop the sources and drain. Second: stop draining at once
+// (outputs are still closed and kept). Third: the default action, the process ends now (output
+// files still hold every line up to a fraction of a second before, in their .partial names).
 extern "C" void on_signal(int sig) {
   if (!g_stop.exchange(true)) return;
   if (!g_force.exchange(true)) return;

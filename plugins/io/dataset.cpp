@@ -822,8 +822,8 @@ Status RecordStreamReader::read_row() {
     values_.assign(want - 1, 0.0);
     for (std::size_t i = 1; i < want; ++i) {
       if (!parse_double(f[i], values_[i - 1])) {
-        return Status::error(where + ": field " + std::to_string(i + 1) + " '" +
-                             excerpt(f[i]) + "' is not a finite number");
+        return Status::error(where + ": field " + std::to_string(i + 1) + " '" + excerpt(f[i]) +
+                             "' is not a finite number");
       }
     }
     if (kind_ == Kind::kGroundtruth) {

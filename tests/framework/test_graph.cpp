@@ -693,8 +693,8 @@ TEST_F(GraphTest, YamlAliasBombIsCheckedOnceNotExpanded) {
   ASSERT_EQ(d.size(), 1u);
   EXPECT_EQ(d[0].str().rfind("bomb.yaml:1:16: error: duplicate key 'a' (first at line 1)", 0), 0u)
       << d[0].str();
-  const std::string bomb = alias_bomb(9, "[x, x, x, x, x, x, x, x, x, x]") +
-                           "nodes:\n  - {id: c, type: util.counter}\n";
+  const std::string bomb =
+      alias_bomb(9, "[x, x, x, x, x, x, x, x, x, x]") + "nodes:\n  - {id: c, type: util.counter}\n";
   EXPECT_TRUE(furrow::duplicate_yaml_keys(bomb, "bomb.yaml").empty());
   try {
     furrow::parse_graph_string(bomb, "bomb.yaml");
