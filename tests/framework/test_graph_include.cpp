@@ -324,6 +324,10 @@ void load_plugins(furrow::NodeRegistry& registry) {
 // Every ready graph in graphs/ loads and validates against the plugins (the chains they include
 // are in graphs/chains/); without a dataset the mounting defaults apply, with notes.
 TEST(ReadyGraphs, AllValidate) {
+  if (std::string(FURROW_TEST_MISSING_PLUGINS).size() > 0) {
+    GTEST_SKIP() << "this build has not every plugin the ready graphs use (FURROW_PLUGINS); "
+                    "missing:" FURROW_TEST_MISSING_PLUGINS;
+  }
   furrow::NodeRegistry registry;
   load_plugins(registry);
   int graphs = 0;
