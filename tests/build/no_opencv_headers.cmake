@@ -1,13 +1,14 @@
 # SPDX-License-Identifier: Apache-2.0
 # ctest build.no_opencv_headers: the plugins that handle no images must not need OpenCV's headers
 # (docs/writing_plugins.md, "Message types and their headers"). Preprocesses each of their
-# sources with the include path they would have without OpenCV (framework/include, plugins/,
-# Eigen) and -H, and fails if a file cannot be preprocessed (an #include <opencv2/...> is not
+# sources with the include path they would have without OpenCV (framework/include, the CLI
+# front framework/cli, plugins/, Eigen) and -H, and fails if a file cannot be preprocessed (an #include <opencv2/...> is not
 # found there) or if -H lists any OpenCV header (a system whose default path holds one).
 #   cmake -DCXX=... -DSOURCE_DIR=... -DEIGEN_DIRS=a|b -DAREAS=fusion|control -P this file
 string(REPLACE "|" ";" _areas "${AREAS}")
 string(REPLACE "|" ";" _eigen "${EIGEN_DIRS}")
-set(_flags -std=c++17 -E -H -I${SOURCE_DIR}/framework/include -I${SOURCE_DIR}/plugins)
+set(_flags -std=c++17 -E -H -I${SOURCE_DIR}/framework/include -I${SOURCE_DIR}/framework/cli
+           -I${SOURCE_DIR}/plugins)
 foreach(_d ${_eigen})
   list(APPEND _flags -isystem ${_d})
 endforeach()
