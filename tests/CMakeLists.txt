@@ -51,7 +51,8 @@ if(FURROW_FUZZ)
   furrow_add_fuzzer(fuzz_frame_decoder SOURCES
     ${CMAKE_CURRENT_SOURCE_DIR}/plugins/actuation/fuzz_frame_decoder.cpp
     ${PROJECT_SOURCE_DIR}/plugins/actuation/frame.cpp)
-  target_include_directories(fuzz_frame_decoder PRIVATE ${PROJECT_SOURCE_DIR}/plugins)
+  target_include_directories(fuzz_frame_decoder PRIVATE ${PROJECT_SOURCE_DIR}/plugins
+                             ${PROJECT_SOURCE_DIR}/framework/include)
   if(TARGET furrow_dataset)
     furrow_add_fuzzer(fuzz_png_reader SOURCES plugins/io/fuzz_png_reader.cpp LIBS furrow_dataset)
     furrow_add_fuzzer(fuzz_dataset SOURCES plugins/io/fuzz_dataset.cpp LIBS furrow_dataset)
