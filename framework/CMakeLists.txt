@@ -39,7 +39,8 @@ target_include_directories(furrow_headers INTERFACE
 # --help, same usage errors). Build tree only, like furrow_headers.
 add_library(furrow_cli_parse INTERFACE)
 target_include_directories(furrow_cli_parse INTERFACE
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cli>)
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cli>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)  # furrow/edit_distance.hpp
 target_link_libraries(furrow_cli_parse INTERFACE CLI11::CLI11)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/eval/CMakeLists.txt)
